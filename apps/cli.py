@@ -1,0 +1,51 @@
+"""The `biped-adrc` command."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from biped_adrc import __version__
+from biped_adrc.errors import UserError
+
+from . import bench, compare, plugins_cmd, simulate
+
+EXIT_STATUSES = """exit statuses:
+  0  success
+  1  internal error (a bug: please report it with the traceback)
+  2  bad input (scenario, URDF, gains, arguments) or a design that fails; one line on stderr
+  130 interrupted"""
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="biped-adrc", formatter_class=argparse.RawDescriptionHelpFormatter,
+                                description="Output-feedback active disturbance rejection control of biped robots "
+                                            "(GPI extended state observer + ADRC, Martinez-Fonseca et al. 2016) on "
+                                            "Pinocchio. Every command runs the built-in paper scenario when no "
+                                            "scenario file is given.",
+                                epilog=EXIT_STATUSES)
+    p.add_argument("--version", action="version", version=f"biped-adrc {__version__}")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND")
+    for mod in (simulate, compare, plugins_cmd, bench):
+        mod.add_parser(sub)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = parser()
+    args = p.parse_args(argv)
+    if not getattr(args, "func", None):
+        p.print_help()
+        return 2
+    try:
+        return args.func(args)
+    except UserError as exc:
+        print(f"biped-adrc: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("biped-adrc: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,89 @@
+"""Shared pieces of the command-line tools: scenario arguments, progress, JSON output."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+from biped_adrc.errors import ConfigError
+from biped_adrc.scenario import Scenario, parse_value
+
+
+def add_scenario_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("scenario", nargs="?", help="scenario TOML file (default: the built-in paper scenario)")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a scenario key, e.g. --set observer.bandwidth=60 (repeatable; TOML values)")
+    p.add_argument("--duration", type=float, help="simulated time, s (overrides 'duration')")
+    p.add_argument("--seed", type=int, help="random seed (overrides 'seed')")
+    p.add_argument("--json", metavar="PATH", help="write the results as JSON to PATH ('-' for stdout)")
+    p.add_argument("--quiet", action="store_true", help="print nothing but errors")
+
+
+def load_scenario(args, extra: dict | None = None) -> Scenario:
+    overrides = {}
+    for item in args.overrides:
+        if "=" not in item:
+            raise ConfigError(f"--set {item!r}: expected KEY=VALUE, e.g. observer.bandwidth=60")
+        key, value = item.split("=", 1)
+        overrides[key.strip()] = parse_value(value.strip())
+    if args.duration is not None:
+        if not (args.duration > 0 and math.isfinite(args.duration)):
+            raise ConfigError(f"--duration {args.duration}: must be a positive number of seconds")
+        overrides["duration"] = args.duration
+    if args.seed is not None:
+        overrides["seed"] = args.seed
+    overrides.update(extra or {})
+    return Scenario.load(args.scenario, overrides)
+
+
+class Progress:
+    """A one-line progress bar on a terminal; silent when piped or --quiet."""
+
+    def __init__(self, label: str, enabled: bool):
+        self.label = label
+        self.enabled = enabled and sys.stderr.isatty()
+
+    def __call__(self, fraction: float) -> None:
+        if self.enabled:
+            width = 30
+            done = int(width * fraction)
+            sys.stderr.write(f"\r{self.label:<12} [{'#' * done}{'.' * (width - done)}] {100 * fraction:5.1f}%")
+            if fraction >= 1.0:
+                sys.stderr.write("\n")
+            sys.stderr.flush()
+
+
+def write_json(path: str | None, payload: dict) -> None:
+    if not path:
+        return
+    text = json.dumps(payload, indent=2, default=_default, allow_nan=True)
+    if path == "-":
+        print(text)
+        return
+    try:
+        Path(path).parent.mkdir(parents=True, exist_ok=True)
+        Path(path).write_text(text + "\n")
+    except OSError as exc:
+        raise ConfigError(f"cannot write JSON ({exc.strerror})", path) from None
+
+
+def _default(o):
+    import numpy as np
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, (np.floating, np.integer)):
+        return o.item()
+    return str(o)
+
+
+def format_table(rows: dict[str, dict], columns: list[tuple[str, str, str]]) -> str:
+    """rows: name -> metrics; columns: (key, header, format)."""
+    head = f"{'run':<11}" + "".join(f"{h:>{max(len(h), 10) + 2}}" for _, h, _ in columns)
+    lines = [head, "-" * len(head)]
+    for name, r in rows.items():
+        cells = "".join(f"{format(r[k], f):>{max(len(h), 10) + 2}}" for k, h, f in columns)
+        lines.append(f"{name:<11}{cells}")
+    return "\n".join(lines)

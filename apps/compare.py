@@ -1,0 +1,43 @@
+"""`biped-adrc compare`: the paper's comparison (section 8) on one scenario."""
+
+from __future__ import annotations
+
+from biped_adrc import metrics
+
+from .common import Progress, add_scenario_args, format_table, load_scenario, write_json
+from .simulate import COLUMNS, actuation_note, run_one
+
+RUNS = (("gpi", "adrc"), ("st", "adrc"), ("st", "pid"), ("hosm", "adrc"))
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("compare", help="run gpi+adrc, st+adrc, st+pid and hosm+adrc and compare",
+                       description="The paper's comparison: the GPI observer (eq. 12) with ADRC (eq. 13) against "
+                                   "the super-twisting differentiator with the same controller and with a PID, and "
+                                   "Levant's high-order sliding-mode differentiator with ADRC, all on one scenario. "
+                                   "Plugin parameters for the non-default runs come from [observers.NAME] and "
+                                   "[controllers.NAME] tables of the scenario.")
+    add_scenario_args(p)
+    p.add_argument("--plots", metavar="DIR", help="write PNG figures like the paper's Figs. 2-4 to DIR")
+    p.set_defaults(func=main)
+
+
+def main(args) -> int:
+    scenario = load_scenario(args)
+    logs, results, note = {}, {}, ""
+    for obs, ctl in RUNS:
+        label = f"{obs}+{ctl}"
+        exp, log = run_one(scenario, observer=obs, controller=ctl, progress=Progress(label, not args.quiet))
+        note = actuation_note(exp)
+        logs[label], results[label] = log, metrics.summarize(log)
+    if args.plots:
+        from biped_adrc import figures
+        figures.run_figures(logs, args.plots)
+    if not args.quiet:
+        print(f"# {scenario.source}; {note}")
+        print(format_table(results, COLUMNS))
+        g, s, sp = results["gpi+adrc"], results["st+adrc"], results["st+pid"]
+        print(f"tracking bound st+pid / gpi+adrc = {sp['tracking_bound'] / g['tracking_bound']:.2f}; "
+              f"estimation bound st+adrc / gpi+adrc = {s['estimation_bound'] / g['estimation_bound']:.2f}")
+    write_json(args.json, {"scenario": scenario.source, "runs": results})
+    return 0

@@ -1,0 +1,35 @@
+"""Controller plugin interface: estimate and reference in, actuator command out."""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+
+import numpy as np
+
+from .context import Context
+from .types import Estimate, ReferenceSample
+
+
+class Controller(ABC):
+    """Computes the command u (one entry per actuated coordinate).
+
+    ``g_inv`` is the inverse of the actuated block of g(q) at the measured position,
+    given every tick so that model-based laws (eq. 13) need not recompute it.
+    Saturation is applied by the loop after this, always.
+    """
+
+    Params: type
+
+    def __init__(self, params, context: Context):
+        self.params = params
+        self.context = context
+
+    def reset(self) -> None:
+        """Clear internal state (integrators, filters)."""
+
+    @abstractmethod
+    def compute(self, t: float, estimate: Estimate, ref: ReferenceSample, g_inv: np.ndarray) -> np.ndarray:
+        """Return u (m-vector)."""
+
+    def saturated(self, u_applied: np.ndarray) -> None:
+        """Told the command that was really applied (for anti-windup); default: ignore."""

@@ -1,0 +1,40 @@
+"""The input gain g(q) of eq. (5): how the actuator command enters q''.
+
+With the nominal model, g(q) = M(q)^-1 S (S selects the actuated coordinates), so the
+observer sees the acceleration the command causes and the controller inverts the
+actuated block g_aa(q) = (M^-1)_aa (eq. 13). With ``constant``, g = b0 * S: the plain
+ADRC choice that needs no model at all.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .robot import Robot
+
+
+class InputGain:
+    """Evaluated once per tick at the measured position (eq. 13 uses g(x_a))."""
+
+    def __init__(self, robot: Robot, actuated: np.ndarray, kind: str = "mass_matrix", b0: float = 1.0):
+        self.robot = robot
+        self.actuated = np.asarray(actuated, dtype=int)
+        self.kind = kind
+        self.b0 = float(b0)
+        self.n = robot.n
+        self.m = len(self.actuated)
+        self._S = np.zeros((self.n, self.m))
+        self._S[self.actuated, np.arange(self.m)] = 1.0
+        self._full = self.m == self.n and np.all(self.actuated == np.arange(self.n))
+
+    def at(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Return (g, g_aa^-1): g is n x m, g_aa^-1 is m x m."""
+        if self.kind == "constant":
+            return self.b0 * self._S, np.eye(self.m) / self.b0
+        if self._full:
+            # g = M^-1, so g^-1 = M: one CRBA instead of an inverse and an inversion.
+            M = self.robot.mass_matrix(q)
+            return np.linalg.inv(M), M
+        Minv = self.robot.mass_matrix_inverse(q)
+        g = Minv[:, self.actuated]
+        return g, np.linalg.inv(g[self.actuated])

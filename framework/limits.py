@@ -1,0 +1,24 @@
+"""Saturation of every controller output: always applied, whatever the controller asks."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .errors import ConfigError
+
+
+class Saturation:
+    """|u_i| <= limit_i, element-wise; NaN commands become zero (a safe command)."""
+
+    def __init__(self, limit, m: int, where: str = "[actuation] limit"):
+        lim = np.broadcast_to(np.asarray(limit, dtype=float), (m,)).copy() if np.ndim(limit) == 0 \
+            else np.asarray(limit, dtype=float)
+        if lim.shape != (m,):
+            raise ConfigError(f"needs one value or {m} values (one per actuated coordinate), got {len(lim)}", where)
+        if not np.all(lim > 0) or not np.all(np.isfinite(lim)):
+            raise ConfigError(f"every limit must be positive and finite, got {lim.tolist()}", where)
+        self.limit = lim
+
+    def apply(self, u: np.ndarray) -> np.ndarray:
+        u = np.where(np.isfinite(u), u, 0.0)
+        return np.clip(u, -self.limit, self.limit)

@@ -1,0 +1,77 @@
+"""The one control loop. Simulation and hardware differ only in the transport.
+
+    y  = transport.read()                      # positions only (output feedback)
+    xh = observer.update(y, g(y_prev) u_prev)  # eq. (12), fed the *applied* input
+    u  = controller.compute(t, xh, ref.at(t))  # eq. (13), PID, or a plugin
+    u  = saturation.apply(u)                   # always; this is what the observer sees next
+    transport.write(u)
+"""
+
+from __future__ import annotations
+
+from typing import Callable
+
+import numpy as np
+
+from .runlog import FLAG_NAN_MEASUREMENT, RunLog
+from .transport import LinkLost
+
+
+def run(exp, duration: float | None = None, progress: Callable[[float], None] | None = None,
+        pacer=None) -> RunLog:
+    """Run ``exp`` (a scenario.Experiment) for ``duration`` seconds and return its log.
+
+    ``pacer`` (hardware runs) is called before each tick to wait for its deadline; the
+    simulator is free-running. A lost link ends the run with a safe stop; the log keeps
+    everything up to that moment.
+    """
+    ctx = exp.context
+    duration = ctx.extras["duration"] if duration is None else duration
+    ticks = int(round(duration / ctx.period))
+    transport, observer, controller, reference = exp.transport, exp.observer, exp.controller, exp.reference
+    gain, sat = ctx.input_gain, exp.saturation
+    n, m = ctx.n, ctx.m
+    log = RunLog(ticks + 1, n, m, len(ctx.nominal.tip_names), meta={
+        "coordinates": list(ctx.nominal.names), "actuated": ctx.actuated.tolist(),
+        "plugins": exp.names, "actuation_mode": exp.actuation_mode, "period": ctx.period,
+        "seed": ctx.seed, "scenario_source": exp.scenario.source, "scenario": exp.scenario.config})
+    u = np.zeros(m)
+    gu = np.zeros(n)
+    y_held = None
+    controller.reset()
+    with transport:
+        try:
+            for k in range(ticks + 1):
+                if pacer is not None:
+                    pacer.wait(k)
+                meas = transport.read()
+                y = meas.q
+                flags = 0
+                bad = ~np.isfinite(y)
+                if bad.any():
+                    if y_held is None:
+                        raise LinkLost(f"first measurement at t={meas.t:.3f}s is not finite")
+                    y = np.where(bad, y_held, y)
+                    flags |= FLAG_NAN_MEASUREMENT
+                    log.event(meas.t, "nan_measurement", f"coordinates {np.flatnonzero(bad).tolist()} held; last safe command kept")
+                y_held = y
+                est = observer.reset(meas.t, y) if k == 0 else observer.update(meas.t, y, gu)
+                ref = reference.at(meas.t)
+                g, g_inv = gain.at(y)
+                if flags & FLAG_NAN_MEASUREMENT:
+                    u_cmd = u                       # hold the last safe command
+                else:
+                    u_cmd = controller.compute(meas.t, est, ref, g_inv)
+                u = sat.apply(u_cmd)
+                controller.saturated(u)
+                transport.write(u)
+                gu = g @ u
+                log.append(meas.t, meas.q, est, ref, u_cmd, u, meas, flags)
+                if progress is not None and k % 50 == 0:
+                    progress(k / ticks if ticks else 1.0)
+        except LinkLost as exc:
+            transport.safe_stop()
+            log.event(log["t"][-1] if log.size else 0.0, "safe_stop", str(exc))
+    if progress is not None:
+        progress(1.0)
+    return log

@@ -1,0 +1,63 @@
+"""Run metrics (paper section 8).
+
+Estimation error Delta = x - x-hat over all coordinates (the paper's MSE = ||Delta||);
+tracking error x - x* = Delta + sigma over the driven coordinates (MSE_tr = ||Delta + sigma||),
+with x = (q, q'). For each: the ultimate bound (max of the norm over the last second),
+and for tracking the convergence time (first time after which the norm stays within twice
+its ultimate bound) and the RMS. Effort: peak |u| and its total variation (chattering).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .runlog import RunLog
+
+WINDOW_S = 1.0
+
+
+def error_norms(log: RunLog) -> tuple[np.ndarray, np.ndarray]:
+    act = np.asarray(log.meta["actuated"])
+    qt, vt = log["q_true"], log["v_true"]
+    if np.isnan(qt).all():          # hardware: no truth; track the measured positions
+        qt, vt = log["y"], np.full_like(log["y"], np.nan)
+    est = np.hstack([qt - log["q_hat"], vt - log["v_hat"]])
+    trk = np.hstack([(qt - log["q_ref"])[:, act], (vt - log["v_ref"])[:, act]])
+    return _norm(est), _norm(trk)
+
+
+def _norm(e: np.ndarray) -> np.ndarray:
+    finite = np.isfinite(e)
+    return np.sqrt(np.sum(np.where(finite, e, 0.0) ** 2, axis=1)) if finite.any() else np.full(len(e), np.nan)
+
+
+def ultimate_bound(t: np.ndarray, norm: np.ndarray, window: float = WINDOW_S) -> float:
+    if len(t) == 0:
+        return float("nan")
+    return float(np.max(norm[t >= t[-1] - window + 1e-12]))
+
+
+def convergence_time(t: np.ndarray, norm: np.ndarray, bound: float) -> float:
+    outside = np.flatnonzero(norm > 2.0 * bound)
+    if len(outside) == 0:
+        return float(t[0])
+    last = outside[-1]
+    return float(t[last + 1]) if last + 1 < len(t) else float("nan")
+
+
+def summarize(log: RunLog) -> dict:
+    t = log["t"]
+    est, trk = error_norms(log)
+    u = log["u"]
+    bound = ultimate_bound(t, trk)
+    return {
+        "estimation_bound": ultimate_bound(t, est),
+        "tracking_bound": bound,
+        "convergence_time_s": convergence_time(t, trk, bound),
+        "rms_tracking": float(np.sqrt(np.mean(trk ** 2))) if len(trk) else float("nan"),
+        "max_abs_u": float(np.max(np.abs(u))) if len(u) else 0.0,
+        "u_total_variation": float(np.sum(np.abs(np.diff(u, axis=0)))) if len(u) > 1 else 0.0,
+        "duration_s": float(t[-1] - t[0]) if len(t) else 0.0,
+        "ticks": int(log.size),
+        "nan_measurements": int(np.count_nonzero(log["flags"] & 1)),
+    }

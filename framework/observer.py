@@ -1,0 +1,38 @@
+"""Observer plugin interface: positions in, (q-hat, v-hat, rho-hat) out (eq. 12)."""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+
+import numpy as np
+
+from .context import Context
+from .types import Estimate
+
+
+class Observer(ABC):
+    """Estimate velocities (and, for extended-state observers, the lumped disturbance)
+    from position measurements only.
+
+    Subclasses set ``Params`` to a frozen dataclass of their parameters and take
+    ``(params, context)`` in ``__init__``.
+    """
+
+    Params: type
+
+    def __init__(self, params, context: Context):
+        self.params = params
+        self.context = context
+
+    @abstractmethod
+    def reset(self, t0: float, y0: np.ndarray) -> Estimate:
+        """Start from the first measurement (velocity and disturbance estimates zero)."""
+
+    @abstractmethod
+    def update(self, t: float, y: np.ndarray, gu: np.ndarray) -> Estimate:
+        """Advance one control period to time ``t`` with measurement ``y``.
+
+        ``gu`` is g(q)u of the command that was actually applied (after saturation) over
+        the period that just ended: the acceleration the input produced according to the
+        nominal model. Feeding anything else makes a false disturbance estimate.
+        """

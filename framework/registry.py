@@ -1,0 +1,45 @@
+"""Plugins by name, through entry points (as python-can finds its interfaces).
+
+Built-in plugins are registered in pyproject.toml exactly as a third-party package would
+register its own, one entry-point group per kind.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+from importlib.metadata import entry_points
+
+from .errors import ConfigError
+
+KINDS = {
+    "observer": "biped_adrc.observers",
+    "controller": "biped_adrc.controllers",
+    "reference": "biped_adrc.references",
+    "transport": "biped_adrc.transports",
+    "tuner": "biped_adrc.tuners",
+}
+
+
+@lru_cache(maxsize=None)
+def _group(kind: str) -> dict:
+    return {ep.name: ep for ep in entry_points(group=KINDS[kind])}
+
+
+def names(kind: str) -> list[str]:
+    return sorted(_group(kind))
+
+
+def load(kind: str, name: str, where: str | None = None):
+    """The plugin class registered as ``name`` for ``kind``; unknown names list the installed ones."""
+    group = _group(kind)
+    if name not in group:
+        raise ConfigError(f"unknown {kind} '{name}'; installed: {', '.join(sorted(group)) or '(none)'}",
+                          where or f"[{kind}] name")
+    try:
+        return group[name].load()
+    except Exception as exc:
+        raise ConfigError(f"{kind} plugin '{name}' ({group[name].value}) failed to load: {exc}") from None
+
+
+def entry(kind: str, name: str):
+    return _group(kind).get(name)

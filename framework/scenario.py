@@ -1,0 +1,293 @@
+"""One experiment = one TOML scenario: robot, contact, reference, observer, controller,
+transport, duration, seed. The built-in paper scenario fills whatever a file leaves out,
+so every command runs with no file at all.
+
+A plugin table ([observer], [controller], [reference], [transport]) keeps the built-in
+parameters only while it names the built-in plugin; naming another plugin starts from that
+plugin's own defaults. Parameters of plugins that are not the main one (used by
+``compare``) live in ``[observers.NAME]`` / ``[controllers.NAME]``.
+"""
+
+from __future__ import annotations
+
+import copy
+import importlib.resources as ir
+import math
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from . import params as params_mod
+from . import registry
+from .context import Context
+from .errors import ConfigError
+from .input_gain import InputGain
+from .limits import Saturation
+from .robot import Robot
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+PLUGIN_TABLES = {"observer": "observer", "controller": "controller", "reference": "reference", "transport": "transport"}
+TOP_KEYS = {"duration", "seed", "robot", "nominal", "contact", "actuation", "reference", "observer",
+            "controller", "transport", "observers", "controllers", "tuning"}
+TABLE_KEYS = {
+    "robot": {"urdf", "torso", "initial", "q0", "v0"},
+    "nominal": {"urdf", "input_gain", "b0"},
+    "actuation": {"mode", "limit"},
+}
+
+
+def builtin_text() -> str:
+    return (ir.files("biped_adrc") / "scenarios" / "paper.toml").read_text()
+
+
+def _loads(text: str, where: str) -> dict:
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"TOML syntax error: {exc}", where) from None
+
+
+def _merge(base: dict, over: dict) -> dict:
+    out = copy.deepcopy(base)
+    for key, value in over.items():
+        if key in PLUGIN_TABLES and isinstance(value, dict) and value.get("name", out.get(key, {}).get("name")) != out.get(key, {}).get("name"):
+            out[key] = copy.deepcopy(value)          # another plugin: its own defaults
+        elif isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = _merge(out[key], value)
+        else:
+            out[key] = copy.deepcopy(value)
+    return out
+
+
+def set_key(config: dict, dotted: str, value) -> None:
+    """Apply a command-line override such as ``observer.bandwidth=60``."""
+    keys = dotted.split(".")
+    node = config
+    for k in keys[:-1]:
+        node = node.setdefault(k, {})
+        if not isinstance(node, dict):
+            raise ConfigError(f"'{dotted}': '{k}' is not a table")
+    if keys[-1] == "name" and keys[0] in PLUGIN_TABLES and len(keys) == 2 and node.get("name") != value:
+        node.clear()
+    node[keys[-1]] = value
+
+
+def parse_value(text: str):
+    """A command-line value in TOML syntax (numbers, true/false, [lists], "strings"); bare words are strings."""
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text
+
+
+@dataclass
+class Scenario:
+    config: dict
+    source: str                 # file name, or "built-in paper scenario"
+    base_dir: Path | None
+
+    @classmethod
+    def load(cls, path: str | None = None, overrides: dict | None = None) -> "Scenario":
+        config = _loads(builtin_text(), "built-in paper scenario")
+        source, base_dir = "built-in paper scenario", None
+        if path is not None:
+            p = Path(path)
+            if not p.is_file():
+                raise ConfigError(f"scenario file not found", str(path))
+            try:
+                text = p.read_text()
+            except (OSError, UnicodeDecodeError) as exc:
+                raise ConfigError(f"cannot be read ({exc})", str(path)) from None
+            config = _merge(config, _loads(text, str(path)))
+            source, base_dir = str(path), p.resolve().parent
+        for key, value in (overrides or {}).items():
+            set_key(config, key, value)
+        scenario = cls(config, source, base_dir)
+        scenario.check_keys()
+        return scenario
+
+    def where(self, table: str, key: str | None = None) -> str:
+        return f"{self.source}: [{table}]" + (f" {key}" if key else "")
+
+    def check_keys(self) -> None:
+        unknown = sorted(set(self.config) - TOP_KEYS)
+        if unknown:
+            raise ConfigError(f"unknown key '{unknown[0]}'; allowed: {', '.join(sorted(TOP_KEYS))}", self.source)
+        for table, allowed in TABLE_KEYS.items():
+            got = self.config.get(table, {})
+            if not isinstance(got, dict):
+                raise ConfigError(f"'{table}' must be a table", self.source)
+            bad = sorted(set(got) - allowed)
+            if bad:
+                raise ConfigError(f"unknown key '{bad[0]}'; allowed: {', '.join(sorted(allowed))}", self.where(table))
+
+    # --- scalar settings ------------------------------------------------------------------
+    def number(self, key: str, positive: bool = True) -> float:
+        value = self.config.get(key)
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or math.isnan(value) or (positive and value <= 0):
+            raise ConfigError(f"'{key}' must be a positive number, got {value!r}", self.source)
+        return float(value)
+
+    @property
+    def duration(self) -> float:
+        return self.number("duration")
+
+    @property
+    def seed(self) -> int:
+        seed = self.config.get("seed", 0)
+        if isinstance(seed, bool) or not isinstance(seed, int):
+            raise ConfigError(f"'seed' must be an integer, got {seed!r}", self.source)
+        return seed
+
+    @property
+    def control_period(self) -> float:
+        value = self.config.get("transport", {}).get("control_period", 0.005)
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0 or math.isinf(value):
+            raise ConfigError(f"must be a positive number of seconds, got {value!r}", self.where("transport", "control_period"))
+        return float(value)
+
+    def plugin_table(self, kind: str, name: str | None = None) -> tuple[str, dict, str]:
+        """(name, table, where) for the main plugin of ``kind`` or for a named one (compare)."""
+        main = self.config.get(kind, {})
+        if name is None or name == main.get("name"):
+            table, where = dict(main), self.where(kind)
+            name = table.get("name")
+        else:
+            table = dict(self.config.get(kind + "s", {}).get(name, {}))
+            where = f"{self.source}: [{kind}s.{name}]"
+        if not isinstance(name, str):
+            raise ConfigError(f"needs a 'name'; installed: {', '.join(registry.names(kind))}", where)
+        table.pop("name", None)
+        if kind == "transport":
+            table.pop("control_period", None)
+        return name, table, where
+
+
+@dataclass
+class Experiment:
+    """Everything one run needs, built from a scenario."""
+
+    scenario: Scenario
+    context: Context
+    plant_robot: Robot
+    reference: object
+    observer: object
+    controller: object
+    transport: object
+    saturation: Saturation
+    names: dict           # plugin names by kind
+    q0: np.ndarray
+    v0: np.ndarray
+    actuation_mode: str
+
+
+def _vector(value, n: int, where: str) -> np.ndarray:
+    if not isinstance(value, (list, tuple)) or len(value) != n:
+        raise ConfigError(f"needs a list of {n} numbers (one per coordinate), got {value!r}", where)
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ConfigError(f"needs numbers, got {value!r}", where) from None
+    if not np.all(np.isfinite(arr)):
+        raise ConfigError(f"contains NaN or infinity: {value!r}", where)
+    return arr
+
+
+def initial_state(scenario: Scenario, full: Robot) -> tuple[np.ndarray, np.ndarray]:
+    rob = scenario.config.get("robot", {})
+    if "q0" in rob or "v0" in rob:
+        q0 = _vector(rob.get("q0", [0.0] * full.n), full.n, scenario.where("robot", "q0"))
+        v0 = _vector(rob.get("v0", [0.0] * full.n), full.n, scenario.where("robot", "v0"))
+        return q0, v0
+    initial = rob.get("initial", "paper")
+    if initial == "paper":
+        if full.names != ("x0", "y0", "alpha", "beta_L", "beta_R", "gamma_L", "gamma_R"):
+            return np.zeros(full.n), np.zeros(full.n)
+        from .plant import paper_initial_state
+        return paper_initial_state(full)
+    if initial == "neutral":
+        return np.zeros(full.n), np.zeros(full.n)
+    raise ConfigError(f"'{initial}' is not allowed; allowed: 'paper', 'neutral', or give q0/v0", scenario.where("robot", "initial"))
+
+
+def build(scenario: Scenario, observer: str | None = None, controller: str | None = None,
+          observer_table: dict | None = None) -> Experiment:
+    """Build plant, nominal model, plugins and transport. ``observer``/``controller``
+    choose other plugins than the scenario's main ones (their params from [observers.NAME])."""
+    from .contact import make_contact
+    from .plant import Plant
+
+    cfg = scenario.config
+    rob = cfg.get("robot", {})
+    urdf = rob.get("urdf", "urdf/planar_biped.urdf")
+    torso = rob.get("torso", "free")
+    if torso not in ("free", "supported"):
+        raise ConfigError(f"'{torso}' is not allowed; allowed: 'free', 'supported'", scenario.where("robot", "torso"))
+    supported = torso == "supported"
+    # The full (unlocked) robot gives the initial state; a supported torso locks its base there.
+    full = Robot.from_urdf(urdf, scenario.base_dir, supported=supported and urdf.startswith("example-robot-data:"))
+    q0_full, v0_full = initial_state(scenario, full)
+    plant_robot = full.locked(full.description.base, q0_full) if supported and len(full.base_index) else full
+    keep = [full.names.index(c) for c in plant_robot.names]
+    q0, v0 = q0_full[keep], v0_full[keep]
+
+    nom = cfg.get("nominal", {})
+    nominal = Robot.from_urdf(nom.get("urdf", urdf), scenario.base_dir,
+                              supported=supported and nom.get("urdf", urdf).startswith("example-robot-data:"))
+    if supported and len(nominal.base_index):
+        nominal = nominal.locked(nominal.description.base, q0_full if nominal.n == full.n else None)
+    if nominal.names != plant_robot.names:
+        raise ConfigError(f"the nominal model's coordinates {list(nominal.names)} differ from the plant's {list(plant_robot.names)}",
+                          scenario.where("nominal", "urdf"))
+
+    act = cfg.get("actuation", {})
+    mode = act.get("mode", "paper")
+    if mode not in ("paper", "joints"):
+        raise ConfigError(f"'{mode}' is not allowed; allowed: 'paper', 'joints'", scenario.where("actuation", "mode"))
+    if mode == "paper" or not len(plant_robot.base_index):
+        actuated = np.arange(plant_robot.n)
+    else:
+        actuated = plant_robot.joint_index
+    if len(actuated) == 0:
+        raise ConfigError("no actuated coordinates", scenario.where("actuation", "mode"))
+
+    kind = nom.get("input_gain", "mass_matrix")
+    if kind not in ("mass_matrix", "constant"):
+        raise ConfigError(f"'{kind}' is not allowed; allowed: 'mass_matrix', 'constant'", scenario.where("nominal", "input_gain"))
+    b0 = nom.get("b0", 1.0)
+    if isinstance(b0, bool) or not isinstance(b0, (int, float)) or not b0 > 0:
+        raise ConfigError(f"must be a positive number, got {b0!r}", scenario.where("nominal", "b0"))
+    input_gain = InputGain(nominal, actuated, kind, b0)
+    saturation = Saturation(act.get("limit", 400.0), len(actuated), scenario.where("actuation", "limit"))
+
+    contact_table = dict(cfg.get("contact", {}))
+    contact = make_contact(contact_table, plant_robot, where=scenario.where("contact"))
+    plant = Plant(plant_robot, contact, actuated)
+    plant.reset(q0, v0, 0.0)
+
+    period = scenario.control_period
+    context = Context(nominal=nominal, actuated=actuated, input_gain=input_gain, period=period,
+                      seed=scenario.seed, base_dir=scenario.base_dir, plant=plant,
+                      extras={"actuation_mode": mode, "q0": q0, "v0": v0, "duration": scenario.duration})
+
+    def make(kind: str, name: str | None, table_override: dict | None = None):
+        name, table, where = scenario.plugin_table(kind, name)
+        if table_override is not None:
+            table = table_override
+        cls = registry.load(kind, name, where + " name")
+        p = params_mod.build(cls.Params, table, where)
+        return name, cls(p, context)
+
+    names = {}
+    names["reference"], reference = make("reference", None)
+    names["observer"], obs = make("observer", observer, observer_table)
+    names["controller"], ctl = make("controller", controller)
+    names["transport"], transport = make("transport", None)
+    return Experiment(scenario, context, plant_robot, reference, obs, ctl, transport, saturation, names,
+                      q0, v0, mode)

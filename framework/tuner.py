@@ -1,0 +1,34 @@
+"""Tuner plugin interface: design observer and controller gains, with a certificate."""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .context import Context
+
+
+@dataclass
+class Design:
+    """Per-coordinate gains (n rows): H = [h1, h2], L = [l0..lp], K = [k_p, k_d], plus
+    whatever certificate the method provides (bounds, matrices, solver status)."""
+
+    method: str
+    H: np.ndarray
+    L: np.ndarray
+    K: np.ndarray
+    certificate: dict = field(default_factory=dict)
+
+
+class Tuner(ABC):
+    Params: type
+
+    def __init__(self, params, context: Context):
+        self.params = params
+        self.context = context
+
+    @abstractmethod
+    def design(self) -> Design:
+        """Return gains for every coordinate of the context's robot."""

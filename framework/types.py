@@ -1,0 +1,37 @@
+"""The values that flow around the loop. Arrays are float64, in the robot's declared order."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass
+class Measurement:
+    """What a transport reads: time and joint positions only (output feedback, eq. 12)."""
+
+    t: float
+    q: np.ndarray
+    # Simulation only: the true state, for estimation-error metrics. None on hardware.
+    true_q: np.ndarray | None = None
+    true_v: np.ndarray | None = None
+    tip_forces: np.ndarray | None = None   # (k, 3) world-frame contact forces, if known
+
+
+@dataclass
+class Estimate:
+    """An observer's output: q-hat, v-hat and the lumped disturbance rho0-hat (eq. 12)."""
+
+    q: np.ndarray
+    v: np.ndarray
+    rho: np.ndarray | None = None        # rho0-hat, the estimate of f + xi; None if not estimated
+
+
+@dataclass
+class ReferenceSample:
+    """x* = (q*, v*) and s(x*) = the reference acceleration (eq. 14), all coordinates."""
+
+    q: np.ndarray
+    v: np.ndarray
+    a: np.ndarray

@@ -1,0 +1,74 @@
+"""ADRC output-feedback law, eq. (13):  u = g(x_a)^-1 [ -K^T sigma - rho0-hat + s(x*) ],
+sigma = x-hat - x*, with K from Ackermann's formula (eq. 15) for the desired poles.
+
+Works with any observer: when the observer supplies no disturbance estimate (e.g. the
+super-twisting differentiator) rho0-hat = 0 and this is a computed-torque PD on the
+estimated state.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from biped_adrc.controller import Controller
+from biped_adrc.errors import ConfigError
+from biped_adrc.gains import bandwidth_poles, check_hurwitz, controller_gains
+
+# Section 8 prints K = 6 x [15 15 15 25 25 25 25]. Read as the proportional gain of each
+# coordinate with a critically damped derivative gain (k_d = 2 sqrt(k_p)): closed-loop poles
+# at -sqrt(K_i), i.e. 9.5 rad/s for the base and 12.2 rad/s for the joints. See docs/paper-gains.md.
+PAPER_K = 6.0 * np.array([15, 15, 15, 25, 25, 25, 25], dtype=float)
+
+
+@dataclass(frozen=True)
+class ADRCParams:
+    bandwidth: float = field(default=20.0, metadata={"help": "closed-loop poles at -bandwidth (double)", "unit": "rad/s"})
+    poles: tuple[float, ...] = field(default=(), metadata={"help": "explicit pair of poles; overrides bandwidth", "unit": "rad/s"})
+    gains: tuple[float, ...] = field(default=(), metadata={"help": "explicit [k_p, k_d] for every coordinate"})
+    preset: str = field(default="", metadata={"help": "'paper': the gains printed in section 8 (see docs)"})
+    cancel_disturbance: bool = field(default=True, metadata={"help": "subtract rho0-hat (false: plain output-feedback PD)"})
+
+    def validate(self) -> None:
+        if self.preset not in ("", "paper"):
+            raise ValueError(f"key 'preset' = {self.preset!r} is not allowed; allowed: '', 'paper'")
+        if self.poles and len(self.poles) != 2:
+            raise ValueError(f"key 'poles' needs 2 values, got {len(self.poles)}")
+        if self.gains and len(self.gains) != 2:
+            raise ValueError(f"key 'gains' needs 2 values [k_p, k_d], got {len(self.gains)}")
+        if not self.bandwidth > 0:
+            raise ValueError(f"key 'bandwidth' must be positive, got {self.bandwidth}")
+
+
+def controller_gain_matrix(params: ADRCParams, n: int) -> np.ndarray:
+    """(n, 2) array of [k_p, k_d] per coordinate (declared order)."""
+    if params.preset == "paper":
+        if n != 7:
+            raise ConfigError(f"preset 'paper' is for the 7-coordinate biped, this robot has {n}", "[controller] preset")
+        return np.column_stack([PAPER_K, 2.0 * np.sqrt(PAPER_K)])
+    if params.gains:
+        k = np.asarray(params.gains, float)
+    else:
+        k = controller_gains(params.poles or bandwidth_poles(params.bandwidth, 2))  # [k_p, k_d]
+    check_hurwitz(np.array([[0.0, 1.0], [-k[0], -k[1]]]), "the controller's error dynamics A - B K")
+    return np.tile(k, (n, 1))
+
+
+class ADRCController(Controller):
+    """eq. (13) on the actuated coordinates."""
+
+    Params = ADRCParams
+
+    def __init__(self, params: ADRCParams, context):
+        super().__init__(params, context)
+        K = controller_gain_matrix(params, context.n)[context.actuated]
+        self.kp, self.kd = K[:, 0].copy(), K[:, 1].copy()
+        self.act = context.actuated
+
+    def compute(self, t, estimate, ref, g_inv):
+        a = self.act
+        nu = ref.a[a] - self.kp * (estimate.q[a] - ref.q[a]) - self.kd * (estimate.v[a] - ref.v[a])
+        if estimate.rho is not None and self.params.cancel_disturbance:
+            nu = nu - estimate.rho[a]
+        return g_inv @ nu

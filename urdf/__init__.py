@@ -1,0 +1,1 @@
+"""Robot descriptions shipped with biped-adrc (package data; see robot.resolve_urdf)."""
