@@ -1,0 +1,270 @@
+"""Observer plugins: the GPI observer of eq. (12), the super-twisting differentiator and
+Levant's differentiator, on signals whose derivatives are known exactly."""
+
+import numpy as np
+import pytest
+import scipy.signal
+
+from biped_adrc import registry
+from biped_adrc.context import Context
+from biped_adrc.errors import ConfigError, DesignError
+from biped_adrc.gains import chain
+from biped_adrc.input_gain import InputGain
+from biped_adrc.params import build
+from biped_adrc.plugins.observers.gpi import (PAPER_H, PAPER_L, GPIObserver, GPIParams, error_matrix,
+                                              paper_observer_poles)
+from biped_adrc.plugins.observers.hosm import LevantObserver, LevantParams
+from biped_adrc.plugins.observers.st import SuperTwistingObserver, SuperTwistingParams
+from biped_adrc.robot import Robot
+
+N = 7
+
+
+@pytest.fixture(scope="module")
+def biped():
+    return Robot.from_urdf("urdf/planar_biped.urdf")
+
+
+def context(robot, period=0.005):
+    act = np.arange(robot.n)
+    return Context(nominal=robot, actuated=act, input_gain=InputGain(robot, act), period=period)
+
+
+def double_integrator(t, d_poly, gu):
+    """q'' = gu + d(t) sampled exactly: d a polynomial (coefficients of 1, t, t^2, ...)
+    integrated analytically, gu held over each period (index k acts on (t_k, t_k+1])."""
+    c = np.asarray(d_poly, float)
+    i = np.arange(len(c))
+    q = sum(c[j] * t ** (j + 2) / ((j + 1) * (j + 2)) for j in i)
+    v = sum(c[j] * t ** (j + 1) / (j + 1) for j in i)
+    d = sum(c[j] * t ** j for j in i)
+    T = t[1] - t[0]
+    qu, vu = np.zeros_like(t), np.zeros_like(t)
+    for k in range(1, len(t)):
+        qu[k] = qu[k - 1] + vu[k - 1] * T + 0.5 * gu[k - 1] * T * T
+        vu[k] = vu[k - 1] + gu[k - 1] * T
+    return q + qu, v + vu, d
+
+
+def run(observer, y, gu, t):
+    """Feed samples (len(t), n) and the held command; returns (q, v, rho) histories."""
+    est = observer.reset(t[0], y[0])
+    Q, V, R = [est.q.copy()], [est.v.copy()], [None if est.rho is None else est.rho.copy()]
+    for k in range(1, len(t)):
+        est = observer.update(t[k], y[k], gu[k - 1])
+        Q.append(est.q)
+        V.append(est.v)
+        R.append(est.rho)
+    return np.array(Q), np.array(V), (None if R[-1] is None else np.array(R[1:]))
+
+
+def columns(x):
+    """The same signal on every coordinate, scaled by 1..n so that the coordinates differ."""
+    return np.outer(x, np.arange(1, N + 1))
+
+
+# --- GPI (eq. 12) -----------------------------------------------------------------------
+
+@pytest.mark.parametrize("p", [0, 1, 2, 3])
+def test_gpi_estimates_a_degree_p_disturbance_exactly(biped, p):
+    T = 0.005
+    t = np.arange(0.0, 3.0, T)
+    gu = np.sin(3.0 * t)                                  # a known, held command
+    coef = [0.7, -0.5, 0.3, -0.2][:p + 1]
+    q, v, d = double_integrator(t, coef, gu)
+    obs = GPIObserver(GPIParams(order=p), context(biped, T))
+    Q, V, R = run(obs, columns(q), columns(gu), t)
+    late = t[1:] > 2.0
+    scale = np.arange(1, N + 1)
+    assert np.max(np.abs(Q[1:][late] - columns(q)[1:][late])) < 1e-9
+    assert np.max(np.abs(V[1:][late] - columns(v)[1:][late])) < 1e-8
+    assert np.max(np.abs(R[late] - columns(d)[1:][late]) / scale) < 1e-7
+
+
+@pytest.mark.parametrize("p", [0, 1, 2])
+def test_gpi_is_biased_by_a_disturbance_of_degree_p_plus_1(biped, p):
+    T = 0.005
+    t = np.arange(0.0, 3.0, T)
+    gu = np.zeros_like(t)
+    coef = [0.0] * (p + 1) + [0.5]                        # d = 0.5 t^(p+1)
+    q, v, d = double_integrator(t, coef, gu)
+    obs = GPIObserver(GPIParams(order=p), context(biped, T))
+    _, _, R = run(obs, columns(q), columns(gu), t)
+    err = R[:, 0] - d[1:]
+    late = t[1:] > 2.0
+    # the error settles to a constant lag of the highest extended state, far from zero
+    assert np.min(np.abs(err[late])) > 1e-4
+    assert np.ptp(err[late]) < 1e-6 * np.max(np.abs(err[late])) + 1e-9
+
+
+def test_gpi_rk4_tracks_with_a_small_error(biped):
+    T = 0.005
+    t = np.arange(0.0, 3.0, T)
+    gu = np.sin(3.0 * t)
+    q, v, d = double_integrator(t, [0.7, -0.5, 0.3], gu)
+    Q, V, R = run(GPIObserver(GPIParams(order=2, discretisation="rk4"), context(biped, T)),
+                  columns(q), columns(gu), t)
+    late = t[1:] > 2.0
+    assert np.max(np.abs(V[1:][late, 0] - v[1:][late])) < 1e-3
+    assert np.max(np.abs(R[late, 0] - d[1:][late])) < 1e-2
+
+
+def test_gpi_error_poles_are_the_requested_ones(biped):
+    poles = [-20.0, -30.0, -45.0, -60.0, -80.0]
+    T = 0.005
+    obs = GPIObserver(GPIParams(order=2, poles=tuple(poles)), context(biped, T))
+    A, _, c = chain(5)
+    placed = scipy.signal.place_poles(A.T, c.reshape(-1, 1), poles).gain_matrix.ravel()
+    np.testing.assert_allclose(obs.gains_per_coordinate, np.tile(placed, (N, 1)), rtol=1e-7)
+    eig = np.sort(np.linalg.eigvals(error_matrix(obs.gains_per_coordinate[3])).real)
+    np.testing.assert_allclose(eig, np.sort(poles), rtol=1e-9)
+    # the sampled observer's error map has the sampled poles exp(lambda T)
+    z = np.sort(np.linalg.eigvals(obs.error_transition[3]).real)
+    np.testing.assert_allclose(z, np.sort(np.exp(np.array(poles) * T)), rtol=1e-9)
+
+
+def test_gpi_complex_poles_from_toml_and_per_coordinate_bandwidth(biped):
+    params = build(GPIParams, {"order": 1, "poles": ["-30+20j", "-30-20j", -50, -60]}, "[observer]")
+    obs = GPIObserver(params, context(biped))
+    eig = np.linalg.eigvals(error_matrix(obs.gains_per_coordinate[0]))
+    np.testing.assert_allclose(np.sort_complex(eig), np.sort_complex([-30 + 20j, -30 - 20j, -50, -60]), rtol=1e-9)
+    bw = tuple(float(x) for x in range(20, 20 + 5 * N, 5))
+    obs = GPIObserver(GPIParams(order=0, bandwidth=bw), context(biped))
+    np.testing.assert_allclose(obs.error_poles.real.mean(axis=1), -np.array(bw), rtol=1e-6)
+
+
+def test_gpi_non_hurwitz_gains_are_refused_with_their_eigenvalues(biped):
+    with pytest.raises(DesignError, match="eigenvalues"):
+        GPIObserver(GPIParams(order=2, gains=(10.0, -5.0, 1.0, 1.0, 1.0)), context(biped))
+
+
+def test_gpi_rk4_refuses_a_bandwidth_beyond_its_stability_region(biped):
+    # RK4's real stability limit is -2.785 / T: 600 rad/s at 5 ms is past it, zoh is not limited
+    with pytest.raises(DesignError, match="spectral radius"):
+        GPIObserver(GPIParams(bandwidth=600.0, discretisation="rk4"), context(biped))
+    GPIObserver(GPIParams(bandwidth=600.0), context(biped))
+
+
+def test_gpi_paper_preset(biped):
+    obs = GPIObserver(GPIParams(preset="paper"), context(biped))
+    assert obs.gains_per_coordinate.shape == (N, 5)
+    for i in range(N):
+        eig = np.sort(np.linalg.eigvals(error_matrix(obs.gains_per_coordinate[i])).real)
+        np.testing.assert_allclose(eig, np.sort(paper_observer_poles(i)), rtol=1e-3)
+        assert np.max(eig) < 0
+    assert paper_observer_poles(0) == [-PAPER_H[0]] * 2 + [-PAPER_L[0]] * 3
+    supported = Robot.from_urdf("urdf/planar_biped.urdf", supported=True)
+    with pytest.raises(ConfigError, match="preset 'paper'"):
+        GPIObserver(GPIParams(preset="paper"), context(supported))
+    with pytest.raises(ConfigError, match="both fix the gains"):
+        build(GPIParams, {"preset": "paper", "poles": [-1, -2, -3, -4, -5]}, "[observer]")
+
+
+def test_gpi_reset_and_estimates_are_not_aliased(biped):
+    obs = GPIObserver(GPIParams(), context(biped))
+    y0 = np.linspace(0.1, 0.7, N)
+    est = obs.reset(0.0, y0)
+    np.testing.assert_array_equal(est.q, y0)
+    assert not est.v.any() and not est.rho.any()
+    first = obs.update(0.005, y0 + 0.01, np.ones(N))
+    kept = first.v.copy()
+    obs.update(0.010, y0 + 0.02, np.ones(N))
+    np.testing.assert_array_equal(first.v, kept)
+
+
+def test_observers_are_found_by_name():
+    assert registry.load("observer", "gpi") is GPIObserver
+    assert registry.load("observer", "st") is SuperTwistingObserver
+    assert registry.load("observer", "hosm") is LevantObserver
+
+
+# --- super-twisting differentiator ------------------------------------------------------
+
+def st_velocity_error(biped, T, **kw):
+    t = np.arange(0.0, 8.0, T)
+    obs = SuperTwistingObserver(SuperTwistingParams(lipschitz=1.2, **kw), context(biped, T))
+    _, V, R = run(obs, columns(np.sin(t)), np.zeros((len(t), N)), t)
+    assert R is None
+    return t, (V[:, 0] - np.cos(t)), V[:, 0]
+
+
+def test_st_converges_in_finite_time_to_an_error_of_order_T(biped):
+    settle = {}
+    for T in (0.005, 0.0025):
+        t, err, _ = st_velocity_error(biped, T)
+        band = 1.2 * T                       # L T: the accuracy order of the sampled algorithm
+        outside = np.nonzero(np.abs(err) > band)[0]
+        settle[T] = t[outside[-1]]           # from here on the error stays inside the band
+        assert settle[T] < 2.0
+        assert np.max(np.abs(err[t > 3.0])) < 0.6 * T      # |y''| <= 1: the T/2 lag of the step
+    # finite time: halving T halves the band but the error reaches it at the same time
+    # (an asymptotic observer would need an extra ln(2)/rate to gain the factor 2)
+    assert abs(settle[0.005] - settle[0.0025]) < 0.05
+
+
+def test_st_implicit_step_does_not_chatter_where_explicit_euler_does(biped):
+    T = 0.005
+    t, err_i, v_i = st_velocity_error(biped, T)
+    _, err_e, v_e = st_velocity_error(biped, T, discretisation="euler", substeps=1)
+    late = t > 3.0
+    true_tv = np.sum(np.abs(np.diff(np.cos(t[late]))))
+    assert np.sum(np.abs(np.diff(v_i[late]))) < 1.01 * true_tv
+    assert np.sum(np.abs(np.diff(v_e[late]))) > 1.5 * true_tv
+    assert np.max(np.abs(err_e[late])) > 3.0 * np.max(np.abs(err_i[late]))
+
+
+# --- Levant's differentiator ------------------------------------------------------------
+
+def levant_run(biped, T, **kw):
+    w = 2.0                                  # y = sin(2t)/4: |y'''| = 2 <= L
+    t = np.arange(0.0, 16.0, T)
+    obs = LevantObserver(LevantParams(lipschitz=12.0, **kw), context(biped, T))
+    gu = np.full((len(t), N), 0.3)
+    _, V, R = run(obs, columns(np.sin(w * t) / w ** 2), gu, t)
+    late = t[1:] > 10.0
+    v_err = V[1:, 0] - np.cos(w * t[1:]) / w
+    a_err = (R[:, 0] + 0.3) + np.sin(w * t[1:])        # rho = z2 - gu, so z2 = rho + gu
+    return late, v_err, a_err, V[1:, 0], R[:, 0] + 0.3, t[1:]
+
+
+def test_levant_estimates_first_and_second_derivatives(biped):
+    late, v_err, a_err, v, a, t = levant_run(biped, 0.005)
+    assert np.max(np.abs(v_err[late])) < 2e-4           # |y'| <= 0.5
+    assert np.max(np.abs(a_err[late])) < 0.05           # |y''| <= 1
+    true_tv = np.sum(np.abs(np.diff(np.cos(2 * t[late]) / 2)))
+    assert np.sum(np.abs(np.diff(v[late]))) < 1.01 * true_tv
+    assert np.sum(np.abs(np.diff(a[late]))) < 1.1 * np.sum(np.abs(np.diff(np.sin(2 * t[late]))))
+
+
+def test_levant_taylor_steps_beat_plain_euler(biped):
+    late, err_taylor, *_ = levant_run(biped, 0.005)
+    _, err_euler, *_ = levant_run(biped, 0.005, discretisation="euler")
+    assert np.max(np.abs(err_taylor[late])) < 0.2 * np.max(np.abs(err_euler[late]))
+
+
+def test_levant_order_is_validated(biped):
+    for k in (1, 6):
+        with pytest.raises(ConfigError, match="order"):
+            LevantObserver(LevantParams(order=k), context(biped))
+    with pytest.raises(ConfigError, match="order"):
+        build(LevantParams, {"order": 7}, "[observer]")
+    assert LevantObserver(LevantParams(order=4), context(biped)).Z.shape == (5, N)
+
+
+# --- ordering ---------------------------------------------------------------------------
+
+def test_gpi_estimates_velocity_better_than_st_under_an_unknown_disturbance(biped):
+    """q'' = gu + 2 sin 3t, the disturbance unknown to both; ST's L = 6 bounds |q''| tightly."""
+    T = 0.005
+    t = np.arange(0.0, 4.0, T)
+    gu = 3.0 * np.cos(2.0 * t)
+    q_u, v_u, _ = double_integrator(t, [0.0], gu)
+    q = q_u - (2.0 / 9.0) * np.sin(3.0 * t)
+    v = v_u - (2.0 / 3.0) * np.cos(3.0 * t)
+    late = t > 2.0
+    _, V_gpi, _ = run(GPIObserver(GPIParams(), context(biped, T)), columns(q), columns(gu), t)
+    _, V_st, _ = run(SuperTwistingObserver(SuperTwistingParams(lipschitz=6.0), context(biped, T)),
+                     columns(q), columns(gu), t)
+    e_gpi = np.max(np.abs(V_gpi[late, 0] - v[late]))
+    e_st = np.max(np.abs(V_st[late, 0] - v[late]))
+    assert e_gpi < 0.1 * e_st
