@@ -47,8 +47,8 @@ class PeriodicPchip:
         c2 = 3.0 * (y_next - y) - 2.0 * m0 - m1
         c3 = 2.0 * (y - y_next) + m0 + m1
         self.slopes = slope
-        # (rows*knots, 4): one gather fetches the four coefficients of every requested row.
-        self._coef = np.stack([y, m0, c2, c3], axis=-1).reshape(-1, 4)
+        self.coefficients = np.stack([y, m0, c2, c3], axis=-1)     # (rows, knots, 4)
+        self._coef = self.coefficients.reshape(-1, 4)               # for one-gather lookup
         # Exact cycle mean: the integral of each cubic over its interval.
         self.mean = (y + m0 / 2.0 + c2 / 3.0 + c3 / 4.0).mean(axis=1)
 
@@ -64,3 +64,19 @@ class PeriodicPchip:
         dy = n * (c1 + s * (2.0 * c2 + 3.0 * s * c3))
         d2y = (n * n) * (2.0 * c2 + 6.0 * s * c3)
         return y, dy, d2y
+
+    def cell_polynomials(self, rows: np.ndarray, shifts: np.ndarray) -> np.ndarray:
+        """(knots, 3, len(rows), 4): for base interval k, the coefficients in (1, s, s^2, s^3)
+        of y, dy/dphase and d2y/dphase2 of signal ``rows[i]`` on interval k + shifts[i].
+
+        When signals are offset by whole intervals they share the local coordinate s, so
+        one small matrix product evaluates all of them (the per-tick fast path).
+        """
+        n = self.knots
+        cells = (np.arange(n)[:, None] + np.asarray(shifts, dtype=np.intp)[None, :]) % n
+        c = self.coefficients[np.asarray(rows, dtype=np.intp)[None, :], cells]   # (n, m, 4)
+        out = np.zeros((n, 3) + c.shape[1:])
+        out[:, 0] = c
+        out[:, 1, :, :3] = n * c[..., 1:] * np.array([1.0, 2.0, 3.0])
+        out[:, 2, :, :2] = n * n * c[..., 2:] * np.array([2.0, 6.0])
+        return out

@@ -1,0 +1,110 @@
+"""Base references (x0*, y0*, alpha*) of the planar biped from its leg kinematics (section 2).
+
+With the conventions of urdf/planar_biped.urdf every link points "down" from its proximal
+joint at an angle phi from the downward vertical, positive forward (+x):
+torso (centre to hips) phi0 = -alpha, thigh phi1 = beta - alpha, shank phi2 = beta - gamma - alpha.
+The tip of a leg then lies
+
+    forward = sum_j l_j sin(phi_j)   ahead of the torso centre (x0),
+    down    = sum_j l_j cos(phi_j)   below it (y0, the world z),
+
+with l = (r0, l1, l2). Putting the lower tip on the ground (z = 0) gives
+y0* = max over legs of down (= r0 cos(alpha*) + max[l1 cos + l2 cos], the brief's formula).
+Time derivatives are exact (chain rule on phi, phi', phi''), so s(x*) of eq. (14) stays analytic.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pinocchio as pin
+
+from biped_adrc.errors import ModelError
+from biped_adrc.robot import Robot
+
+BASE = ("x0", "y0", "alpha")
+LEG_JOINTS = (("beta_L", "gamma_L"), ("beta_R", "gamma_R"))
+
+
+def chain_extent(lengths, phi, phi_d, phi_dd):
+    """(forward, down) of a three-link planar chain and their first and second time
+    derivatives (unrolled: it runs every control tick)."""
+    l0, l1, l2 = lengths
+    p0, p1, p2 = phi
+    v0, v1, v2 = phi_d
+    a0, a1, a2 = phi_dd
+    s0, c0, s1, c1, s2, c2 = math.sin(p0), math.cos(p0), math.sin(p1), math.cos(p1), math.sin(p2), math.cos(p2)
+    ls0, lc0, ls1, lc1, ls2, lc2 = l0 * s0, l0 * c0, l1 * s1, l1 * c1, l2 * s2, l2 * c2
+    f = ls0 + ls1 + ls2
+    d = lc0 + lc1 + lc2
+    f_d = lc0 * v0 + lc1 * v1 + lc2 * v2
+    d_d = -(ls0 * v0 + ls1 * v1 + ls2 * v2)
+    f_dd = lc0 * a0 + lc1 * a1 + lc2 * a2 - (ls0 * v0 * v0 + ls1 * v1 * v1 + ls2 * v2 * v2)
+    d_dd = -(ls0 * a0 + ls1 * a1 + ls2 * a2) - (lc0 * v0 * v0 + lc1 * v1 * v1 + lc2 * v2 * v2)
+    return f, d, f_d, d_d, f_dd, d_dd
+
+
+def smooth_max(a, b, a_d, b_d, a_dd, b_dd, width):
+    """max(a, b) rounded within |a - b| < width, C2, with its first two time derivatives.
+
+    max = (a + b)/2 + |a - b|/2 with |x| replaced, for |x| < width, by the quartic
+    width * (3/8 + 3/4 u^2 - 1/8 u^4), u = x/width, which meets |x| with equal value, slope
+    and curvature at |u| = 1. It is >= max, by at most 3*width/16 (at a = b), and equal
+    to max outside the band.
+    """
+    x, x_d, x_dd = a - b, a_d - b_d, a_dd - b_dd
+    u = x / width
+    if abs(u) >= 1.0:
+        g, g1, g2 = abs(x), math.copysign(1.0, u), 0.0
+    else:
+        u2 = u * u
+        g = width * (0.375 + 0.75 * u2 - 0.125 * u2 * u2)
+        g1 = u * (1.5 - 0.5 * u2)
+        g2 = 1.5 * (1.0 - u2) / width
+    return (0.5 * (a + b + g), 0.5 * (a_d + b_d + g1 * x_d),
+            0.5 * (a_dd + b_dd + g2 * x_d * x_d + g1 * x_dd))
+
+
+class PlanarLegs:
+    """Link lengths and coordinate indices of the planar biped (read from its model)."""
+
+    @staticmethod
+    def applies(robot: Robot) -> bool:
+        return {robot.names[i] for i in robot.base_index} == set(BASE)
+
+    def __init__(self, robot: Robot):
+        names = robot.names
+        missing = [c for c in (*BASE, *LEG_JOINTS[0], *LEG_JOINTS[1]) if c not in names]
+        if missing:
+            raise ModelError(f"{robot.source}: base coordinates {', '.join(BASE)} need the leg "
+                             f"joints of the planar biped; missing {', '.join(missing)}")
+        self.x0, self.y0, self.alpha = (names.index(c) for c in BASE)
+        self.beta = tuple(names.index(h) for h, _ in LEG_JOINTS)
+        self.gamma = tuple(names.index(k) for _, k in LEG_JOINTS)
+        self.lengths = tuple(self._leg_lengths(robot, hip, knee) for hip, knee in LEG_JOINTS)
+
+    @staticmethod
+    def _leg_lengths(robot: Robot, hip: str, knee: str) -> tuple[float, float, float]:
+        """(r0, l1, l2) from the joint and tip positions in the neutral configuration."""
+        model, data = robot.model, robot.data
+        pin.framesForwardKinematics(model, data, robot.to_pin(np.zeros(robot.n)))
+        hip_id, knee_id = model.getJointId(hip), model.getJointId(knee)
+        tips = [f for f in robot.tip_frames if model.frames[f].parentJoint == knee_id]
+        if len(tips) != 1:
+            raise ModelError(f"{robot.source}: expected one tip frame on joint {knee}, found {len(tips)}")
+        points = [data.oMi[hip_id].translation, data.oMi[knee_id].translation,
+                  data.oMf[tips[0]].translation]
+        if any(abs(p[0]) > 1e-9 for p in points):
+            raise ModelError(f"{robot.source}: the leg {hip}-{knee} is not straight below the torso "
+                             "centre at q = 0; the planar base references need that layout")
+        z = [0.0] + [float(p[2]) for p in points]
+        return z[0] - z[1], z[1] - z[2], z[2] - z[3]
+
+    def extents(self, leg: int, alpha, beta, gamma, d1, d2):
+        """Tip of ``leg`` (0 left, 1 right): forward, down and derivatives. ``d1``/``d2`` are
+        the first/second derivatives of (alpha, beta, gamma)."""
+        phi = (-alpha, beta - alpha, beta - gamma - alpha)
+        phi_d = (-d1[0], d1[1] - d1[0], d1[1] - d1[2] - d1[0])
+        phi_dd = (-d2[0], d2[1] - d2[0], d2[1] - d2[2] - d2[0])
+        return chain_extent(self.lengths[leg], phi, phi_d, phi_dd)
