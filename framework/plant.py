@@ -1,0 +1,220 @@
+"""The simulated robot: rigid-body dynamics (ABA/CRBA), ground contact and fixed-step RK4.
+
+The paper (section 8) integrates the biped with the fixed-step fourth-order Runge-Kutta
+method at 5 ms; so does :class:`Plant` by default, one RK4 step per control period, the
+command u held over the step (zero-order hold), tau = S u with S the selection of the
+actuated coordinates (eq. 3: tau enters as M^-1 tau). The plant never reads a clock.
+
+Internally the state is kept in Pinocchio's joint order, so an RK4 stage is one contact
+model call (kinematics, J^T F, one ABA) with no permutation; the declared order
+(q = [x0, y0, alpha, beta_L, beta_R, gamma_L, gamma_R]) is restored at the step boundary.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from .contact.base import ContactModel
+from .errors import UserError
+from .robot import Robot
+
+# Section 8's initial state, declared order; beta_R(0) (not given in the paper) is solved by
+# paper_initial_state() so that the right tip rests on the ground.
+PAPER_Q0 = (0.0, 1.3749, 0.04, -0.11, None, 0.1696, 0.1616)
+PAPER_V0 = (0.1, -0.05, -0.06, -0.6, 0.0, -0.06, 0.0)
+
+
+class PlantDiverged(UserError):
+    """The integration blew up (too large a physics step for the contact stiffness)."""
+
+
+class Plant:
+    """The true robot: rigid-body dynamics (Robot: ABA/CRBA), ground contact, fixed-step RK4."""
+
+    def __init__(self, robot: Robot, contact: ContactModel, actuated: np.ndarray):
+        self.robot = robot
+        self.contact = contact
+        self.n = robot.n
+        self.actuated = np.asarray(actuated, dtype=int)
+        self._act_pin = robot.from_pin(np.arange(self.n))[self.actuated]   # their Pinocchio indices
+        self._tau = np.zeros(self.n)
+        self.t = 0.0
+        # RK4 work space, Pinocchio order: B's rows are q, v and the four stage accelerations;
+        # X holds one stage state [q; v]. Row views are made once (they cost as much as a stage's
+        # arithmetic); the contact model gets views and must not keep them.
+        self._B = np.zeros((6, self.n))
+        self._X = np.zeros((2, self.n))
+        self._rows = tuple(self._B)
+        self._xrows = tuple(self._X)
+        self._coef: dict[float, tuple[np.ndarray, ...]] = {}
+
+    # --- state ------------------------------------------------------------------------
+    def reset(self, q0: np.ndarray, v0: np.ndarray, t0: float = 0.0) -> None:
+        q0 = np.asarray(q0, dtype=float)
+        v0 = np.asarray(v0, dtype=float)
+        if q0.shape != (self.n,) or v0.shape != (self.n,):
+            raise ValueError(f"initial state needs {self.n} positions and velocities, got {q0.shape} and {v0.shape}")
+        self.t = float(t0)
+        self._B[:] = 0.0
+        self._B[0] = self.robot.to_pin(q0)
+        self._B[1] = self.robot.to_pin(v0)
+        self.contact.reset(self._rows[0], self._rows[1])
+
+    @property
+    def q(self) -> np.ndarray:
+        return self.robot.from_pin(self._B[0]).copy()
+
+    @property
+    def v(self) -> np.ndarray:
+        return self.robot.from_pin(self._B[1]).copy()
+
+    @property
+    def tip_forces(self) -> np.ndarray:
+        """(k, 3) world contact forces at the end of the last step."""
+        return self.contact.tip_forces.copy()
+
+    @property
+    def in_contact(self) -> np.ndarray:
+        return self.contact.in_contact.copy()
+
+    def max_stable_step(self) -> float:
+        """Largest stable RK4 step of the ground model at the current configuration."""
+        return self.contact.max_stable_step(self._rows[0])
+
+    def energy(self) -> float:
+        return self.robot.energy(self.q, self.v)
+
+    # --- dynamics ---------------------------------------------------------------------
+    def generalised_force(self, u: np.ndarray) -> np.ndarray:
+        """tau = S u in Pinocchio order (a buffer the next call overwrites)."""
+        tau = self._tau
+        tau[self._act_pin] = u
+        return tau
+
+    def state_derivative(self, q: np.ndarray, v: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(q', q'') in declared order, with the contact state as it stands now."""
+        qp, vp = self.robot.to_pin(np.asarray(q, float)).copy(), self.robot.to_pin(np.asarray(v, float)).copy()
+        a = self.contact.acceleration(qp, vp, self.generalised_force(u).copy())
+        return np.array(v, dtype=float), self.robot.from_pin(np.array(a))
+
+    def step(self, u: np.ndarray, duration: float, dt: float) -> None:
+        """Hold ``u`` over ``duration`` with RK4 sub-steps of duration/round(duration/dt)."""
+        nsub = max(1, int(round(duration / dt)))
+        h = duration / nsub
+        C2, C3, C4, Cf = self._butcher(h)
+        tau = self.generalised_force(u)
+        contact = self.contact
+        acc = contact.acceleration
+        B, X = self._B, self._X
+        q, v, a1, a2, a3, a4 = self._rows
+        xq, xv = self._xrows
+        for _ in range(nsub):
+            v_start = contact.begin_step(q, v, tau, h)
+            if v_start is not v:
+                v[:] = v_start
+            a1[:] = contact.first_acceleration(q, v, tau)
+            C2.dot(B, out=X)
+            a2[:] = acc(xq, xv, tau)
+            C3.dot(B, out=X)
+            a3[:] = acc(xq, xv, tau)
+            C4.dot(B, out=X)
+            a4[:] = acc(xq, xv, tau)
+            Cf.dot(B, out=X)
+            B[:2] = X
+            contact.end_step(q, v, tau)
+        if not math.isfinite(v.dot(v)):
+            raise PlantDiverged(f"simulation diverged before t = {self.t + duration:.4f} s; "
+                                "use a smaller physics_dt or a softer ground")
+        self.t += duration
+
+    def _butcher(self, h: float) -> tuple[np.ndarray, ...]:
+        """Classical RK4 for q' = v, v' = a as row combinations of B = [q, v, a1, a2, a3, a4]:
+        each stage state (and the update) is one small matrix product."""
+        coef = self._coef.get(h)
+        if coef is None:
+            hh, h2 = 0.5 * h, h * h
+            C2 = np.array([[1, hh, 0, 0, 0, 0], [0, 1, hh, 0, 0, 0]], dtype=float)
+            C3 = np.array([[1, hh, h2 / 4, 0, 0, 0], [0, 1, 0, hh, 0, 0]], dtype=float)
+            C4 = np.array([[1, h, 0, h2 / 2, 0, 0], [0, 1, 0, 0, h, 0]], dtype=float)
+            Cf = np.array([[1, h, h2 / 6, h2 / 6, h2 / 6, 0], [0, 1, h / 6, h / 3, h / 3, h / 6]], dtype=float)
+            coef = self._coef[h] = (C2, C3, C4, Cf)
+        return coef
+
+
+def paper_initial_state(robot: Robot | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Section 8's initial state (q0, v0), declared order, for the planar biped.
+
+    The paper does not give beta_R(0); it is the root near -0.09 rad of tip_R(q0).z = 0
+    (the other is 0.328 rad), so the right tip rests on the ground: beta_R(0) ~ -0.08736 rad,
+    close to the gait reference's stance-hip angle, with zero rate. The left tip then starts
+    6.2 mm above the ground.
+    """
+    from scipy.optimize import brentq
+
+    if robot is None:
+        robot = Robot.from_urdf("planar_biped.urdf")
+    i_bR = robot.names.index("beta_R")
+    right = robot.tip_names.index("tip_R")
+    q0 = np.array([0.0 if x is None else x for x in PAPER_Q0])
+
+    def height(beta_r: float) -> float:
+        q = q0.copy()
+        q[i_bR] = beta_r
+        return float(robot.tip_positions(q)[right, 2])
+
+    q0[i_bR] = brentq(height, -0.3, 0.0, xtol=1e-14)
+    return q0, np.array(PAPER_V0)
+
+
+# --- benchmarks -----------------------------------------------------------------------
+BIPED = ("x0", "y0", "alpha", "beta_L", "beta_R", "gamma_L", "gamma_R")
+
+
+def _benchmark_start(robot: Robot):
+    """(q0, v0, actuated, law) of the benchmarks: the free biped standing on both tips
+    (legs spread +-0.3 rad, tips 1 mm deep; zeros for other robots), its joints actuated and
+    held by a PD (the stand-in controller). Two loaded tips: the costly case of a step."""
+    q0, v0 = np.zeros(robot.n), np.zeros(robot.n)
+    if robot.names == BIPED:
+        q0[3], q0[4] = 0.3, -0.3
+        q0[1] = -robot.tip_positions(q0)[0, 2] - 0.001
+    actuated = robot.joint_index
+    kp, kd = 300.0, 5.0
+
+    def law(q, v):
+        return -kp * (q[actuated] - q0[actuated]) - kd * v[actuated]
+    return q0, v0, actuated, law
+
+
+def time_plant_step(robot: Robot | None = None, dt: float = 0.005, steps: int = 2000,
+                    repeat: int = 1, contact: str = "compliant", duration: float | None = None) -> float:
+    """Median wall time (us) of one ``Plant.step(u, duration, dt)`` (duration = dt: one RK4
+    step per call) of the planar biped (or ``robot``) standing on the given ground, its
+    joints held by a PD; only the step itself is timed."""
+    from .contact import make_contact
+
+    robot = robot or Robot.from_urdf("planar_biped.urdf")
+    duration = dt if duration is None else duration
+    q0, v0, actuated, law = _benchmark_start(robot)
+    results = []
+    clock = time.perf_counter_ns
+    for _ in range(max(1, repeat)):
+        plant = Plant(robot, make_contact({"model": contact}, robot), actuated)
+        plant.reset(q0, v0)
+        total = 0
+        for _ in range(steps):
+            u = law(plant.q, plant.v)
+            s = clock()
+            plant.step(u, duration, dt)
+            total += clock() - s
+        results.append(total / steps / 1e3)
+    return float(np.median(results))
+
+
+def time_mujoco_step(dt: float = 0.005, steps: int = 2000, repeat: int = 1, robot: Robot | None = None) -> float:
+    """Median wall time (us) of one MuJoCo ``mj_step`` of the same robot (see mujoco_twin)."""
+    from .mujoco_twin import time_mujoco_step as timer
+    return timer(dt, steps, repeat, robot)

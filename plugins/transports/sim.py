@@ -1,0 +1,82 @@
+"""The simulator as a transport: the loop cannot tell it from a robot.
+
+``read`` samples the plant (joint positions only, eq. 12's output y = q, with optional
+seeded Gaussian noise and quantisation, like an encoder); ``write`` holds u over one
+control period while the plant integrates (RK4 sub-steps of ``physics_dt``, the paper's
+fixed-step scheme of section 8). Free-running: no clock is read, runs are deterministic.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from biped_adrc.transport import State, Transport, TransportError
+from biped_adrc.types import Measurement
+
+
+@dataclass(frozen=True)
+class SimParams:
+    physics_dt: float | None = field(default=None, metadata={
+        "help": "RK4 step of the plant; none = one step per control period (the paper's 5 ms)", "unit": "s"})
+    noise_std: float = field(default=0.0, metadata={
+        "help": "standard deviation of the Gaussian noise added to each measured position", "unit": "rad or m"})
+    quantization: float = field(default=0.0, metadata={
+        "help": "measured positions rounded to multiples of this (encoder resolution); 0 = none", "unit": "rad or m"})
+
+    def validate(self) -> None:
+        if self.physics_dt is not None and not (self.physics_dt > 0 and math.isfinite(self.physics_dt)):
+            raise ValueError(f"key 'physics_dt' must be a positive number of seconds, got {self.physics_dt!r}")
+        for key in ("noise_std", "quantization"):
+            value = getattr(self, key)
+            if not (value >= 0 and math.isfinite(value)):
+                raise ValueError(f"key '{key}' must be a finite number >= 0, got {value!r}")
+
+
+class SimTransport(Transport):
+    """The plant of ``context.plant`` (a :class:`biped_adrc.plant.Plant`, already reset)."""
+
+    Params = SimParams
+    free_running = True
+
+    def __init__(self, params: SimParams, context):
+        super().__init__(params, context)
+        self.plant = context.plant
+        self.physics_dt = float(params.physics_dt) if params.physics_dt is not None else float(context.period)
+        self._rng = np.random.default_rng(context.seed)
+
+    def on_configure(self) -> None:
+        if self.plant is None:
+            raise TransportError("the sim transport needs a plant; none was built for this scenario")
+        if self.physics_dt > self.period * (1 + 1e-9):
+            raise TransportError(f"physics_dt = {self.physics_dt} s is longer than the control period {self.period} s")
+        limit = self.plant.max_stable_step()
+        if self.physics_dt > limit:
+            raise TransportError(f"physics_dt = {self.physics_dt:g} s exceeds the stable RK4 step {limit:.3g} s "
+                                 "of the ground model for this robot (its lightest tip); set [transport] "
+                                 "physics_dt below it or soften [contact] stiffness/damping")
+        self._rng = np.random.default_rng(self.context.seed)   # same seed, same noise, every run
+
+    def _check_active(self) -> None:
+        if self.state is not State.ACTIVE:
+            raise RuntimeError(f"transport is {self.state.value}; read/write need it active (call open())")
+
+    def read(self) -> Measurement:
+        self._check_active()
+        plant = self.plant
+        q = plant.q
+        y = q
+        p = self.params
+        if p.noise_std > 0.0:
+            y = y + self._rng.normal(0.0, p.noise_std, q.shape)
+        if p.quantization > 0.0:
+            y = np.round(y / p.quantization) * p.quantization
+        self.counters.frames_received += 1
+        return Measurement(plant.t, y if y is not q else q.copy(), q, plant.v, plant.tip_forces)
+
+    def write(self, u: np.ndarray) -> None:
+        self._check_active()
+        self.plant.step(u, self.period, self.physics_dt)
+        self.counters.frames_sent += 1
