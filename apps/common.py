@@ -59,7 +59,7 @@ class Progress:
 def write_json(path: str | None, payload: dict) -> None:
     if not path:
         return
-    text = json.dumps(payload, indent=2, default=_default, allow_nan=True)
+    text = json.dumps(_finite(payload), indent=2, default=_default, allow_nan=False)
     if path == "-":
         print(text)
         return
@@ -68,6 +68,17 @@ def write_json(path: str | None, payload: dict) -> None:
         Path(path).write_text(text + "\n")
     except OSError as exc:
         raise ConfigError(f"cannot write JSON ({exc.strerror})", path) from None
+
+
+def _finite(o):
+    """Strict JSON: non-finite numbers (a diverged run's bounds) become null."""
+    if isinstance(o, float):
+        return o if math.isfinite(o) else None
+    if isinstance(o, dict):
+        return {k: _finite(v) for k, v in o.items()}
+    if isinstance(o, (list, tuple)):
+        return [_finite(v) for v in o]
+    return o
 
 
 def _default(o):
@@ -85,5 +96,6 @@ def format_table(rows: dict[str, dict], columns: list[tuple[str, str, str]]) -> 
     lines = [head, "-" * len(head)]
     for name, r in rows.items():
         cells = "".join(f"{format(r[k], f):>{max(len(h), 10) + 2}}" for k, h, f in columns)
-        lines.append(f"{name:<11}{cells}")
+        note = "" if r.get("status", "completed") == "completed" else f"  {r['status']} at t={r['ended_at_s']:.3f} s"
+        lines.append(f"{name:<11}{cells}{note}")
     return "\n".join(lines)

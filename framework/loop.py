@@ -13,6 +13,7 @@ from typing import Callable
 
 import numpy as np
 
+from .plant import PlantDiverged
 from .runlog import FLAG_NAN_MEASUREMENT, RunLog
 from .transport import LinkLost
 
@@ -22,8 +23,8 @@ def run(exp, duration: float | None = None, progress: Callable[[float], None] | 
     """Run ``exp`` (a scenario.Experiment) for ``duration`` seconds and return its log.
 
     ``pacer`` (hardware runs) is called before each tick to wait for its deadline; the
-    simulator is free-running. A lost link ends the run with a safe stop; the log keeps
-    everything up to that moment.
+    simulator is free-running. A lost link ends the run with a safe stop, a simulation
+    that blows up ends it as 'diverged'; either way the log keeps everything up to then.
     """
     ctx = exp.context
     duration = ctx.extras["duration"] if duration is None else duration
@@ -38,6 +39,8 @@ def run(exp, duration: float | None = None, progress: Callable[[float], None] | 
     u = np.zeros(m)
     gu = np.zeros(n)
     y_held = None
+    period = ctx.period
+    ref_next = reference.at(0.0)
     controller.reset()
     with transport:
         try:
@@ -56,7 +59,10 @@ def run(exp, duration: float | None = None, progress: Callable[[float], None] | 
                     log.event(meas.t, "nan_measurement", f"coordinates {np.flatnonzero(bad).tolist()} held; last safe command kept")
                 y_held = y
                 est = observer.reset(meas.t, y) if k == 0 else observer.update(meas.t, y, gu)
-                ref = reference.at(meas.t)
+                # The reference runs on the loop's schedule t_k = k T, one period ahead, so that
+                # controllers can feed forward the mean acceleration over the hold interval.
+                ref, ref_next = ref_next, reference.at((k + 1) * period)
+                ref.a_hold = (ref_next.v - ref.v) / period
                 g, g_inv = gain.at(y)
                 if flags & FLAG_NAN_MEASUREMENT:
                     u_cmd = u                       # hold the last safe command
@@ -72,6 +78,9 @@ def run(exp, duration: float | None = None, progress: Callable[[float], None] | 
         except LinkLost as exc:
             transport.safe_stop()
             log.event(log["t"][-1] if log.size else 0.0, "safe_stop", str(exc))
+        except PlantDiverged as exc:
+            # The closed loop drove the simulated robot to infinity: a result, not a crash.
+            log.event(log["t"][-1] if log.size else 0.0, "diverged", str(exc))
     if progress is not None:
         progress(1.0)
     return log

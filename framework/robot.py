@@ -9,6 +9,10 @@ dynamics, frame kinematics for the leg tips.
 
 from __future__ import annotations
 
+import contextlib
+import os
+import sys
+import tempfile
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
@@ -70,6 +74,24 @@ def _erd_urdf(name: str) -> Path:
     return found[0]
 
 
+@contextlib.contextmanager
+def _stderr_captured():
+    """Collect what the C++ URDF parser writes to file descriptor 2, so that a bad file
+    gives one line of our own instead of the parser's multi-line dump."""
+    sys.stderr.flush()
+    saved = os.dup(2)
+    with tempfile.TemporaryFile(mode="w+b") as tmp:
+        os.dup2(tmp.fileno(), 2)
+        lines: list[str] = []
+        try:
+            yield lambda: lines
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            tmp.seek(0)
+            lines.extend(l.strip() for l in tmp.read().decode(errors="replace").splitlines()[:1])
+
+
 def _read_description(path: Path, model: pin.Model) -> RobotDescription:
     try:
         root = ET.parse(path).getroot()
@@ -128,9 +150,17 @@ class Robot:
         virtual gantry: the base coordinates are locked at ``q_lock`` (declared order)."""
         path = resolve_urdf(spec, base_dir)
         try:
-            model = pin.buildModelFromUrdf(str(path))
-        except Exception as exc:  # pinocchio raises plain RuntimeError/ValueError
-            raise ModelError(f"{path}: cannot be loaded as URDF ({str(exc).splitlines()[0] if str(exc) else type(exc).__name__})") from None
+            ET.parse(path)
+        except ET.ParseError as exc:
+            raise ModelError(f"{path}: malformed URDF ({exc})") from None
+        with _stderr_captured() as said:
+            try:
+                model = pin.buildModelFromUrdf(str(path))
+            except Exception as exc:  # pinocchio raises plain RuntimeError/ValueError
+                model, error = None, str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        if model is None:
+            detail = " ".join(said()).strip() or error
+            raise ModelError(f"{path}: cannot be loaded as URDF ({detail})")
         desc = _read_description(path, model)
         robot = cls(model, desc, spec)
         if supported and len(robot.base_index):

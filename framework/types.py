@@ -35,3 +35,6 @@ class ReferenceSample:
     q: np.ndarray
     v: np.ndarray
     a: np.ndarray
+    # (v*(t + T) - v*(t)) / T: the mean reference acceleration over the coming control period,
+    # the exact feed-forward for a command held over it (set by the loop).
+    a_hold: np.ndarray | None = None

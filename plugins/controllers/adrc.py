@@ -29,6 +29,8 @@ class ADRCParams:
     gains: tuple[float, ...] = field(default=(), metadata={"help": "explicit [k_p, k_d] for every coordinate"})
     preset: str = field(default="", metadata={"help": "'paper': the gains printed in section 8 (see docs)"})
     cancel_disturbance: bool = field(default=True, metadata={"help": "subtract rho0-hat (false: plain output-feedback PD)"})
+    feedforward: str = field(default="hold", metadata={
+        "help": "'hold': s(x*) averaged over the coming period (exact for a held command); 'sample': s(x*(t_k))"})
 
     def validate(self) -> None:
         if self.preset not in ("", "paper"):
@@ -39,6 +41,13 @@ class ADRCParams:
             raise ValueError(f"key 'gains' needs 2 values [k_p, k_d], got {len(self.gains)}")
         if not self.bandwidth > 0:
             raise ValueError(f"key 'bandwidth' must be positive, got {self.bandwidth}")
+        if self.feedforward not in ("hold", "sample"):
+            raise ValueError(f"key 'feedforward' = {self.feedforward!r} is not allowed; allowed: 'hold', 'sample'")
+
+
+def feedforward(ref, kind: str) -> np.ndarray:
+    """s(x*) for a command held over one control period (see ReferenceSample.a_hold)."""
+    return ref.a_hold if kind == "hold" and ref.a_hold is not None else ref.a
 
 
 def controller_gain_matrix(params: ADRCParams, n: int) -> np.ndarray:
@@ -68,7 +77,7 @@ class ADRCController(Controller):
 
     def compute(self, t, estimate, ref, g_inv):
         a = self.act
-        nu = ref.a[a] - self.kp * (estimate.q[a] - ref.q[a]) - self.kd * (estimate.v[a] - ref.v[a])
+        nu = feedforward(ref, self.params.feedforward)[a] - self.kp * (estimate.q[a] - ref.q[a]) - self.kd * (estimate.v[a] - ref.v[a])
         if estimate.rho is not None and self.params.cancel_disturbance:
             nu = nu - estimate.rho[a]
         return g_inv @ nu

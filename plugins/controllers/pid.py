@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from biped_adrc.controller import Controller
+from biped_adrc.plugins.controllers.adrc import feedforward
 
 
 @dataclass(frozen=True)
@@ -25,7 +26,8 @@ class PIDParams:
     bandwidth: float = field(default=20.0, metadata={"help": "closed-loop poles at -bandwidth (triple)", "unit": "rad/s"})
     gains: tuple[float, ...] = field(default=(), metadata={"help": "explicit [k_p, k_i, k_d] for every coordinate"})
     model_scaling: bool = field(default=True, metadata={"help": "multiply by g_aa(q)^-1 so gains are in acceleration units"})
-    feedforward: bool = field(default=True, metadata={"help": "add the reference acceleration s(x*)"})
+    feedforward: str = field(default="hold", metadata={
+        "help": "reference acceleration added: 'hold' (mean over the period), 'sample' (at t_k) or 'none'"})
     integral_limit: float = field(default=1.0, metadata={"help": "bound on |int(e)| per coordinate", "unit": "rad s"})
 
     def validate(self) -> None:
@@ -33,6 +35,8 @@ class PIDParams:
             raise ValueError(f"key 'gains' needs 3 values [k_p, k_i, k_d], got {len(self.gains)}")
         if not self.bandwidth > 0:
             raise ValueError(f"key 'bandwidth' must be positive, got {self.bandwidth}")
+        if self.feedforward not in ("hold", "sample", "none"):
+            raise ValueError(f"key 'feedforward' = {self.feedforward!r} is not allowed; allowed: 'hold', 'sample', 'none'")
         if self.gains and min(self.gains) < 0:
             raise ValueError(f"key 'gains' must be non-negative, got {list(self.gains)}")
 
@@ -60,8 +64,8 @@ class PIDController(Controller):
         self.integral = np.where(self._frozen, self.integral, self.integral + e * self.dt)
         np.clip(self.integral, -self.params.integral_limit, self.params.integral_limit, out=self.integral)
         nu = -self.kp * e - self.ki * self.integral - self.kd * (estimate.v[a] - ref.v[a])
-        if self.params.feedforward:
-            nu = nu + ref.a[a]
+        if self.params.feedforward != "none":
+            nu = nu + feedforward(ref, self.params.feedforward)[a]
         u = g_inv @ nu if self.params.model_scaling else nu
         self._e, self._u = e, u
         return u

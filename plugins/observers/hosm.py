@@ -7,8 +7,15 @@ Order k (2..5) per coordinate, with |q^(k+1)| <= L and v_{-1} = y:
     z_i' = v_i,  v_i = -lambda_{k-i} L^(1/(k-i+1)) |z_i - v_{i-1}|^((k-i)/(k-i+1)) sign(z_i - v_{i-1}) + z_{i+1}
     z_k' = -lambda_0 L sign(z_k - v_{k-1})
 
-z_i -> q^(i) in finite time. The estimate is q = z0, v = z1 and rho = z2 - gu: the
-acceleration not explained by the applied input, i.e. the lumped disturbance of eq. (12).
+z_i -> q^(i) in finite time. As a pure differentiator (``known_input = false``) the
+estimate is q = z0, v = z1 and rho = z2 - gu: the acceleration not explained by the
+applied input, i.e. the lumped disturbance of eq. (12). But the command changes at every
+sample, so q'' jumps and no finite L bounds the third derivative there; cancelling
+z2 - gu in eq. (13) then closes a fast algebraic loop through the differentiator's
+transient, which diverges on the biped. By default (``known_input = true``) the applied
+input drives the chain, z1' = v1 + gu, as in a sliding-mode observer of a mechanical
+system: z2 -> rho directly and L bounds |rho^(k-1)|, a property of the disturbance
+rather than of the command.
 
 L bounds |q^(k+1)|, so its unit depends on k. The default 3000 is sized for k = 2 on the
 biped: the gait reference's jerk reaches 3200 rad/s^3 at the knees (1500 at the hips)
@@ -54,6 +61,9 @@ class LevantParams:
     discretisation: str = field(default="taylor", metadata={
         "help": "'taylor': Livne-Levant Taylor-corrected steps (default); 'euler': plain explicit Euler"})
     substeps: int = field(default=10, metadata={"help": "sub-steps per control period"})
+    known_input: bool = field(default=True, metadata={
+        "help": "true: the applied g(q)u drives the chain (z1' = v1 + gu), so z2 estimates the lumped "
+                "disturbance itself and L bounds its derivatives; false: a pure differentiator of y, rho = z2 - gu"})
 
     def validate(self) -> None:
         if isinstance(self.order, bool) or not isinstance(self.order, int) or not 2 <= self.order <= 5:
@@ -112,6 +122,8 @@ class LevantObserver(Observer):
         self._M = np.hstack([step, -tau * np.eye(k + 1)])
         self._W = np.zeros((2 * (k + 1), n))
         self._y_prev = np.zeros(n)
+        # Taylor terms of a held input on z0, z1 over one sub-step: tau^2/2 and tau.
+        self._input = np.array([tau * tau / 2.0, tau]) if params.known_input else None
 
     @property
     def Z(self) -> np.ndarray:
@@ -128,6 +140,7 @@ class LevantObserver(Observer):
         k, W, M, coef, power = self.order, self._W, self._M, self._coef, self._signed_power
         y = np.asarray(y, dtype=float)
         samples = self._y_prev + self._fractions[:, None] * (y - self._y_prev)   # (substeps, n)
+        drive = None if self._input is None else np.multiply.outer(self._input, gu)
         for ref in samples:                   # ref = v_{-1}, then v_0, v_1, ...
             for i in range(k):
                 g = coef[i] * power[i](W[i] - ref)
@@ -135,6 +148,13 @@ class LevantObserver(Observer):
                 ref = W[i + 1] - g            # v_i = z_{i+1} - g_i
             W[2 * k + 1] = coef[k] * np.sign(W[k] - ref)
             W[:k + 1] = M @ W                 # z_i + tau v_i + the Taylor terms
+            if drive is not None:
+                W[:2] += drive
         self._y_prev = y
-        out = W[:k + 1] if self._back is None else self._back @ W[:k + 1]
-        return Estimate(q=out[0].copy(), v=out[1].copy(), rho=out[2] - gu)
+        Z = W[:k + 1]
+        if drive is not None:
+            Z = Z.copy()
+            Z[:2] -= drive
+        out = Z if self._back is None else self._back @ Z
+        rho = out[2].copy() if drive is not None else out[2] - gu
+        return Estimate(q=out[0].copy(), v=out[1].copy(), rho=rho)

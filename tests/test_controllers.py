@@ -1,0 +1,60 @@
+import numpy as np
+import pytest
+
+from biped_adrc.context import Context
+from biped_adrc.errors import ConfigError
+from biped_adrc.input_gain import InputGain
+from biped_adrc.params import build
+from biped_adrc.robot import Robot
+from biped_adrc.types import Estimate, ReferenceSample
+from biped_adrc.plugins.controllers.adrc import ADRCController, controller_gain_matrix, ADRCParams
+from biped_adrc.plugins.controllers.pid import PIDController, PIDParams
+
+
+@pytest.fixture(scope="module")
+def ctx():
+    robot = Robot.from_urdf("urdf/planar_biped.urdf")
+    act = robot.joint_index
+    return Context(nominal=robot, actuated=act, input_gain=InputGain(robot, act), period=0.005)
+
+
+def _q0():
+    return np.array([0.0, 1.37, 0.04, -0.11, -0.09, 0.17, 0.16])
+
+
+def test_adrc_cancels_disturbance_and_inverts_the_input_gain(ctx):
+    """eq. (13): with a perfect estimate the commanded acceleration g u equals s - K sigma - rho."""
+    ctl = ADRCController(build(ADRCParams, {"bandwidth": 10.0}, "[controller]"), ctx)
+    q = _q0()
+    rng = np.random.default_rng(0)
+    est = Estimate(q=q + 0.01, v=rng.normal(size=7), rho=rng.normal(size=7))
+    ref = ReferenceSample(q=q, v=np.zeros(7), a=rng.normal(size=7))
+    g, g_inv = ctx.input_gain.at(q)
+    u = ctl.compute(0.0, est, ref, g_inv)
+    a = ctx.actuated
+    expected = ref.a[a] - 100.0 * 0.01 - 20.0 * est.v[a] - est.rho[a]
+    assert np.allclose((g @ u)[a], expected)
+
+
+def test_paper_preset_needs_seven_coordinates():
+    with pytest.raises(ConfigError, match="7-coordinate"):
+        controller_gain_matrix(ADRCParams(preset="paper"), 4)
+    K = controller_gain_matrix(ADRCParams(preset="paper"), 7)
+    assert K.shape == (7, 2) and np.all(K > 0)
+
+
+def test_pid_integrator_freezes_while_saturated_against_the_error(ctx):
+    pid = PIDController(PIDParams(bandwidth=10.0, model_scaling=False, feedforward="none"), ctx)
+    q = _q0()
+    est = Estimate(q=q + 0.5, v=np.zeros(7))
+    ref = ReferenceSample(q=q, v=np.zeros(7), a=np.zeros(7))
+    g_inv = np.eye(4)
+    u = pid.compute(0.0, est, ref, g_inv)
+    assert np.all(u < 0)
+    pid.saturated(np.maximum(u, -1.0))          # clipped at -1: the integral would wind further
+    before = pid.integral.copy()
+    pid.compute(0.005, est, ref, g_inv)
+    assert np.array_equal(pid.integral, before)
+    pid.saturated(pid._u)                        # not clipped: integrates again
+    pid.compute(0.01, est, ref, g_inv)
+    assert np.all(pid.integral > before)
