@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from biped_adrc import metrics
+from biped_adrc import metrics, replay
+from biped_adrc.scenario import build
 
 from .common import Progress, add_scenario_args, format_table, load_scenario, write_json
 from .simulate import COLUMNS, actuation_note, run_one
@@ -22,6 +23,16 @@ def add_parser(sub) -> None:
     p.set_defaults(func=main)
 
 
+def shared_trajectory(scenario, log) -> dict:
+    """Each observer of the comparison replayed on one closed-loop run (the paper's Fig. 2 view)."""
+    out = {}
+    for obs in dict.fromkeys(o for o, _ in RUNS):
+        exp = build(scenario, observer=obs)
+        q_hat, v_hat = replay.replay(exp.observer, log, exp.context.input_gain)
+        out[obs] = replay.estimation_bound(log, q_hat, v_hat)
+    return out
+
+
 def main(args) -> int:
     scenario = load_scenario(args)
     logs, results, note = {}, {}, ""
@@ -30,6 +41,7 @@ def main(args) -> int:
         exp, log = run_one(scenario, observer=obs, controller=ctl, progress=Progress(label, not args.quiet))
         note = actuation_note(exp)
         logs[label], results[label] = log, metrics.summarize(log)
+    shared = shared_trajectory(scenario, logs["gpi+adrc"])
     if args.plots:
         from biped_adrc import figures
         figures.run_figures(logs, args.plots)
@@ -39,5 +51,7 @@ def main(args) -> int:
         g, s, sp = results["gpi+adrc"], results["st+adrc"], results["st+pid"]
         print(f"tracking bound st+pid / gpi+adrc = {sp['tracking_bound'] / g['tracking_bound']:.2f}; "
               f"estimation bound st+adrc / gpi+adrc = {s['estimation_bound'] / g['estimation_bound']:.2f}")
-    write_json(args.json, {"scenario": scenario.source, "runs": results})
+        print("estimation bound of each observer replayed on the gpi+adrc run (same measurements and inputs): "
+              + ", ".join(f"{k} {v:.4f}" for k, v in shared.items()))
+    write_json(args.json, {"scenario": scenario.source, "runs": results, "shared_trajectory_estimation": shared})
     return 0

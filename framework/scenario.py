@@ -32,7 +32,8 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-PLUGIN_TABLES = {"observer": "observer", "controller": "controller", "reference": "reference", "transport": "transport"}
+# Tables whose other keys belong to the thing they name: switching the name drops them.
+PLUGIN_TABLES = {"observer": "name", "controller": "name", "reference": "name", "transport": "name", "contact": "model"}
 TOP_KEYS = {"duration", "seed", "robot", "nominal", "contact", "actuation", "reference", "observer",
             "controller", "transport", "observers", "controllers", "tuning"}
 TABLE_KEYS = {
@@ -56,8 +57,9 @@ def _loads(text: str, where: str) -> dict:
 def _merge(base: dict, over: dict) -> dict:
     out = copy.deepcopy(base)
     for key, value in over.items():
-        if key in PLUGIN_TABLES and isinstance(value, dict) and value.get("name", out.get(key, {}).get("name")) != out.get(key, {}).get("name"):
-            out[key] = copy.deepcopy(value)          # another plugin: its own defaults
+        sel = PLUGIN_TABLES.get(key)
+        if sel and isinstance(value, dict) and value.get(sel, out.get(key, {}).get(sel)) != out.get(key, {}).get(sel):
+            out[key] = copy.deepcopy(value)          # another plugin or model: its own defaults
         elif isinstance(value, dict) and isinstance(out.get(key), dict):
             out[key] = _merge(out[key], value)
         else:
@@ -73,7 +75,7 @@ def set_key(config: dict, dotted: str, value) -> None:
         node = node.setdefault(k, {})
         if not isinstance(node, dict):
             raise ConfigError(f"'{dotted}': '{k}' is not a table")
-    if keys[-1] == "name" and keys[0] in PLUGIN_TABLES and len(keys) == 2 and node.get("name") != value:
+    if len(keys) == 2 and PLUGIN_TABLES.get(keys[0]) == keys[1] and node.get(keys[1]) != value:
         node.clear()
     node[keys[-1]] = value
 

@@ -187,7 +187,7 @@ def test_paper_initial_state(biped, paper_state):
 
 # --- the MuJoCo twin -------------------------------------------------------------------
 def test_mujoco_twin_has_the_same_rigid_body_dynamics(biped):
-    mujoco = pytest.importorskip("mujoco")
+    import mujoco   # installed by tests/run.sh (the bench extra); a missing one is a failure
     from biped_adrc import mujoco_twin
 
     model, data = mujoco_twin.load(biped, 0.005)

@@ -1,0 +1,58 @@
+"""The paper's ordering (section 8) on a shortened built-in scenario, through the CLI."""
+
+import json
+
+import pytest
+
+RUN_KEYS = {"estimation_bound", "tracking_bound", "convergence_time_s", "rms_tracking", "max_abs_u", "u_total_variation"}
+
+
+@pytest.fixture(scope="module")
+def compare_json(tmp_path_factory):
+    import shutil
+    import subprocess
+    out = tmp_path_factory.mktemp("cmp") / "c.json"
+    exe = shutil.which("biped-adrc")
+    res = subprocess.run([exe, "compare", "--duration", "3.0", "--json", str(out), "--quiet"],
+                         capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stderr
+    return json.loads(out.read_text())
+
+
+def test_compare_json_has_the_four_runs_with_their_metrics(compare_json):
+    runs = compare_json["runs"]
+    assert set(runs) == {"gpi+adrc", "st+adrc", "st+pid", "hosm+adrc"}
+    for r in runs.values():
+        assert RUN_KEYS <= set(r)
+
+
+def test_gpi_adrc_tracks_at_least_3x_better_than_st_pid(compare_json):
+    r = compare_json["runs"]
+    assert r["gpi+adrc"]["status"] == "completed"
+    assert 3.0 * r["gpi+adrc"]["tracking_bound"] <= r["st+pid"]["tracking_bound"]
+
+
+def test_gpi_estimates_at_least_3x_better_than_st(compare_json):
+    r = compare_json["runs"]
+    assert 3.0 * r["gpi+adrc"]["estimation_bound"] <= r["st+adrc"]["estimation_bound"]
+    shared = compare_json["shared_trajectory_estimation"]
+    assert 3.0 * shared["gpi"] <= shared["st"]
+
+
+def test_simulate_json_and_plots(cli, tmp_path):
+    res = cli("simulate", "--duration", "0.5", "--json", tmp_path / "s.json", "--plots", tmp_path / "fig")
+    assert res.returncode == 0, res.stderr
+    assert "virtual" in res.stdout                      # the paper mode says what it does
+    run = json.loads((tmp_path / "s.json").read_text())["run"]
+    assert RUN_KEYS <= set(run)
+    for name in ("fig2_velocity_estimate.png", "fig3_tracking.png", "fig4_coordinates.png"):
+        assert (tmp_path / "fig" / name).stat().st_size > 10_000
+
+
+def test_plugins_lists_every_kind(cli):
+    res = cli("plugins")
+    assert res.returncode == 0
+    for name in ("gpi", "st", "hosm", "adrc", "pid", "gait", "sit_stand", "sim", "ackermann"):
+        assert name in res.stdout
+    desc = cli("plugins", "--describe", "gpi")
+    assert desc.returncode == 0 and "bandwidth" in desc.stdout and "rad/s" in desc.stdout
