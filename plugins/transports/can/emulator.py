@@ -1,0 +1,299 @@
+"""MIT-mode actuators on python-can's ``virtual`` bus, driving a simulated robot in real time.
+
+Each emulated motor answers every frame addressed to it, as the motor firmware does: a mode
+switch (enter / exit / set zero) or an impedance command, then one reply with its position,
+velocity and applied torque. Each motor's torque
+
+    tau = kp (p_des - p) + kd (v_des - v) + t_ff,   clamped to [t_min, t_max],
+
+is re-evaluated at every physics step (at most ``dt``), as the motor's controller does at
+its loop rate, and held in between (framework.plant.Plant, RK4 with the torque held).
+
+Time. A frame acts at the instant it would reach the motor on a real bus: the host's send
+time (the virtual bus's timestamp) plus its wire time at ``bitrate``, frames queueing behind
+one another and each reply following its command (the host's id wins arbitration). The motor
+samples its state and applies the command at that instant; the plant (advanced in ticks of
+dt/16) is stepped to those instants, in order, so the emulated timing is the bus's,
+not this process's thread scheduling. A physics thread keeps the plant following the wall
+clock ``lag`` behind when no frames come. Replies are sent as soon as they are computed --
+up to ``backlog`` earlier than the bus would deliver them -- except when the modelled bus is
+more than ``backlog`` behind (overload): then each waits for its modelled time, and replies
+come later and later, as on hardware. ``bitrate = None`` is an ideal bus (no wire time).
+A frame served after the physics thread moved past its instant reads the state at service
+time (``late_frames``).
+
+The plant stays at its initial state until the first motor enters motor mode (a robot
+released from its stand at that instant). Motor j (``ids[j]``) drives the plant's actuated
+coordinate j; it reports ``direction_j * (q_j - offset_j) - zero_j`` (set-zero sets zero_j).
+
+Fault injection for tests: ``silence`` (no replies: timeouts), ``reply_with_id`` (replies
+carrying another id) and ``send_error_frame``.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from typing import Iterable, Sequence
+
+import can
+import numpy as np
+
+from . import mit
+
+
+class ActuatorEmulator:
+    """Motors ``ids`` on ``channel`` of the virtual bus, coupled to ``plant``."""
+
+    TICKS_PER_STEP = 16
+
+    def __init__(self, plant, ids: Sequence[int], limits: mit.Limits, channel: str = "biped-adrc",
+                 dt: float = 0.001, host_id: int = 0, directions: Sequence[float] | None = None,
+                 offsets: Sequence[float] | None = None, bitrate: float | None = 1_000_000,
+                 lag: float = 0.003, backlog: float = 0.002):
+        m = len(plant.actuated)
+        if len(ids) != m:
+            raise ValueError(f"{len(ids)} motor ids for the plant's {m} actuated coordinates")
+        if not (dt > 0 and math.isfinite(dt)):
+            raise ValueError(f"dt must be a positive number of seconds, got {dt!r}")
+        self.plant = plant
+        self.ids = tuple(int(i) for i in ids)
+        self.index = {cid: j for j, cid in enumerate(self.ids)}
+        self.limits = limits
+        self.channel = channel
+        self.dt = float(dt)
+        self.host_id = int(host_id)
+        self.lag = float(lag)
+        self.backlog = float(backlog)
+        self.direction = np.ones(m) if directions is None else np.asarray(directions, dtype=float)
+        self.offset = np.zeros(m) if offsets is None else np.asarray(offsets, dtype=float)
+        self._coords = np.asarray(plant.actuated, dtype=int)
+        # Wire time of a command and of a reply (worst-case bit stuffing).
+        self._t_cmd = mit.frame_bits(mit.COMMAND_LENGTH) / bitrate if bitrate else 0.0
+        self._t_reply = mit.frame_bits(6) / bitrate if bitrate else 0.0
+        self._wire_free = 0.0
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self._threads: list[threading.Thread] = []
+        self._bus: can.BusABC | None = None
+        # Motor state (motor frame): mode, held command, zero offset, applied torque.
+        self.enabled = np.zeros(m, dtype=bool)
+        self._p_des = np.zeros(m)
+        self._v_des = np.zeros(m)
+        self._kp = np.zeros(m)
+        self._kd = np.zeros(m)
+        self._t_ff = np.zeros(m)
+        self.zero = np.zeros(m)
+        self.applied = np.zeros(m)             # motor-frame torque of the latest physics step
+        self._u = np.zeros(m)                  # the plant's input (robot frame)
+        self._impedance = False                # some motor has kp or kd != 0
+        # The wall-clock instant (perf_counter) the plant state belongs to; the plant is
+        # advanced in ticks of dt/16, a finite set of RK4 step sizes (the plant caches them).
+        self._released = False
+        self._wall = 0.0
+        self._tick = self.dt / self.TICKS_PER_STEP
+        self._h = [k * self._tick for k in range(self.TICKS_PER_STEP + 1)]
+        self._clock_offset = 0.0               # perf_counter() - time.time()
+        # Faults.
+        self._silent: set[int] = set()
+        self._wrong_id: dict[int, list] = {}   # id -> [id to report, replies left]
+        # Statistics.
+        self.steps = 0
+        self.commands = 0
+        self.replies = 0
+        self.late_frames = 0
+        self.fault: str | None = None          # why the emulated robot stopped, if it did
+        # Each coordinate's true position and velocity at the instant its motor last sampled.
+        self._true_q = plant.q.copy()
+        self._true_v = plant.v.copy()
+
+    # --- lifecycle ---------------------------------------------------------------------
+    def start(self) -> "ActuatorEmulator":
+        if self._threads:
+            return self
+        self._bus = can.Bus(interface="virtual", channel=self.channel)
+        self._clock_offset = time.perf_counter() - time.time()
+        self._stop.clear()
+        self._threads = [threading.Thread(target=self._serve, name="can-emulator-bus", daemon=True),
+                         threading.Thread(target=self._physics, name="can-emulator-physics", daemon=True)]
+        for th in self._threads:
+            th.start()
+        return self
+
+    def stop(self) -> None:
+        self._stop.set()
+        for th in self._threads:
+            th.join(timeout=2.0)
+        self._threads = []
+        if self._bus is not None:
+            self._bus.shutdown()
+            self._bus = None
+
+    def __enter__(self) -> "ActuatorEmulator":
+        return self.start()
+
+    def __exit__(self, *exc) -> None:
+        self.stop()
+
+    # --- fault injection -----------------------------------------------------------------
+    def silence(self, ids: Iterable[int] | None = None) -> None:
+        """Stop replying (all motors, or ``ids``); commands are still applied."""
+        with self._lock:
+            self._silent |= set(self.ids if ids is None else ids)
+
+    def resume(self) -> None:
+        """Undo every injected fault."""
+        with self._lock:
+            self._silent.clear()
+            self._wrong_id.clear()
+
+    def reply_with_id(self, motor_id: int, reported: int, count: int = 1) -> None:
+        """The next ``count`` replies of ``motor_id`` carry ``reported`` in their id byte."""
+        with self._lock:
+            self._wrong_id[motor_id] = [int(reported), int(count)]
+
+    def send_error_frame(self) -> None:
+        """Put one CAN error frame on the bus (what a controller reports for a bus error)."""
+        self._bus.send(can.Message(is_error_frame=True, arbitration_id=0, is_extended_id=False, dlc=0))
+
+    # --- observation ----------------------------------------------------------------------
+    def snapshot(self) -> tuple[float, np.ndarray, np.ndarray]:
+        """(plant time, q, v) as the plant stands, declared order."""
+        with self._lock:
+            return self.plant.t, self.plant.q, self.plant.v
+
+    def sampled_truth(self) -> tuple[np.ndarray, np.ndarray]:
+        """(q, v), declared order: each actuated coordinate as its motor's latest reply sampled
+        it -- what the replies report, before quantisation (other coordinates: at that time)."""
+        with self._lock:
+            return self._true_q.copy(), self._true_v.copy()
+
+    # --- the motors' CAN side --------------------------------------------------------------
+    def _serve(self) -> None:
+        bus, stop, clock = self._bus, self._stop, time.perf_counter
+        index, L = self.index, self.limits
+        while not stop.is_set():
+            try:
+                msg = bus.recv(timeout=0.02)
+            except can.CanError:
+                return
+            if msg is None or msg.is_error_frame or msg.is_remote_frame:
+                continue
+            j = index.get(msg.arbitration_id)
+            if j is None or len(msg.data) != mit.COMMAND_LENGTH:
+                continue                       # another node's frame
+            data = bytes(msg.data)
+            kind = mit.special_kind(data)
+            cmd = None if kind else mit.decode_command(data, L)
+            # The bus: this frame reaches the motor after those before it, then its reply
+            # follows; the state is sampled and the command applied at the arrival.
+            arrival = max(msg.timestamp + self._clock_offset, self._wire_free) + self._t_cmd
+            self._wire_free = release = arrival + self._t_reply
+            wait = release - clock()
+            if wait > self.backlog:
+                time.sleep(wait)               # the bus is backed up: the reply comes that late
+            with self._lock:
+                if not self._released and kind == "enter":
+                    self._released, self._wall = True, arrival
+                if arrival < self._wall - self._tick:
+                    self.late_frames += 1      # served after the physics moved past it
+                if not self._step_to(arrival):
+                    return
+                reply = self._handle(j, kind, cmd)
+            if reply is None:
+                continue
+            try:
+                bus.send(can.Message(arbitration_id=self.host_id, data=reply, is_extended_id=False))
+            except can.CanError:
+                return
+
+    def _handle(self, j: int, kind: str | None, cmd: mit.Command | None) -> bytes | None:
+        """Apply one frame to motor j (lock held); the reply, or None when silenced."""
+        self.commands += 1
+        q, v = self.plant.q, self.plant.v
+        c = self._coords[j]
+        p = self.direction[j] * (q[c] - self.offset[j]) - self.zero[j]
+        if kind == "enter":
+            self.enabled[j] = True
+        elif kind == "exit":
+            self.enabled[j] = False
+            self.applied[j] = 0.0
+        elif kind == "zero":
+            self.zero[j] += p
+            p = 0.0
+        elif self.enabled[j]:                  # commands in rest mode are ignored, as in the firmware
+            self._p_des[j], self._v_des[j] = cmd.position, cmd.velocity
+            self._kp[j], self._kd[j], self._t_ff[j] = cmd.kp, cmd.kd, cmd.torque
+        self._impedance = bool(self._kp.any() or self._kd.any())
+        self._update_torque()
+        motor = self.ids[j]
+        if motor in self._silent:
+            return None
+        reported = motor
+        fault = self._wrong_id.get(motor)
+        if fault is not None:
+            reported = fault[0]
+            fault[1] -= 1
+            if fault[1] <= 0:
+                del self._wrong_id[motor]
+        if j == 0:
+            self._true_q[:], self._true_v[:] = q, v
+        else:
+            self._true_q[c], self._true_v[c] = q[c], v[c]
+        self.replies += 1
+        return mit.encode_reply(reported, p, self.direction[j] * v[c], self.applied[j], self.limits)
+
+    # --- the robot ------------------------------------------------------------------------
+    def _step_to(self, until: float) -> bool:
+        """``_advance``; a plant that fails (diverges) silences the motors for good: the host
+        sees its replies stop, as from a robot that died. False then."""
+        try:
+            self._advance(until)
+            return True
+        except Exception as exc:
+            self.fault = f"{type(exc).__name__}: {exc}"
+            self._stop.set()
+            return False
+
+    def _advance(self, until: float) -> None:
+        """Step the plant (lock held) from its instant up to ``until``, in steps of at most
+        dt, re-evaluating each motor's torque law at every step (pure torque commands, kp = kd
+        = 0 for every motor, need no re-evaluation: their torque is set by ``_handle``)."""
+        if not self._released:
+            return
+        ticks = int(round((until - self._wall) / self._tick))
+        plant, per_step = self.plant, self.TICKS_PER_STEP
+        while ticks > 0:
+            k = per_step if ticks >= per_step else ticks
+            h = self._h[k]
+            if self._impedance:
+                self._update_torque()
+            plant.step(self._u, h, h)
+            self.steps += 1
+            self._wall += h
+            ticks -= k
+
+    def _update_torque(self) -> None:
+        """tau of every motor from the state now, clamped to the model; the plant's input u."""
+        L, coords, direction = self.limits, self._coords, self.direction
+        p = direction * (self.plant.q[coords] - self.offset) - self.zero
+        tau = self._kp * (self._p_des - p) + self._kd * (self._v_des - direction * self.plant.v[coords]) + self._t_ff
+        np.clip(tau, L.t_min, L.t_max, out=tau)
+        tau[~self.enabled] = 0.0
+        self.applied[:] = tau
+        self._u = direction * tau
+
+    def _physics(self) -> None:
+        dt, stop, clock = self.dt, self._stop, time.perf_counter
+        deadline = clock()
+        while not stop.is_set():
+            deadline += dt
+            now = clock()
+            if deadline > now:
+                time.sleep(deadline - now)
+            else:
+                deadline = now                 # fell behind: re-anchor rather than race
+            with self._lock:
+                if not self._step_to(clock() - self.lag):
+                    return

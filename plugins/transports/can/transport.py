@@ -1,0 +1,403 @@
+"""The CAN backend: one MIT-mode actuator (mini cheetah, T-motor AK series) per joint.
+
+Every period ``write(u)`` sends each motor a pure torque command (kp = kd = 0, t_ff = u_i,
+clamped to the model's torque limit) and ``read()`` returns the joint positions the motors
+reported (eq. 12's output y = q; velocities are reported too but the observer does not use
+them). Two ways of sampling (``sample``):
+
+- ``poll`` (default): ``read`` first re-sends the command being held (the torque does not
+  change) and waits for the replies, so y_k is the position at the tick. Two frame pairs per
+  joint per period.
+- ``reply``: ``read`` returns the replies to the previous ``write``, the usual MIT-protocol
+  loop (one frame pair per joint per period), so y_k is the position one period old -- a
+  delay the observer (eq. 12) does not model: fine at 2 ms, ruinous at the paper's 5 ms
+  (docs/can.md).
+
+A reply that has not arrived ``reply_timeout`` after its request is missing: its coordinate
+reads NaN for that tick (the loop holds the last sample and the last command), and
+``max_missed`` consecutive misses of one joint, or any CAN error frame, are a lost link.
+Only a fully actuated robot can be measured this way (e.g. ``robot.torso = "supported"``):
+the base coordinates of a free robot have no motor to report them.
+
+``emulate = true`` runs an :class:`ActuatorEmulator` on the same virtual channel, coupled to
+the scenario's plant, in this process (hardware-in-the-loop without hardware).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import warnings
+from dataclasses import dataclass, field
+from typing import Literal
+
+import can
+import numpy as np
+
+from biped_adrc.transport import LinkLost, State, Transport, TransportError
+from biped_adrc.types import Measurement
+
+from . import mit
+from .emulator import ActuatorEmulator
+from .mit import frame_bits
+
+
+class BusLoadWarning(UserWarning):
+    """The frames of one control period need more time than the bus has."""
+
+
+def bus_load(joints: int, period: float, bitrate: float, polled: bool = True, reply_bytes: int = 6) -> float:
+    """Fraction of the bus one control period needs: per joint one command (8 bytes) and one
+    reply, twice when polled. Above 1 the frames do not fit in the period."""
+    pairs = 2 if polled else 1
+    bits = joints * pairs * (frame_bits(mit.COMMAND_LENGTH) + frame_bits(reply_bytes))
+    return bits / (bitrate * period)
+
+
+def _opt(help: str, unit: str = "") -> object:
+    return field(default=None, metadata={"help": help, "unit": unit})
+
+
+@dataclass(frozen=True)
+class CanParams:
+    interface: str = field(default="virtual", metadata={
+        "help": "python-can interface: virtual, socketcan, pcan, slcan, kvaser, ..."})
+    channel: str = field(default="biped-adrc", metadata={
+        "help": "python-can channel (can0 for socketcan; any name on the virtual bus)"})
+    bitrate: int = field(default=1_000_000, metadata={"help": "CAN bit rate", "unit": "bit/s"})
+    ids: tuple[int, ...] | None = field(default=None, metadata={
+        "help": "CAN id of each actuated joint's motor, in the actuated order; none = 1, 2, ..., m"})
+    host_id: int = field(default=0, metadata={
+        "help": "arbitration id the motors reply on (the firmware's master id)"})
+    model: str = field(default="ak80-6", metadata={
+        "help": f"motor preset: {', '.join(sorted(mit.MODELS))}; sets the packing ranges"})
+    p_min: float | None = _opt("override the model's position range (must match the firmware)", "rad")
+    p_max: float | None = _opt("override the model's position range", "rad")
+    v_min: float | None = _opt("override the model's velocity range", "rad/s")
+    v_max: float | None = _opt("override the model's velocity range", "rad/s")
+    kp_min: float | None = _opt("override the model's kp range", "N m/rad")
+    kp_max: float | None = _opt("override the model's kp range", "N m/rad")
+    kd_min: float | None = _opt("override the model's kd range", "N m s/rad")
+    kd_max: float | None = _opt("override the model's kd range", "N m s/rad")
+    t_min: float | None = _opt("override the model's torque range", "N m")
+    t_max: float | None = _opt("override the model's torque range", "N m")
+    torque_limit: float | None = field(default=None, metadata={
+        "help": "commanded torque is clamped to +-this; none = the model's torque range", "unit": "N m"})
+    directions: tuple[float, ...] | None = field(default=None, metadata={
+        "help": "+1 or -1 per joint: motor axis relative to the robot's coordinate; none = all +1"})
+    offsets: tuple[float, ...] | None = field(default=None, metadata={
+        "help": "robot coordinate at motor position zero, per joint; none = all 0", "unit": "rad"})
+    sample: Literal["poll", "reply"] = field(default="poll", metadata={
+        "help": "'poll': re-send the held command at read time for a fresh position (2 frame pairs "
+                "per joint per period); 'reply': use the replies to the previous write (1 pair, "
+                "positions one period old)"})
+    reply_timeout: float | None = field(default=None, metadata={
+        "help": "a reply later than this after its request is missing; none = half the control period", "unit": "s"})
+    activate_timeout: float = field(default=0.5, metadata={
+        "help": "how long activation waits for every motor to answer enter-motor-mode", "unit": "s"})
+    max_missed: int = field(default=2, metadata={
+        "help": "this many consecutive periods without a reply from one joint is a lost link"})
+    emulate: bool = field(default=False, metadata={
+        "help": "run emulated motors on the virtual bus, driving the scenario's simulated plant"})
+    emulator_dt: float = field(default=0.001, metadata={
+        "help": "the emulator's physics step (RK4, paced to the wall clock)", "unit": "s"})
+
+    def validate(self) -> None:
+        for key in ("reply_timeout", "torque_limit"):
+            value = getattr(self, key)
+            if value is not None and not (value > 0 and math.isfinite(value)):
+                raise ValueError(f"key '{key}' must be a positive number, got {value!r}")
+        for key in ("activate_timeout", "emulator_dt"):
+            value = getattr(self, key)
+            if not (value > 0 and math.isfinite(value)):
+                raise ValueError(f"key '{key}' must be a positive number, got {value!r}")
+        if self.bitrate <= 0:
+            raise ValueError(f"key 'bitrate' must be a positive number of bit/s, got {self.bitrate}")
+        if self.max_missed < 1:
+            raise ValueError(f"key 'max_missed' must be at least 1, got {self.max_missed}")
+        if not 0 <= self.host_id <= 0x7FF:
+            raise ValueError(f"key 'host_id' must be an 11-bit CAN id (0..2047), got {self.host_id}")
+        if self.directions is not None and any(d not in (1.0, -1.0) for d in self.directions):
+            raise ValueError(f"key 'directions' takes +1 or -1 per joint, got {list(self.directions)}")
+        limits = self.limits()
+        if not limits.t_min < 0.0 < limits.t_max:
+            raise ValueError(f"the torque range [{limits.t_min:g}, {limits.t_max:g}] N m must contain zero")
+
+    def limits(self) -> mit.Limits:
+        over = {k: getattr(self, k) for k in ("p_min", "p_max", "v_min", "v_max", "kp_min", "kp_max",
+                                              "kd_min", "kd_max", "t_min", "t_max")}
+        return mit.limits_for(self.model, **over)
+
+
+class CanTransport(Transport):
+    """One MIT-mode motor per actuated joint, over python-can (``can.Bus``)."""
+
+    Params = CanParams
+    free_running = False
+
+    def __init__(self, params: CanParams, context):
+        super().__init__(params, context)
+        self.limits = params.limits()
+        self.m = context.m
+        self.ids = tuple(params.ids) if params.ids is not None else tuple(range(1, self.m + 1))
+        self.torque_limit = min(params.torque_limit or math.inf, -self.limits.t_min, self.limits.t_max)
+        self.reply_timeout = params.reply_timeout if params.reply_timeout is not None else 0.5 * context.period
+        self.direction = np.ones(self.m) if params.directions is None else np.asarray(params.directions, float)
+        self.offset = np.zeros(self.m) if params.offsets is None else np.asarray(params.offsets, float)
+        self.bus = None
+        self.emulator: ActuatorEmulator | None = None
+        self.bus_load = bus_load(self.m, context.period, params.bitrate, polled=params.sample == "poll")
+        # Counted here as well as in ``counters``: torque commands clamped to the limit, and
+        # received frames rejected for a wrong id (also counted in counters.crc_errors, which
+        # on CAN -- where the controller checks the CRC -- counts every rejected frame).
+        self.clamps = 0
+        self.wrong_ids = 0
+        self._slot = {cid: j for j, cid in enumerate(self.ids)}
+        self._coords = np.asarray(context.actuated, dtype=int)
+        self._q = np.full(context.n, np.nan)
+        self._missed = np.zeros(self.m, dtype=int)
+        # Requests each motor has not answered yet: MIT replies carry no sequence number, so
+        # this count tells a reply to the newest request from a late one (see _collect).
+        self._pending = np.zeros(self.m, dtype=int)
+        # Torque frames: the constant fields (p = v = kp = kd = 0) once, the torque's 12 bits
+        # clamped in integer space to the codes that decode within +-torque_limit.
+        L = self.limits
+        self._base_word = int.from_bytes(mit.encode_command(0.0, 0.0, 0.0, 0.0, L.t_min, L), "big")
+        self._t_lo, self._t_scale = L.t_min, 0xFFF / (L.t_max - L.t_min)
+        self._raw_min = math.ceil((-self.torque_limit - L.t_min) * self._t_scale - 1e-9)
+        self._raw_max = math.floor((self.torque_limit - L.t_min) * self._t_scale + 1e-9)
+        self._held = [self._torque_frame(0.0)] * self.m
+        self._sent_at = 0.0
+        self._t0: float | None = None
+        self._pending_first = False
+
+    # --- lifecycle ---------------------------------------------------------------------
+    def on_configure(self) -> None:
+        ctx, p = self.context, self.params
+        names = list(ctx.nominal.names)
+        if self.m != ctx.n or sorted(self._coords.tolist()) != list(range(ctx.n)):
+            missing = [names[i] for i in range(ctx.n) if i not in set(self._coords.tolist())]
+            raise TransportError(f"the CAN backend measures joints through their motors, so every coordinate "
+                                 f"needs one; {', '.join(missing)} have none. Use a fully actuated robot "
+                                 "(e.g. robot.torso = \"supported\")")
+        if len(self.ids) != self.m:
+            raise TransportError(f"[transport] ids lists {len(self.ids)} motors for {self.m} actuated joints "
+                                 f"({', '.join(names[i] for i in self._coords)})")
+        if len(set(self.ids)) != self.m or not all(1 <= i <= 0xFF and i != p.host_id for i in self.ids):
+            raise TransportError(f"[transport] ids must be distinct 8-bit motor ids (1..255) other than "
+                                 f"host_id {p.host_id}, got {list(self.ids)}")
+        for key in ("directions", "offsets"):
+            value = getattr(p, key)
+            if value is not None and len(value) != self.m:
+                raise TransportError(f"[transport] {key} needs {self.m} values (one per joint), got {len(value)}")
+        if p.emulate and p.interface != "virtual":
+            raise TransportError(f"emulate = true needs interface \"virtual\", got \"{p.interface}\"")
+        if p.emulate and ctx.plant is None:
+            raise TransportError("emulate = true needs a simulated plant; none was built for this scenario")
+        if p.emulate and p.emulator_dt > ctx.plant.max_stable_step():
+            raise TransportError(f"emulator_dt = {p.emulator_dt:g} s exceeds the stable RK4 step "
+                                 f"{ctx.plant.max_stable_step():.3g} s of the ground model; lower it")
+        if self.bus_load > 1.0:
+            warnings.warn(f"CAN bus overloaded: {self.m} joints every {ctx.period * 1e3:g} ms "
+                          f"('{p.sample}' sampling) need {self.bus_load:.0%} of {p.bitrate / 1e6:g} Mbit/s "
+                          "(worst-case bit stuffing); lengthen the period or raise the bit rate",
+                          BusLoadWarning, stacklevel=2)
+        try:
+            self.bus = can.Bus(interface=p.interface, channel=p.channel, bitrate=p.bitrate)
+        except (can.CanError, OSError, ValueError, ImportError, NotImplementedError) as exc:
+            detail = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+            raise TransportError(f"cannot open CAN interface '{p.interface}' channel '{p.channel}': {detail}") from None
+        if p.emulate:
+            self.emulator = ActuatorEmulator(ctx.plant, self.ids, self.limits, channel=p.channel,
+                                             dt=p.emulator_dt, host_id=p.host_id, bitrate=p.bitrate,
+                                             directions=self.direction, offsets=self.offset).start()
+
+    def on_activate(self) -> None:
+        self._drain()
+        timeout = self.params.activate_timeout
+        # Enter motor mode, then at once a zero-torque command: a motor may hold the last
+        # command it got before its previous exit and would apply it on entry.
+        self._send_all([mit.ENTER_MOTOR_MODE] * self.m)
+        self._await_all(timeout, "enter motor mode")
+        self._held = [self._torque_frame(0.0)] * self.m
+        self._send_all(self._held)
+        self._await_all(timeout, "a zero-torque command")
+        self._missed[:] = 0
+        self._pending[:] = 0
+        self._t0 = None
+        # 'reply' sampling: the first read returns these replies; 'poll' polls as always.
+        self._pending_first = self.params.sample == "reply"
+
+    def on_safe_stop(self) -> None:
+        if self.bus is None:
+            return
+        zero = self._torque_frame(0.0)
+        self._held = [zero] * self.m
+        for data in (zero, mit.EXIT_MOTOR_MODE):
+            for cid in self.ids:
+                try:
+                    self._send(cid, data)
+                except Exception:
+                    pass
+
+    def on_deactivate(self) -> None:
+        try:
+            for cid in self.ids:
+                self._send(cid, mit.EXIT_MOTOR_MODE)
+        except LinkLost:
+            pass                                   # the link is gone: nothing more can be sent
+
+    def on_cleanup(self) -> None:
+        try:
+            if self.emulator is not None:
+                self.emulator.stop()
+        finally:
+            self.emulator = None
+            if self.bus is not None:
+                self.bus.shutdown()
+                self.bus = None
+
+    # --- data -------------------------------------------------------------------------
+    def read(self) -> Measurement:
+        if self.state is not State.ACTIVE:
+            raise RuntimeError(f"transport is {self.state.value}; read/write need it active (call open())")
+        first = self._t0 is None
+        if first:
+            self._t0 = time.perf_counter()
+        if self._pending_first:
+            self._pending_first = False
+        else:
+            poll = self.params.sample == "poll"
+            if poll:
+                self._drain()                     # the replies to the last write: superseded
+                # A motor still owing replies (late, or lost) is polled once they are in, or
+                # after a reply timeout (then they are lost): so a late reply can never pass
+                # for the answer to the poll (MIT replies carry no sequence number).
+                owed = np.flatnonzero(self._pending > 0)
+                if owed.size:
+                    self._collect(time.perf_counter() + self.reply_timeout, owed)
+                    self.counters.timeouts += int(self._pending[owed].sum())
+                    self._pending[owed] = 0
+                self._send_all(self._held)
+            # The first sample has no earlier one to fall back on: it gets activation's patience.
+            timeout = self.params.activate_timeout if first else self.reply_timeout
+            got = self._collect(self._sent_at + timeout)
+            missing = [j for j in range(self.m) if j not in got]
+            if missing:
+                if not poll:
+                    # Late or lost, the replies still owed are forgotten; a late one may then
+                    # pass for the answer to the next command: a sample one period older.
+                    self._pending[missing] = 0
+                self.counters.timeouts += len(missing)
+                self._missed[missing] += 1
+                self._q[self._coords[missing]] = np.nan
+                worst = int(np.argmax(self._missed))
+                if first or self._missed[worst] >= self.params.max_missed:
+                    why = f" (emulator: {self.emulator.fault})" if self.emulator and self.emulator.fault else ""
+                    raise LinkLost(f"motor {self.ids[worst]} ({self.context.nominal.names[self._coords[worst]]}) "
+                                   f"has not replied for {self._missed[worst]} period(s) on "
+                                   f"'{self.params.channel}'{why}")
+            self._missed[list(got)] = 0
+        t = time.perf_counter() - self._t0
+        if self.emulator is None:
+            return Measurement(t, self._q.copy())
+        true_q, true_v = self.emulator.sampled_truth()
+        return Measurement(t, self._q.copy(), true_q, true_v)
+
+    def write(self, u: np.ndarray) -> None:
+        if self.state is not State.ACTIVE:
+            raise RuntimeError(f"transport is {self.state.value}; read/write need it active (call open())")
+        held = [self._torque_frame(t) for t in self.direction * np.asarray(u, dtype=float)]
+        self._held = held
+        self._send_all(held)
+
+    def _torque_frame(self, t: float) -> bytes:
+        """A pure torque command (p = v = kp = kd = 0): t clamped to +-torque_limit (counted),
+        quantised so that the value the motor decodes never exceeds the limit either."""
+        lim = self.torque_limit
+        if not -lim <= t <= lim:                     # also NaN
+            self.clamps += 1
+            t = 0.0 if t != t else (lim if t > 0 else -lim)
+        raw = int((t - self._t_lo) * self._t_scale + 0.5)
+        raw = self._raw_min if raw < self._raw_min else self._raw_max if raw > self._raw_max else raw
+        return (self._base_word | raw).to_bytes(8, "big")
+
+    # --- frames -----------------------------------------------------------------------
+    def _send(self, cid: int, data: bytes) -> None:
+        try:
+            self.bus.send(can.Message(arbitration_id=cid, data=data, is_extended_id=False))
+        except can.CanError as exc:
+            raise LinkLost(f"cannot send to motor {cid} on '{self.params.channel}': {exc}") from None
+        self.counters.frames_sent += 1
+        self._pending[self._slot[cid]] += 1
+
+    def _send_all(self, frames) -> None:
+        for cid, data in zip(self.ids, frames):
+            self._send(cid, data)
+        self._sent_at = time.perf_counter()
+
+    def _accept(self, msg) -> tuple[int, float] | None:
+        """(joint, reported position) of one of our motors' replies; None for anything else
+        (counted when it was meant for the host but is malformed or from an unknown id)."""
+        if msg.is_error_frame:
+            raise LinkLost(f"CAN error frame on '{self.params.channel}' (bus error: wiring, "
+                           "termination or bit rate)")
+        if msg.arbitration_id != self.params.host_id or msg.is_remote_frame:
+            return None                            # not addressed to the host (another node's traffic)
+        self.counters.frames_received += 1
+        try:
+            reply = mit.decode_reply(msg.data, self.limits)
+        except mit.FrameError:
+            self.counters.crc_errors += 1
+            return None
+        j = self._slot.get(reply.motor_id)
+        if j is None:
+            self.wrong_ids += 1
+            self.counters.crc_errors += 1
+            return None
+        return j, reply.position
+
+    def _collect(self, deadline: float, joints=None) -> set:
+        """Those of ``joints`` (default all) whose newest request was answered by ``deadline``;
+        their positions are put in ``self._q``. A motor answers in order, so a reply answers
+        the newest request when it leaves none unanswered; earlier ones are late answers to
+        older requests (counted in ``overruns``, never used)."""
+        want = set(range(self.m)) if joints is None else set(joints)
+        got: set = set()
+        recv, pending = self.bus.recv, self._pending
+        while want - got:
+            left = deadline - time.perf_counter()
+            msg = recv(left if left > 0 else 0.0)    # past the deadline: only what is already here
+            if msg is None:
+                if left <= 0:
+                    break
+                continue
+            hit = self._accept(msg)
+            if hit is None:
+                continue
+            j, p = hit
+            pending[j] = max(pending[j] - 1, 0)
+            if pending[j]:
+                self.counters.overruns += 1
+                continue
+            got.add(j)
+            self._q[self._coords[j]] = self.direction[j] * p + self.offset[j]
+        return got & want
+
+    def _drain(self) -> None:
+        """Consume what has arrived (the answers to earlier requests) without waiting."""
+        pending = self._pending
+        msg = self.bus.recv(0.0)
+        while msg is not None:
+            hit = self._accept(msg)
+            if hit is not None:
+                pending[hit[0]] = max(pending[hit[0]] - 1, 0)
+            msg = self.bus.recv(0.0)
+
+    def _await_all(self, timeout: float, what: str) -> None:
+        got = self._collect(time.perf_counter() + timeout)
+        if len(got) < self.m:
+            silent = [self.ids[j] for j in range(self.m) if j not in got]
+            raise TransportError(f"motors {silent} did not answer {what} within {timeout:g} s on "
+                                 f"'{self.params.interface}' channel '{self.params.channel}' "
+                                 "(powered? ids? bit rate?)")

@@ -1,0 +1,437 @@
+"""The CAN backend on python-can's real virtual bus: MIT frame codec, the transport's
+lifecycle and faults, and closed loops against emulated actuators driving the real Plant."""
+
+import itertools
+import math
+import time
+
+import can
+import numpy as np
+import pytest
+
+from biped_adrc import loop
+from biped_adrc.errors import ConfigError
+from biped_adrc.plugins.transports.can import mit
+from biped_adrc.plugins.transports.can.emulator import ActuatorEmulator
+from biped_adrc.plugins.transports.can.transport import (BusLoadWarning, CanTransport, bus_load,
+                                                         frame_bits)
+from biped_adrc.scenario import Scenario, build
+from biped_adrc.transport import LinkLost, State, TransportError
+
+SUPPORTED = {"robot.torso": "supported", "contact.model": "none"}
+_channels = itertools.count()
+
+
+def _channel() -> str:
+    return f"test-can-{next(_channels)}"
+
+
+def _experiment(duration=1.0, transport=None, **over):
+    cfg = {**SUPPORTED, "duration": duration, "actuation.limit": 65.0, **over}
+    if transport is not None:
+        cfg["transport"] = {"name": "can", "emulate": True, "model": "ak10-9", "channel": _channel(), **transport}
+    return build(Scenario.load(None, cfg))
+
+
+class Pacer:
+    """Wall-clock ticks t0 + k T; ``faults`` maps a tick to a callable run at its deadline."""
+
+    def __init__(self, period, faults=None):
+        self.period, self.t0, self.faults = period, None, faults or {}
+
+    def wait(self, k):
+        now = time.perf_counter()
+        if self.t0 is None:
+            self.t0 = now
+        left = self.t0 + k * self.period - now
+        if left > 0:
+            time.sleep(left)
+        if k in self.faults:
+            self.faults[k]()
+
+
+class Listener:
+    """A second node on the virtual channel: records every frame the others send."""
+
+    def __init__(self, channel):
+        self.bus = can.Bus(interface="virtual", channel=channel)
+
+    def frames(self):
+        out = []
+        msg = self.bus.recv(0.0)
+        while msg is not None:
+            out.append(msg)
+            msg = self.bus.recv(0.0)
+        self.bus.shutdown()
+        return out
+
+
+def _late_ticks(transport) -> list:
+    """Ticks whose read met a timeout or a late reply (filled as the transport is read)."""
+    late, read = [], transport.read
+
+    def counted():
+        before = transport.counters.timeouts + transport.counters.overruns
+        try:
+            return read()
+        finally:
+            if transport.counters.timeouts + transport.counters.overruns != before:
+                late.append(counted.k)
+            counted.k += 1
+    counted.k = 0
+    transport.read = counted
+    return late
+
+
+def _tracking(log, actuated, after=0.5):
+    e = np.abs(log["q_true"] - log["q_ref"])[:, actuated][log["t"] > after].max(axis=1)
+    return e
+
+
+# --- the MIT codec ---------------------------------------------------------------------
+def test_command_and_reply_bit_layout():
+    L = mit.MODELS["mini-cheetah"]
+    # p = P_MAX (0xFFFF), v = V_MIN (0x000), kp = KP_MAX (0xFFF), kd = KD_MIN (0x000), t = T_MAX (0xFFF)
+    data = mit.encode_command(L.p_max, L.v_min, L.kp_max, L.kd_min, L.t_max, L)
+    assert data == bytes.fromhex("FFFF000FFF000FFF")
+    # byte 0 id, p = P_MIN (0x0000), v = V_MAX (0xFFF), t = T_MIN (0x000)
+    assert mit.encode_reply(5, L.p_min, L.v_max, L.t_min, L) == bytes.fromhex("050000FFF000")
+    mid = mit.decode_reply(bytes([7, 0x80, 0x00, 0x80, 0x08, 0x00]), L)
+    assert mid.motor_id == 7
+    assert mid.position == pytest.approx(0.0, abs=L.p_max / 0xFFFF)
+    assert mid.velocity == pytest.approx(0.0, abs=2 * L.v_max / 0xFFF)
+    assert mid.torque == pytest.approx(0.0, abs=2 * L.t_max / 0xFFF)
+
+
+@pytest.mark.parametrize("model", sorted(mit.MODELS))
+def test_round_trips_are_within_half_a_step(model):
+    L = mit.MODELS[model]
+    step = mit.resolution(L)
+    rng = np.random.default_rng(1)
+    for _ in range(200):
+        p, v, kp, kd, t = (rng.uniform(lo, hi) for lo, hi in (
+            (L.p_min, L.p_max), (L.v_min, L.v_max), (L.kp_min, L.kp_max), (L.kd_min, L.kd_max), (L.t_min, L.t_max)))
+        c = mit.decode_command(mit.encode_command(p, v, kp, kd, t, L), L)
+        assert abs(c.position - p) <= step["position"] / 2 + 1e-12
+        assert abs(c.velocity - v) <= step["velocity"] / 2 + 1e-12
+        assert abs(c.kp - kp) <= step["kp"] / 2 + 1e-12
+        assert abs(c.kd - kd) <= step["kd"] / 2 + 1e-12
+        assert abs(c.torque - t) <= step["torque"] / 2 + 1e-12
+        motor = int(rng.integers(0, 256))
+        r = mit.decode_reply(mit.encode_reply(motor, p, v, t, L), L)
+        assert r.motor_id == motor and r.temperature is None and r.error is None
+        assert abs(r.position - p) <= step["position"] / 2 + 1e-12
+        assert abs(r.velocity - v) <= step["velocity"] / 2 + 1e-12
+        assert abs(r.torque - t) <= step["torque"] / 2 + 1e-12
+
+
+def test_values_out_of_range_are_clamped_and_non_numbers_rejected():
+    L = mit.MODELS["ak80-6"]
+    c = mit.decode_command(mit.encode_command(100.0, -1e3, 1e4, -1.0, -50.0, L), L)
+    assert (c.position, c.velocity, c.kp, c.kd, c.torque) == pytest.approx((L.p_max, L.v_min, L.kp_max, L.kd_min, L.t_min))
+    r = mit.decode_reply(mit.encode_reply(1, -99.0, 99.0, 99.0, L), L)
+    assert (r.position, r.velocity, r.torque) == pytest.approx((L.p_min, L.v_max, L.t_max))
+    with pytest.raises(mit.FrameError, match="cannot encode nan"):
+        mit.encode_command(0.0, 0.0, 0.0, 0.0, math.nan, L)
+    with pytest.raises(mit.FrameError, match="8-bit motor id"):
+        mit.encode_reply(256, 0.0, 0.0, 0.0, L)
+
+
+def test_wrong_lengths_and_special_frames():
+    L = mit.MODELS["ak80-6"]
+    with pytest.raises(mit.FrameError, match="command frame has 8 bytes, got 6"):
+        mit.decode_command(bytes(6), L)
+    with pytest.raises(mit.FrameError, match="reply frame has 6 or 8 bytes, got 7"):
+        mit.decode_reply(bytes(7), L)
+    with pytest.raises(mit.FrameError, match="'enter'"):
+        mit.decode_command(mit.ENTER_MOTOR_MODE, L)
+    assert [mit.special_kind(f) for f in (mit.ENTER_MOTOR_MODE, mit.EXIT_MOTOR_MODE, mit.SET_ZERO)] == ["enter", "exit", "zero"]
+    assert mit.special_kind(bytes(8)) is None
+    # every field at its maximum would read as a mode switch: the encoder steps the torque down
+    for raw in (0xFFC, 0xFFD, 0xFFE):
+        t = L.t_min + raw * (L.t_max - L.t_min) / 0xFFF
+        data = mit.encode_command(L.p_max, L.v_max, L.kp_max, L.kd_max, t, L)
+        assert mit.special_kind(data) is None and data == bytes.fromhex("FFFFFFFFFFFFFFFB")
+    # T-motor's 8-byte reply: temperature + 40, then an error code
+    r = mit.decode_reply(mit.encode_reply(3, 1.0, 2.0, 3.0, L) + bytes([65, 2]), L)
+    assert (r.motor_id, r.temperature, r.error) == (3, 25.0, 2)
+
+
+def test_model_presets_and_overrides():
+    L = mit.limits_for("ak10-9", t_max=30.0, t_min=None)
+    assert (L.t_min, L.t_max, L.p_max, L.kp_max, L.kd_max) == (-65.0, 30.0, 12.5, 500.0, 5.0)
+    assert mit.limits_for("ak80-6").t_max == 12.0 and mit.limits_for("mini-cheetah").v_max == 65.0
+    with pytest.raises(ValueError, match="unknown motor model 'ak99'; known: "):
+        mit.limits_for("ak99")
+    with pytest.raises(ValueError, match="p_min < p_max"):
+        mit.limits_for("ak80-6", p_min=20.0)
+
+
+def test_bus_load_formula():
+    assert frame_bits(8) == 135 and frame_bits(6) == 115     # worst-case stuffing, 11-bit id
+    assert bus_load(4, 0.001, 1e6, polled=False) == pytest.approx(1.0)
+    assert bus_load(4, 0.005, 1e6, polled=True) == pytest.approx(0.4)
+    assert bus_load(6, 0.002, 1e6, polled=True) == pytest.approx(1.5)
+
+
+# --- the transport: configuration and lifecycle -------------------------------------------
+def test_scenario_builds_the_transport_and_rejects_bad_keys():
+    exp = _experiment(transport={"ids": [11, 12, 13, 14], "torque_limit": 20.0})
+    tr = exp.transport
+    assert isinstance(tr, CanTransport) and not tr.free_running
+    assert tr.ids == (11, 12, 13, 14) and tr.torque_limit == 20.0
+    assert tr.reply_timeout == pytest.approx(0.5 * exp.context.period)
+    with pytest.raises(ConfigError, match="unknown motor model"):
+        _experiment(transport={"model": "ak99"})
+    with pytest.raises(ConfigError, match="'sample'"):
+        _experiment(transport={"sample": "sometimes"})
+    with pytest.raises(ConfigError, match="must contain zero"):
+        _experiment(transport={"t_min": 1.0})
+    with pytest.raises(ConfigError, match="'directions' takes"):
+        _experiment(transport={"directions": [1, 2, 1, 1]})
+
+
+def test_a_robot_with_unmeasured_coordinates_is_refused():
+    exp = build(Scenario.load(None, {"actuation.mode": "joints", "transport": {"name": "can", "channel": _channel()}}))
+    with pytest.raises(TransportError, match="x0, y0, alpha have none.*supported"):
+        exp.transport.configure()
+    assert exp.transport.state is State.ERROR
+
+
+def test_an_interface_that_cannot_open_names_interface_and_channel():
+    exp = _experiment(transport={"interface": "socketcan", "channel": "nocan7", "emulate": False})
+    with pytest.raises(TransportError, match="cannot open CAN interface 'socketcan' channel 'nocan7'"):
+        exp.transport.configure()
+
+
+def test_activation_without_motors_times_out():
+    exp = _experiment(transport={"emulate": False, "activate_timeout": 0.05})
+    tr = exp.transport
+    tr.configure()
+    with pytest.raises(TransportError, match=r"motors \[1, 2, 3, 4\] did not answer enter motor mode within 0.05 s"):
+        tr.activate()
+    tr.close()
+    assert tr.bus is None
+
+
+def test_an_overloaded_bus_warns_and_reports_its_load():
+    exp = _experiment(transport={"emulate": False, "control_period": 0.001})
+    tr = exp.transport
+    assert tr.bus_load == pytest.approx(2.0)                 # 4 joints polled every 1 ms at 1 Mbit/s
+    with pytest.warns(BusLoadWarning, match="200% of 1 Mbit/s"):
+        tr.configure()
+    tr.close()
+
+
+# --- the emulator on its own ----------------------------------------------------------------
+def test_emulator_modes_zero_and_impedance_law():
+    exp = _experiment()
+    plant, L, ch = exp.context.plant, mit.MODELS["ak10-9"], _channel()
+    step = mit.resolution(L)
+    host = can.Bus(interface="virtual", channel=ch)
+
+    def ask(cid, data):
+        host.send(can.Message(arbitration_id=cid, data=data, is_extended_id=False))
+        msg = host.recv(0.5)
+        assert msg is not None and msg.arbitration_id == 0
+        return mit.decode_reply(msg.data, L)
+
+    with ActuatorEmulator(plant, [1, 2, 3, 4], L, channel=ch) as em:
+        q0 = plant.q.copy()
+        r = ask(1, mit.encode_command(0.0, 0.0, 0.0, 0.0, 30.0, L))        # rest mode: ignored
+        assert r.motor_id == 1 and r.position == pytest.approx(q0[0], abs=step["position"])
+        time.sleep(0.01)
+        assert plant.t == 0.0 and not em.enabled.any()                       # still on its stand
+        for cid in (1, 2, 3, 4):
+            assert ask(cid, mit.ENTER_MOTOR_MODE).motor_id == cid
+        assert em.enabled.all()
+        assert ask(3, mit.SET_ZERO).position == pytest.approx(0.0, abs=step["position"])
+        assert em.zero[2] == pytest.approx(plant.q[2], abs=0.01)
+        # joint 1: kp (p_des - p) with p_des 0.1 rad ahead; joint 2: a law asking for 500 N m
+        p1 = ask(1, mit.encode_command(0.0, 0.0, 0.0, 0.0, 0.0, L)).position
+        p2 = ask(2, mit.encode_command(0.0, 0.0, 0.0, 0.0, 0.0, L)).position
+        c1 = mit.encode_command(p1 + 0.1, 0.0, 100.0, 0.0, 0.0, L)
+        c2 = mit.encode_command(p2 + 1.0, 0.0, 500.0, 0.0, 0.0, L)
+        ask(1, c1), ask(2, c2)
+        time.sleep(0.002)
+        r1, r2 = ask(1, c1), ask(2, c2)
+        assert r1.torque == pytest.approx(100.0 * (p1 + 0.1 - r1.position), abs=0.5)
+        assert r1.torque > 5.0
+        assert r2.torque == pytest.approx(L.t_max, abs=step["torque"])      # clamped to the model
+        assert plant.t > 0.0
+        ask(1, mit.EXIT_MOTOR_MODE)
+        assert not em.enabled[0] and em.applied[0] == 0.0
+    host.shutdown()
+
+
+# --- closed loops ------------------------------------------------------------------------
+def test_closed_loop_on_emulated_actuators_tracks_like_the_simulator():
+    """gpi + adrc at 200 Hz on a supported-torso biped, 1 s: the same scenario on the
+    simulator and on four emulated AK10-9 motors over the virtual bus.
+
+    The observer runs at 60 rad/s here: the paper's 150 rad/s turns a single late or missed
+    sample -- which a Python loop on a shared machine does meet -- into a 0.05-0.1 rad
+    excursion (docs/can.md). For the same reason a run that the machine starved (a lost
+    link, or the tracking off) is repeated, at most three times; one must pass."""
+    gains = {"observer.bandwidth": 60.0, "controller.bandwidth": 10.0}
+    sim = _experiment(**gains)
+    sim_log = loop.run(sim)
+    sim_err = _tracking(sim_log, sim.context.actuated)
+    attempts = []
+    for _ in range(3):
+        exp = _experiment(transport={}, **gains)
+        tr = exp.transport
+        late = _late_ticks(tr)
+        log = loop.run(exp, pacer=Pacer(exp.context.period))
+        assert tr.state is State.UNCONFIGURED and tr.bus is None and tr.emulator is None
+        assert tr.counters.crc_errors == tr.wrong_ids == tr.clamps == 0
+        # The measured positions are the true ones up to the 16-bit position quantisation, on
+        # every tick not within 5 of a late reply (after which a reply later than two timeouts
+        # may pass for a newer one: MIT replies carry no sequence number).
+        step = mit.resolution(tr.limits)["position"]
+        on_time = np.ones(log.size, dtype=bool)
+        for k in late:
+            on_time[k:k + 6] = False
+        assert np.nanmax(np.abs(log["y"] - log["q_true"])[on_time], initial=0.0) <= step / 2 + 1e-9
+        stopped = any(e["kind"] == "safe_stop" for e in log.events)
+        err = _tracking(log, exp.context.actuated)
+        # Close to the simulator, which has no quantisation, no sampling skew between the
+        # joints and no delay from sample to command (sim: max 0.029 rad, 90th pct 0.020 rad;
+        # on time, the emulated run is within 15 % of both; a missed sample costs up to 0.06).
+        close = (not stopped and log.size == 201 and on_time.mean() > 0.8 and err.max() < 3.0 * sim_err.max()
+                 and np.percentile(err, 90) < 1.5 * np.percentile(sim_err, 90))
+        attempts.append((log.size, len(late), round(float(err.max()), 4) if len(err) else None))
+        if close:
+            break
+    assert close, f"(ticks, late ticks, max error) per run: {attempts}; simulator max {sim_err.max():.4f}"
+    # Activation (enter, zero torque), every tick a poll and a command, safe stop (zero
+    # torque, exit) and deactivation (exit).
+    assert tr.counters.frames_sent == 4 * (2 + 2 * 201 + 3)
+    assert tr.counters.timeouts <= 0.05 * 4 * 201
+
+
+def test_two_missing_replies_in_a_row_are_a_lost_link():
+    exp = _experiment(transport={"reply_timeout": 0.05})       # only the silenced motor misses
+    tr = exp.transport
+    with tr:
+        assert np.all(np.isfinite(tr.read().q))
+        tr.write(np.zeros(4))
+        time.sleep(0.02)                                # the command's replies are in
+        tr.emulator.silence([3])
+        y = tr.read().q                                 # one miss: that joint reads NaN
+        assert np.isnan(y[2]) and np.isfinite(y[[0, 1, 3]]).all()
+        tr.write(np.zeros(4))
+        with pytest.raises(LinkLost, match=r"motor 3 \(gamma_L\) has not replied for 2 period"):
+            tr.read()
+    # the two polls, and the command and poll still owed when polling again
+    assert tr.counters.timeouts == 1 + 2 + 1
+
+
+def test_reply_sampling_sends_half_the_frames():
+    exp = _experiment(duration=0.3, transport={"sample": "reply", "max_missed": 5})
+    log = loop.run(exp, pacer=Pacer(exp.context.period))
+    tr = exp.transport
+    assert log.size == 61 and not any(e["kind"] == "safe_stop" for e in log.events)
+    assert tr.counters.frames_sent == 4 * (2 + 61 + 3)     # activation, one command a tick, stop
+    assert tr.bus_load == pytest.approx(0.2)
+
+
+def _zero_torque_then_exit(frames, limits, ids):
+    """True when, for every id, the last torque command before its exit frame is ~zero."""
+    step = mit.resolution(limits)["torque"]
+    for cid in ids:
+        mine = [bytes(f.data) for f in frames if f.arbitration_id == cid]
+        exits = [i for i, d in enumerate(mine) if d == mit.EXIT_MOTOR_MODE]
+        if not exits:
+            return False
+        cmds = [d for d in mine[:exits[0]] if mit.special_kind(d) is None]
+        if abs(mit.decode_command(cmds[-1], limits).torque) > step:
+            return False
+    return True
+
+
+def test_missing_replies_make_a_safe_stop():
+    exp = _experiment(duration=0.5, transport={"max_missed": 3})
+    tr = exp.transport
+    listener = Listener(exp.scenario.config["transport"]["channel"])
+    log = loop.run(exp, pacer=Pacer(exp.context.period, {40: lambda: tr.emulator.silence()}))
+    frames = listener.frames()
+    kinds = [e["kind"] for e in log.events]
+    assert kinds[-1] == "safe_stop" and "has not replied for 3 period(s)" in log.events[-1]["detail"]
+    assert 41 <= log.size <= 42                 # two held ticks, then the lost link; the log is kept
+    assert tr.counters.timeouts >= 3 * 4 - 1
+    assert _zero_torque_then_exit(frames, tr.limits, tr.ids)
+
+
+def test_an_error_frame_makes_a_safe_stop():
+    exp = _experiment(duration=0.5, transport={"max_missed": 4})
+    tr = exp.transport
+    listener = Listener(exp.scenario.config["transport"]["channel"])
+    log = loop.run(exp, pacer=Pacer(exp.context.period, {30: lambda: tr.emulator.send_error_frame()}))
+    frames = listener.frames()
+    assert log.events[-1]["kind"] == "safe_stop" and "error frame" in log.events[-1]["detail"]
+    assert log.size == 30
+    assert _zero_torque_then_exit(frames, tr.limits, tr.ids)
+
+
+def test_a_reply_with_a_wrong_id_is_rejected_and_counted():
+    exp = _experiment(transport={"reply_timeout": 0.05})
+    tr = exp.transport
+    listener = Listener(exp.scenario.config["transport"]["channel"])
+    with tr:
+        tr.read()
+        tr.write(np.zeros(4))
+        time.sleep(0.02)                                # the command's replies are in
+        tr.emulator.reply_with_id(2, 0x42)              # motor 2 answers the next poll as 0x42
+        y = tr.read().q
+        assert np.isnan(y[1]) and np.isfinite(y[[0, 2, 3]]).all()   # beta_R not read from it
+        assert tr.wrong_ids == 1 and tr.counters.crc_errors == 1
+        tr.write(np.zeros(4))
+        assert np.all(np.isfinite(tr.read().q))          # the next poll is answered properly
+    frames = listener.frames()
+    assert [f.data[0] for f in frames if f.arbitration_id == 0 and f.data[0] not in tr.ids] == [0x42]
+    assert tr.counters.crc_errors == 1
+
+
+def test_directions_and_offsets_map_motor_to_robot_coordinates():
+    exp = _experiment(transport={"directions": [-1, 1, 1, 1], "offsets": [0.1, 0.0, 0.0, -0.2],
+                                 "reply_timeout": 0.05})
+    tr, L = exp.transport, mit.MODELS["ak10-9"]
+    listener = Listener(exp.scenario.config["transport"]["channel"])
+    with tr:
+        m = tr.read()
+        tr.write(np.array([5.0, 0.0, 0.0, 5.0]))
+        time.sleep(0.02)
+    frames = listener.frames()
+    step = mit.resolution(L)
+    assert np.max(np.abs(m.q - m.true_q)) <= step["position"] / 2 + 1e-9     # robot coordinates
+    # each motor's replies: enter, zero torque, the first read's poll, ...; the poll's, in the
+    # motor's own frame, is p = direction (q - offset)
+    polled = {cid: [mit.decode_reply(f.data, L) for f in frames if f.arbitration_id == 0 and f.data[0] == cid][2]
+              for cid in (1, 4)}
+    assert polled[1].position == pytest.approx(-(m.true_q[0] - 0.1), abs=step["position"] / 2 + 1e-9)
+    assert polled[4].position == pytest.approx(m.true_q[3] + 0.2, abs=step["position"] / 2 + 1e-9)
+    sent = [mit.decode_command(f.data, L).torque for f in frames
+            if f.arbitration_id in (1, 4) and mit.special_kind(f.data) is None]
+    assert pytest.approx(-5.0, abs=step["torque"]) in sent and pytest.approx(5.0, abs=step["torque"]) in sent
+
+
+def test_the_torque_limit_is_never_exceeded_on_the_wire():
+    exp = _experiment(transport={"model": "ak80-6", "torque_limit": 10.0, "max_missed": 10**6})
+    tr = exp.transport
+    listener = Listener(exp.scenario.config["transport"]["channel"])
+    rng = np.random.default_rng(3)
+    asked = [np.array([1e9, -1e9, np.nan, np.inf]), np.array([-np.inf, 10.0, -10.0, 10.0001]),
+             *rng.normal(0.0, 30.0, (20, 4))]
+    over = sum(int(np.sum(~(np.abs(u) <= 10.0))) for u in asked)
+    with tr:
+        for u in asked:
+            tr.read()
+            tr.write(u)
+    frames = listener.frames()
+    torques = [mit.decode_command(f.data, tr.limits).torque for f in frames
+               if f.arbitration_id in tr.ids and mit.special_kind(f.data) is None]
+    assert len(torques) >= 4 * len(asked)
+    assert max(abs(t) for t in torques) <= 10.0
+    assert max(abs(t) for t in torques) > 9.99           # the limit itself is reachable
+    assert tr.clamps == over
