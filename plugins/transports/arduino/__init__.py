@@ -1,0 +1,1 @@
+"""The Arduino serial backend: protocol, host transport, emulated boards, firmware."""
