@@ -1,0 +1,394 @@
+"""The ``serial`` transport: an Arduino UNO on USB serial, as in the paper's section 9
+(potentiometers in, PWM magnitude plus a direction bit out), over the protocol of
+docs/protocol.md.
+
+Every period ``write(u)`` sends one COMMAND: the controller's torques (eq. 13) become
+duties ``u / tau_full`` (the stall torque at the supply voltage, framework/motor.py),
+saturated at +-1 -- the paper's controller output "normalized to 5.0 V" plus the
+direction pin. The board applies it and answers one STATE; ``read()`` returns the STATE
+that answered the previous COMMAND, converted to radians by the calibration (eq. 12's
+output y = q).
+
+Timing of ``read``: it waits for that STATE at most until one period has passed since the
+COMMAND was sent (it has usually arrived long before: 0.44 ms a round trip at 1 Mbaud,
+3.8 ms at 115200). If it is missing, that is a timeout (counted); a STATE that arrives late
+is used by the next read; when two reads in a row get no valid STATE at all (two periods of
+silence) the link is lost (LinkLost: the loop makes a safe stop and keeps its log). The
+device vanishing (an error on read or write) is a lost link at once. A read that gets no
+STATE returns NaN positions, so the loop holds the last sample and the last command.
+
+Measurement time: ``t = k T`` for the k-th read since activation -- the loop's own
+schedule (the Pacer starts tick k at t0 + k T and the reference is sampled at k T), so it
+is monotonic whatever the board's clock does. The positions are older than that: the STATE
+was assembled when the previous COMMAND was applied, about one period earlier. The board's
+clock is kept, unwrapped, in ``board_status.time_s``.
+
+``emulate = "python"`` starts a :class:`PythonBoard` on a pty (``"simavr"``: the real
+firmware on simavr, simavr_board.py), coupled to the scenario's plant, and opens that pty:
+the same bytes, termios and pyserial as a real board. Its measurements also carry the
+plant's true state at the read, for the run's metrics only.
+"""
+
+from __future__ import annotations
+
+import errno
+import math
+import select
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import serial
+
+from biped_adrc import params as params_mod
+from biped_adrc.motor import DCMotor, DCMotorParams
+from biped_adrc.transport import LinkLost, State, Transport, TransportError
+from biped_adrc.types import Measurement
+
+from . import protocol
+from .calibration import ADC_MAX, Calibration
+from .protocol import COMMAND, HELLO, HELLO_ACK, JOINTS, STATE, VERSION, FLAG_WATCHDOG, StreamDecoder, encode
+
+BAUDS = (115_200, 1_000_000)
+HELLO_EVERY = 0.1           # s between HELLOs during the handshake (docs/protocol.md)
+EMULATORS = ("", "python", "simavr")
+KNOWN_FLAGS = 0x0F
+
+
+@dataclass(frozen=True)
+class SerialParams:
+    port: str = field(default="", metadata={
+        "help": "serial device of the board, e.g. /dev/ttyACM0 or COM3 (not needed with emulate)"})
+    baud: int = field(default=1_000_000, metadata={
+        "help": "UART rate, 115200 or 1000000: the rate the firmware was built for", "unit": "bit/s"})
+    calibration: str = field(default="", metadata={
+        "help": "potentiometer calibration TOML (docs/protocol.md), relative to the scenario; "
+                "empty = the shipped Brat calibration"})
+    motor: dict = field(default_factory=dict, metadata={
+        "help": "DC-motor parameters (keys of framework/motor.py's DCMotorParams): "
+                "duty = u / stall torque; also the emulated board's motors"})
+    hello_timeout: float = field(default=2.0, metadata={
+        "help": "how long the handshake may take (opening the port resets an UNO)", "unit": "s"})
+    emulate: str = field(default="", metadata={
+        "help": "'' = a real board on 'port'; 'python' = the Python board emulator, 'simavr' = the "
+                "real firmware on an emulated ATmega328P, each on a pty driving the scenario's plant"})
+
+    def validate(self) -> None:
+        if self.baud not in BAUDS:
+            raise ValueError(f"key 'baud' = {self.baud} is not allowed; allowed: 115200, 1000000")
+        if self.emulate not in EMULATORS:
+            raise ValueError(f"key 'emulate' = {self.emulate!r} is not allowed; allowed: '', 'python', 'simavr'")
+        if not self.emulate and not self.port:
+            raise ValueError("key 'port' is required (e.g. port = \"/dev/ttyACM0\"), or set emulate = \"python\"")
+        if not (self.hello_timeout > 0 and math.isfinite(self.hello_timeout)):
+            raise ValueError(f"key 'hello_timeout' must be a positive number of seconds, got {self.hello_timeout!r}")
+        if not isinstance(self.motor, dict):
+            raise ValueError(f"key 'motor' must be a table of DC-motor parameters, got {self.motor!r}")
+
+
+@dataclass
+class BoardStatus:
+    """What the board says about itself: HELLO_ACK, then every STATE."""
+
+    version: int = 0
+    firmware: str = ""
+    flags: int = 0               # of the newest STATE
+    flags_seen: int = 0          # every flag any STATE carried since activation
+    crc_errors: int = 0          # the board's count of corrupt frames since its reset (16-bit)
+    watchdog_trips: int = 0      # STATEs reporting WATCHDOG
+    time_us: int = 0             # the board's clock in the newest STATE
+    time_s: float = 0.0          # the same, unwrapped, since the HELLO_ACK
+
+
+def _open_error(port: str, exc: Exception) -> TransportError:
+    """One line naming the port and what to do."""
+    code = exc.errno if isinstance(getattr(exc, "errno", None), int) else None
+    if code is None and exc.args and isinstance(exc.args[0], int):
+        code = exc.args[0]
+    if code in (errno.ENOENT, errno.ENODEV, errno.ENXIO):
+        what = "no such device; plug the board in, or name its port (ls /dev/ttyACM* /dev/ttyUSB*)"
+    elif code in (errno.EACCES, errno.EPERM):
+        what = "permission denied; add your user to the 'dialout' group and log in again"
+    elif code in (errno.EBUSY, errno.EAGAIN, errno.EWOULDBLOCK):
+        what = "busy: another program (a serial monitor, another run) has it open; close that first"
+    else:
+        what = f"cannot be opened ({exc})"
+    return TransportError(f"serial port {port}: {what}")
+
+
+class SerialTransport(Transport):
+    """The Arduino board of docs/protocol.md, a real one or the Python emulator."""
+
+    Params = SerialParams
+    free_running = False
+
+    def __init__(self, params: SerialParams, context):
+        super().__init__(params, context)
+        if context.m != JOINTS:
+            raise TransportError(f"the serial board drives {JOINTS} joints; this scenario actuates {context.m} "
+                                 "coordinates (the Brat on a stand: robot.torso = \"supported\")")
+        joints = tuple(context.nominal.names[i] for i in context.actuated)
+        path = Path(params.calibration) if params.calibration else None
+        if path is not None and not path.is_absolute() and context.base_dir is not None:
+            path = Path(context.base_dir) / path
+        self.calibration = Calibration.load(path, joints)
+        self.motor = DCMotor(params_mod.build(DCMotorParams, params.motor, "[transport.motor]"))
+        self.full_scale = self.motor.full_scale_torque       # duty 1 = the stall torque
+        self.port_name = params.port
+        self.board = None                                      # the PythonBoard when emulating (kept after the run)
+        self.board_status = BoardStatus()
+        self.last_duty: tuple[int, ...] = (0,) * JOINTS
+        self.stopped_at: float | None = None                   # clock time of the first safe stop
+        self.lost_at: float | None = None                      # clock time LinkLost was raised
+        self._port: serial.Serial | None = None
+        self._clock = time.perf_counter
+        self._reset_session()
+
+    def _reset_session(self) -> None:
+        self._decoder = StreamDecoder()
+        self._rejected0 = self._overflows0 = 0
+        self._semantic_rejects = 0
+        self._seq = 0
+        self._cmd_seq = -1
+        self._cmd_time = 0.0
+        self._answered = False
+        self._fresh = False
+        self._state = None
+        self._hello_ack = None
+        self._misses = 0
+        self._k = 0
+        self._dead = False
+        self._stopped = False
+        self._nan = np.full(JOINTS, np.nan)
+
+    # --- lifecycle --------------------------------------------------------------------------
+    def on_configure(self) -> None:
+        exchange = (protocol.wire_length(COMMAND) + protocol.wire_length(STATE)) * 10 / self.params.baud
+        if exchange >= self.period:
+            raise TransportError(f"a COMMAND/STATE exchange takes {exchange * 1e3:.2f} ms at {self.params.baud} baud, "
+                                 f"more than the control period of {self.period * 1e3:g} ms; use baud = 1000000 "
+                                 "or a longer control_period")
+        try:
+            if self.params.emulate:
+                if self.context.plant is None:
+                    raise TransportError(f"emulate = \"{self.params.emulate}\" needs the scenario's plant; "
+                                         "none was built")
+                if self.params.emulate == "python":
+                    from .python_board import start_python_board as start
+                else:
+                    from .simavr_board import start_simavr_board as start
+                self.board, self.port_name = start(self.context.plant, self.calibration, self.motor, self.params.baud)
+            self._port = self._open(self.port_name)
+        except BaseException:
+            self._release()
+            raise
+
+    def _open(self, port: str) -> serial.Serial:
+        try:
+            # A write returns at once unless the driver's buffer is full; pyserial counts its
+            # timeout from before the write, so a short one fires whenever the process is
+            # descheduled. Non-blocking writes (0) spin forever in pyserial on a full buffer.
+            return serial.Serial(port=port, baudrate=self.params.baud, timeout=0,
+                                 write_timeout=max(10 * self.period, 0.1), exclusive=True)
+        except (serial.SerialException, OSError, ValueError) as exc:
+            raise _open_error(port, exc) from None
+
+    def on_activate(self) -> None:
+        self._reset_session()
+        self.stopped_at = self.lost_at = None
+        self.board_status = BoardStatus()
+        try:
+            self._handshake()
+            self._rejected0, self._overflows0 = self._decoder.rejected, self._decoder.overflows
+            self._send_command((0,) * JOINTS)
+            self._pump(self._clock() + self.params.hello_timeout)
+            if not self._answered:
+                raise TransportError(f"the board on {self.port_name} answered HELLO but no COMMAND within "
+                                     f"{self.params.hello_timeout:g} s; check its firmware")
+        except LinkLost as exc:
+            self._release()
+            raise TransportError(f"serial port {self.port_name}: {exc}") from None
+        except BaseException:
+            self._release()
+            raise
+
+    def _handshake(self) -> None:
+        """docs/protocol.md, session step 1: HELLO every 100 ms until a HELLO_ACK, every other
+        byte discarded (an UNO runs its bootloader for a while after the port resets it)."""
+        tries = max(1, int(round(self.params.hello_timeout / HELLO_EVERY)))
+        received = 0
+        for _ in range(tries):
+            self._write(encode(self._next_seq(), HELLO, VERSION))
+            deadline = self._clock() + HELLO_EVERY
+            while self._hello_ack is None:
+                data = self._read_now()
+                received += len(data)
+                if data:
+                    self._take(data)
+                    continue
+                remaining = deadline - self._clock()
+                if remaining <= 0:
+                    break
+                select.select([self._port.fileno()], [], [], remaining)
+            ack = self._hello_ack
+            if ack is None:
+                continue
+            version, major, minor, joints, time_us = ack.fields
+            if version != VERSION:
+                raise TransportError(f"the board on {self.port_name} speaks protocol version {version}, this host "
+                                     f"version {VERSION}; flash the firmware of this release "
+                                     "(plugins/transports/arduino/firmware)")
+            if joints != JOINTS:
+                raise TransportError(f"the board on {self.port_name} reports {joints} joints, the protocol has {JOINTS}")
+            self.board_status.version, self.board_status.firmware = version, f"{major}.{minor}"
+            self.board_status.time_us = time_us
+            return
+        hint = (f"received {received} bytes but no valid frame: is the baud rate ({self.params.baud}) the firmware's?"
+                if received else "nothing received: is the biped-adrc firmware flashed?")
+        raise TransportError(f"no HELLO_ACK from {self.port_name} after {tries} HELLOs in "
+                             f"{self.params.hello_timeout:g} s; {hint}")
+
+    def on_deactivate(self) -> None:
+        self.on_safe_stop()
+
+    def on_cleanup(self) -> None:
+        self._release()
+
+    def on_safe_stop(self) -> None:
+        """A zero COMMAND (once, until the next write), and a short wait for its STATE: then
+        the board has applied it."""
+        if self.stopped_at is None:
+            self.stopped_at = self._clock()
+        if self._port is not None and self._port.is_open and not self._dead and not self._stopped:
+            try:
+                self._send_command((0,) * JOINTS)
+                self._stopped = True
+                self._pump(self._clock() + 2 * self.period)
+            except LinkLost:
+                pass
+
+    def _release(self) -> None:
+        port, self._port = self._port, None
+        if port is not None:
+            try:
+                port.close()
+            except Exception:
+                pass
+        if self.board is not None:
+            self.board.stop()                      # idempotent; kept for inspection after the run
+
+    # --- data ---------------------------------------------------------------------------------
+    def read(self) -> Measurement:
+        if self.state is not State.ACTIVE:
+            raise RuntimeError(f"transport is {self.state.value}; read/write need it active (call open())")
+        now = self._clock()
+        self._pump(max(now, self._cmd_time + self.period))
+        t = self._k * self.period
+        self._k += 1
+        if self._answered or self._fresh:
+            if not self._answered:
+                self.counters.timeouts += 1          # late: the STATE of an earlier COMMAND
+            self._misses = 0
+            q = self.calibration.to_radians(self._state.fields[:JOINTS])
+        else:
+            self.counters.timeouts += 1
+            self._misses += 1
+            if self._misses >= 2:
+                self.lost_at = self._clock()
+                raise LinkLost(f"no STATE from the board on {self.port_name} for two periods "
+                               f"({2 * self.period * 1e3:g} ms)")
+            q = self._nan.copy()
+        self._fresh = False
+        if self.board is not None:
+            true_q, true_v = self.board.truth()
+            return Measurement(t, q, true_q, true_v)
+        return Measurement(t, q)
+
+    def write(self, u: np.ndarray) -> None:
+        if self.state is not State.ACTIVE:
+            raise RuntimeError(f"transport is {self.state.value}; read/write need it active (call open())")
+        u = np.asarray(u, dtype=float)
+        if u.shape != (JOINTS,):
+            raise ValueError(f"write needs {JOINTS} torques, got shape {u.shape}")
+        self._send_command(protocol.duties(u / self.full_scale))     # NaN -> 0, saturated at +-1
+
+    # --- bytes ----------------------------------------------------------------------------------
+    def _next_seq(self) -> int:
+        seq = self._seq
+        self._seq = (seq + 1) & 0xFF
+        return seq
+
+    def _send_command(self, duty: tuple[int, ...]) -> None:
+        seq = self._next_seq()
+        self._write(encode(seq, COMMAND, *duty))
+        self._cmd_seq, self._cmd_time = seq, self._clock()
+        self._answered = False
+        self._stopped = False
+        self.last_duty = duty
+
+    def _lost(self, exc: Exception) -> LinkLost:
+        self._dead = True
+        self.lost_at = self._clock()
+        return LinkLost(f"serial device {self.port_name} vanished ({exc})")
+
+    def _write(self, wire: bytes) -> None:
+        try:
+            self._port.write(wire)
+        except serial.SerialTimeoutException:
+            self._dead = True
+            self.lost_at = self._clock()
+            raise LinkLost(f"serial device {self.port_name} takes no data (write timeout)") from None
+        except (serial.SerialException, OSError) as exc:
+            raise self._lost(exc) from None
+        self.counters.frames_sent += 1
+
+    def _read_now(self) -> bytes:
+        try:
+            return self._port.read(4096)              # timeout = 0: what has arrived, at once
+        except (serial.SerialException, OSError) as exc:
+            raise self._lost(exc) from None
+
+    def _pump(self, deadline: float) -> None:
+        """Take what arrives until the STATE answering the last COMMAND is in, or ``deadline``."""
+        fd = self._port.fileno()
+        while True:
+            data = self._read_now()
+            if data:
+                self._take(data)
+            if self._answered:
+                return
+            remaining = deadline - self._clock()
+            if remaining <= 0:
+                return
+            if not data:
+                select.select([fd], [], [], remaining)
+
+    def _take(self, data: bytes) -> None:
+        for frame in self._decoder.feed(data):
+            if frame.type == STATE:
+                adc, flags = frame.fields[:JOINTS], frame.fields[JOINTS + 1]
+                if max(adc) > ADC_MAX or flags & ~KNOWN_FLAGS:
+                    self._semantic_rejects += 1       # passed the CRC, yet impossible: corrupt
+                    continue
+                self.counters.frames_received += 1
+                self._state_arrived(frame)
+            elif frame.type == HELLO_ACK:
+                self.counters.frames_received += 1
+                self._hello_ack = frame
+            # a HELLO or COMMAND (an echo of our own frames) is not for us: ignored
+        self.counters.crc_errors = self._decoder.rejected - self._rejected0 + self._semantic_rejects
+        self.counters.overruns = self._decoder.overflows - self._overflows0
+
+    def _state_arrived(self, frame) -> None:
+        *_, time_us, flags, crc_errors, ack = frame.fields
+        s = self.board_status
+        s.time_s += ((time_us - s.time_us) & 0xFFFFFFFF) * 1e-6     # time_us starts at the HELLO_ACK's
+        s.time_us, s.flags, s.crc_errors = time_us, flags, crc_errors
+        s.flags_seen |= flags
+        if flags & FLAG_WATCHDOG:
+            s.watchdog_trips += 1
+        self._state = frame
+        self._fresh = True
+        if ack == self._cmd_seq:
+            self._answered = True

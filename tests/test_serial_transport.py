@@ -1,0 +1,353 @@
+"""The serial transport against the Python board on a real pty (pyserial on the slave side),
+the Brat plant behind it: handshake, the board's protocol behaviour, a paced 200-Hz run that
+tracks, a vanishing or silent device, corrupted links, duty limits."""
+
+import os
+import threading
+import time
+import tty
+from pathlib import Path
+
+import numpy as np
+import pytest
+import serial
+
+from biped_adrc import loop, metrics
+from biped_adrc.motor import DCMotor, DCMotorParams
+from biped_adrc.plugins.transports.arduino import protocol as P
+from biped_adrc.plugins.transports.arduino.board_model import BoardPlant
+from biped_adrc.plugins.transports.arduino.calibration import Calibration
+from biped_adrc.plugins.transports.arduino.python_board import FrameTamper, PythonBoard
+from biped_adrc.realtime import Pacer
+from biped_adrc.scenario import Scenario, build
+from biped_adrc.transport import State, TransportError
+
+BRAT = str(Path(__file__).resolve().parents[1] / "framework" / "scenarios" / "brat_hil.toml")
+JOINTS = ("hip_L", "knee_L", "ankle_L", "hip_R", "knee_R", "ankle_R")
+PERIOD = 0.005
+# Corrupted links run at 100 Hz: one lost frame in four, and a reply the scheduler delays on a
+# loaded machine, must not make two misses in a row (a lost link) by chance.
+FAULT_PERIOD = 0.01
+
+
+def brat(duration=1.0, **transport):
+    table = {"name": "serial", "emulate": "python", **transport}
+    return build(Scenario.load(BRAT, {"duration": duration, "transport": table}))
+
+
+def own_board(exp, **kw) -> PythonBoard:
+    """A board on the scenario's plant that the test holds (fault injection); the transport
+    opens its pty as it would open a real board's port."""
+    cal = Calibration.load(None, JOINTS)
+    return PythonBoard(BoardPlant(exp.context.plant, cal, DCMotor(DCMotorParams())), **kw).start()
+
+
+def run_paced(exp, at=None, action=None):
+    """loop.run at the scenario's period; ``action()`` runs ``at`` seconds into the run."""
+    pacer = Pacer(exp.context.period)
+    timer = None
+    if action is not None:
+        timer = threading.Timer(at, action)
+        timer.start()
+    try:
+        log = loop.run(exp, pacer=pacer)
+    finally:
+        if timer is not None:
+            timer.cancel()
+    return log, pacer
+
+
+def read_frame(port: serial.Serial, decoder: P.StreamDecoder, timeout=0.5):
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        frames = decoder.feed(port.read(max(1, port.in_waiting)))
+        if frames:
+            assert len(frames) == 1
+            return frames[0]
+    raise AssertionError("no frame from the board")
+
+
+def board_counts(board):
+    """Every STATE's ADC counts the board sent, as tuples."""
+    return {fields[:6] for _, ftype, fields in board.sent if ftype == P.STATE}
+
+
+# --- the board on its own ---------------------------------------------------------------------
+
+def test_python_board_speaks_the_protocol():
+    exp = brat(emulate="", port="unused")
+    cal = Calibration.load(None, JOINTS)
+    # WATCHDOG aside: a test thread the machine holds up for 50 ms between two COMMANDs trips it.
+    flags = lambda state: state.fields[7] & ~P.FLAG_WATCHDOG
+    board = own_board(exp)
+    try:
+        port = serial.Serial(board.slave_path, 1_000_000, timeout=0.05)
+        dec = P.StreamDecoder()
+        port.write(P.encode(0, P.HELLO, 1))
+        ack = read_frame(port, dec)
+        assert ack.type == P.HELLO_ACK and ack.fields[:4] == (1, 1, 0, 6)
+
+        # the counts of the plant's angles (at rest: zero outputs since reset)
+        port.write(P.encode(1, P.COMMAND, *(0,) * 6))
+        st = read_frame(port, dec)
+        assert st.type == P.STATE and st.fields[-1] == 1 and flags(st) == 0
+        q, _ = board.truth()
+        assert np.all(np.abs(np.array(st.fields[:6]) - cal.to_counts(q)) <= 2)     # the feet sag slowly
+
+        # clamping, 8-bit PWM and direction pins (docs/protocol.md, board side)
+        port.write(P.encode(2, P.COMMAND, 2000, -32768, 500, -500, 0, 1))
+        st = read_frame(port, dec)
+        assert st.type == P.STATE and st.fields[-1] == 2 and flags(st) == 0
+        assert board.ocr.tolist() == [255, 255, 127, 127, 0, 0]
+        assert board.direction.tolist() == [False, True, False, True, False, False]
+        assert np.allclose(board.outputs, [1, -1, 127 / 255, -127 / 255, 0, 0])
+
+        # a corrupt frame: counted, flagged in the next STATE, not applied
+        bad = bytearray(P.encode(2, P.COMMAND, 0, 0, 0, 0, 0, 0))
+        bad[5] ^= 0x40
+        port.write(bytes(bad) + P.encode(3, P.COMMAND, 100, 0, 0, 0, 0, 0))
+        st = read_frame(port, dec)
+        assert st.fields[-1] == 3 and flags(st) == P.FLAG_CRC_ERROR and st.fields[8] == 1
+        assert board.ocr[0] == 25 and [seq for _, seq, _ in board.received][-2:] == [2, 3]
+
+        # a frame of a type the host never sends is rejected too
+        port.write(P.encode(4, P.STATE, *(0,) * 10) + P.encode(5, P.COMMAND, *(0,) * 6))
+        st = read_frame(port, dec)
+        assert flags(st) == P.FLAG_CRC_ERROR and st.fields[8] == 2
+
+        # a run longer than any frame: dropped up to the next delimiter (bounded memory)
+        port.write(b"\x07" * 200 + b"\x00" + P.encode(6, P.COMMAND, *(0,) * 6))
+        st = read_frame(port, dec)
+        assert st.fields[-1] == 6 and flags(st) == P.FLAG_CRC_ERROR | P.FLAG_OVERFLOW and st.fields[8] == 3
+        assert len(board.decoder._buf) <= P.MAX_FRAME
+
+        # 50 ms without a COMMAND: outputs zero, WATCHDOG reported in the next STATE
+        port.write(P.encode(7, P.COMMAND, 800, 800, 800, 800, 800, 800))
+        assert flags(read_frame(port, dec)) == 0
+        trips = board.watchdog_trips
+        time.sleep(0.035)
+        assert board.watchdog_trips == trips and np.all(board.ocr == 204)
+        time.sleep(0.04)
+        assert board.watchdog_trips == trips + 1 and np.all(board.outputs == 0)
+        port.write(P.encode(8, P.COMMAND, *(0,) * 6))
+        assert read_frame(port, dec).fields[7] == P.FLAG_WATCHDOG
+        port.close()
+    finally:
+        board.stop()
+    assert not board.running
+
+
+# --- lifecycle and errors ---------------------------------------------------------------------
+
+def test_handshake_and_first_state():
+    exp = brat()
+    tr = exp.transport
+    tr.open()
+    try:
+        assert tr.state is State.ACTIVE
+        assert (tr.board_status.version, tr.board_status.firmware) == (1, "1.0")
+        assert tr.counters.frames_sent == 2 and tr.counters.frames_received == 2   # HELLO, zero COMMAND
+        assert tr.board.received[0][2] == (0,) * 6
+        m = tr.read()
+        assert m.t == 0.0
+        counts = next(f for _, t, f in reversed(tr.board.sent) if t == P.STATE)[:6]
+        assert np.array_equal(m.q, tr.calibration.to_radians(counts))
+        assert np.max(np.abs(m.q - m.true_q)) < 0.01          # a few counts of 4.6 mrad
+        tr.write(np.full(6, 0.201))                           # half the stall torque
+        m = tr.read()
+        assert m.t == PERIOD and tr.board.received[-1][2] == (500,) * 6
+    finally:
+        tr.close()
+    assert tr.state is State.UNCONFIGURED and not tr.board.running
+    assert tr.board.received[-1][2] == (0,) * 6               # the safe stop at close
+
+
+def test_open_errors_name_the_port_and_what_to_do():
+    with pytest.raises(TransportError, match="/dev/no-such-board: no such device"):
+        brat(emulate="", port="/dev/no-such-board").transport.open()
+
+    first = brat()
+    first.transport.open()
+    try:
+        second = brat(emulate="", port=first.transport.port_name).transport
+        with pytest.raises(TransportError, match="busy"):
+            second.open()
+    finally:
+        first.transport.close()
+
+    master, slave = os.openpty()                              # a device that never answers
+    tty.setraw(slave)
+    try:
+        silent = brat(emulate="", port=os.ttyname(slave), hello_timeout=0.3).transport
+        t0 = time.monotonic()
+        with pytest.raises(TransportError, match="no HELLO_ACK .* after 3 HELLOs"):
+            silent.open()
+        assert time.monotonic() - t0 < 0.6
+    finally:
+        os.close(master)
+        os.close(slave)
+
+    exp = brat(emulate="", port="unused")
+    board = own_board(exp, version=2)
+    try:
+        with pytest.raises(TransportError, match="protocol version 2"):
+            brat(emulate="", port=board.slave_path).transport.open()
+    finally:
+        board.stop()
+
+    slow = build(Scenario.load(BRAT, {"transport": {"name": "serial", "emulate": "python", "baud": 115200,
+                                                    "control_period": 0.001}}))
+    with pytest.raises(TransportError, match="exchange takes 3.82 ms at 115200 baud"):
+        slow.transport.open()
+
+
+# --- closed loop --------------------------------------------------------------------------------
+
+def position_rms(log, t0):
+    keep = log["t"] >= t0 - 1e-9
+    e = (log["q_true"] - log["q_ref"])[keep]
+    return float(np.sqrt(np.mean(np.sum(e ** 2, axis=1))))
+
+
+@pytest.mark.parametrize("baud", [1_000_000, 115_200])
+def test_brat_tracks_at_200_hz_like_the_simulation(baud):
+    exp = brat(2.0, baud=baud)
+    log, pacer = run_paced(exp)
+    s = metrics.summarize(log)
+    tr = exp.transport
+    assert s["status"] == "completed" and log.size == 401
+    assert abs(pacer.report()["achieved_rate_hz"] - 200.0) < 1.0
+    # At 115200 the exchange takes 3.8 of the 5 ms: a reply held up > 1 ms is late (a timeout).
+    assert tr.counters.timeouts <= 0.05 * log.size and tr.counters.crc_errors == 0
+    assert np.isfinite(s["tracking_bound"]) and np.isfinite(s["estimation_bound"])
+    # The same scenario simulated, without and with the ADC's quantisation (4.6 mrad a count).
+    sim = loop.run(build(Scenario.load(BRAT, {"duration": 2.0, "transport": {"name": "sim"}})))
+    sim_q = loop.run(build(Scenario.load(BRAT, {"duration": 2.0, "transport": {
+        "name": "sim", "quantization": 0.004602}})))
+    ref_rms = float(np.sqrt(np.mean(np.sum(log["q_ref"][log["t"] >= 1.0] ** 2, axis=1))))
+    hil, simq = position_rms(log, 1.0), position_rms(sim_q, 1.0)
+    rms, rms_sim = s["rms_tracking"], metrics.summarize(sim)["rms_tracking"]
+    # Measured, position error over the second second: sim 0.0003 rad, sim with ADC steps 0.0067,
+    # this 0.014 (1 Mbaud) / 0.021 (115200) -- the extra is the one-period-old measurement --
+    # against a reference of 0.81 rad RMS; RMS tracking error (positions and velocities, the
+    # start-up included) 1.1 against the sim's 0.88.
+    why = f"position RMS {hil:.4f} (sim with ADC steps {simq:.4f}), tracking RMS {rms:.3f} (sim {rms_sim:.3f})"
+    assert hil < 0.1 * ref_rms and hil < 15 * simq, why
+    assert rms < 1.5 * rms_sim, why
+
+
+# --- faults ---------------------------------------------------------------------------------------
+
+def test_device_vanishing_is_a_safe_stop_within_two_periods_and_the_log_is_kept():
+    probe = brat(1.0, emulate="", port="unused")
+    board = own_board(probe)
+    exp = build(Scenario.load(BRAT, {"duration": 1.0, "transport": {"name": "serial", "port": board.slave_path}}))
+    # the board drives the plant of `probe`; this experiment only talks to it
+    try:
+        log, pacer = run_paced(exp, at=0.4, action=board.vanish)
+    finally:
+        board.stop()
+    tr = exp.transport
+    assert [e["kind"] for e in log.events][-1] == "safe_stop" and "vanished" in log.events[-1]["detail"]
+    assert board.vanished_at is not None and tr.stopped_at is not None
+    assert 0.0 < tr.stopped_at - board.vanished_at <= 2 * PERIOD
+    vanished_tick = (board.vanished_at - pacer.t0) / PERIOD
+    assert vanished_tick - 2 <= log.size <= vanished_tick + 2
+    held = (log["flags"] & 1).astype(bool)                     # samples a timeout replaced, if any
+    assert np.count_nonzero(held) <= 2
+    assert np.all(np.isfinite(log["y"][~held])) and np.all(np.isfinite(log["u"]))   # the log up to then
+    assert np.allclose(np.diff(log["t"]), PERIOD)
+    assert tr.state is State.UNCONFIGURED
+
+
+def test_a_board_that_stops_answering_is_a_lost_link_after_two_periods():
+    probe = brat(1.0, emulate="", port="unused")
+    board = own_board(probe)
+    exp = build(Scenario.load(BRAT, {"duration": 1.0, "transport": {"name": "serial", "port": board.slave_path}}))
+    silent_at = []
+
+    def mute():
+        board.answering = False
+        silent_at.append(time.perf_counter())
+
+    try:
+        log, pacer = run_paced(exp, at=0.4, action=mute)
+    finally:
+        board.stop()
+    tr = exp.transport
+    kinds = [e["kind"] for e in log.events]
+    assert kinds[-2:] == ["nan_measurement", "safe_stop"] and "two periods" in log.events[-1]["detail"]
+    # the last COMMAND before the silence may still be answered; then two periods without a STATE
+    assert 2 * PERIOD - 0.001 <= tr.lost_at - silent_at[0] <= 3 * PERIOD + 0.005
+    assert tr.counters.timeouts >= 2
+    assert log["flags"][-1] & 1                               # the first miss: sample and command held
+
+
+def test_corrupted_states_are_all_rejected_and_counted():
+    probe = brat(emulate="", port="unused")
+    board = own_board(probe)
+    tamper = board.tamper_tx = FrameTamper("mixed", every=4, frame_len=P.wire_length(P.STATE), first=3, seed=1)
+    exp = build(Scenario.load(BRAT, {"duration": 1.0, "transport": {
+        "name": "serial", "port": board.slave_path, "control_period": FAULT_PERIOD}}))
+    try:
+        log, _ = run_paced(exp)
+    finally:
+        board.stop()
+    tr, c = exp.transport, exp.transport.counters
+    assert metrics.summarize(log)["status"] == "completed"          # one lost STATE at a time is no lost link
+    assert tamper.hits >= 20
+    assert tamper.hits <= c.crc_errors <= 2 * tamper.hits           # an inserted 0x00 makes two bad pieces
+    assert board.frames_sent - tamper.hits - 2 <= c.frames_received <= board.frames_sent - tamper.hits
+    assert c.timeouts >= tamper.hits - 2
+    # Every sample the loop used is one the board sent, bit for bit: no corrupt frame was accepted.
+    sent = {tuple(tr.calibration.to_radians(counts)) for counts in board_counts(board)}
+    y = log["y"]
+    used = ~np.isnan(y).any(axis=1)
+    assert all(tuple(row) in sent for row in y[used])
+    assert np.count_nonzero(~used) == [e["kind"] for e in log.events].count("nan_measurement")
+
+
+def test_corrupted_commands_are_rejected_by_the_board_and_reported():
+    probe = brat(emulate="", port="unused")
+    board = own_board(probe)
+    tamper = board.tamper_rx = FrameTamper("mixed", every=4, frame_len=P.wire_length(P.COMMAND), first=3, seed=2)
+    exp = build(Scenario.load(BRAT, {"duration": 1.0, "transport": {
+        "name": "serial", "port": board.slave_path, "control_period": FAULT_PERIOD}}))
+    try:
+        log, _ = run_paced(exp)
+    finally:
+        board.stop()
+    tr = exp.transport
+    assert metrics.summarize(log)["status"] == "completed"
+    assert tamper.hits >= 20
+    assert tamper.hits <= board.crc_errors <= 2 * tamper.hits
+    assert board.crc_errors - 2 <= tr.board_status.crc_errors <= board.crc_errors   # what its STATEs said
+    assert tr.board_status.flags_seen & P.FLAG_CRC_ERROR
+    assert tr.counters.crc_errors == 0 and tr.counters.timeouts >= tamper.hits - 2
+    # Every COMMAND the board applied is one the host sent.
+    host = {P.duties(u / tr.full_scale) for u in log["u"]} | {(0,) * 6}
+    assert all(duties in host for _, _, duties in board.received)
+
+
+def test_duty_limits_are_never_exceeded_whatever_the_controller_asks():
+    exp = brat()
+    tr = exp.transport
+    tr.open()
+    try:
+        tr.read()
+        tr.write(np.array([np.nan, np.inf, -np.inf, 1e9, -0.1, 0.0]))
+        tr.read()
+        assert tr.board.received[-1][2] == (0, 1000, -1000, 1000, -249, 0)
+    finally:
+        tr.close()
+
+    # A controller far beyond the motors (no torque limit before the transport): duties saturate.
+    exp = build(Scenario.load(BRAT, {"duration": 0.5, "actuation": {"mode": "joints", "limit": 1e3},
+                                     "controller": {"name": "adrc", "bandwidth": 60.0},
+                                     "transport": {"name": "serial", "emulate": "python"}}))
+    log, _ = run_paced(exp)
+    board = exp.transport.board
+    assert np.max(np.abs(log["u"])) > 10 * exp.transport.full_scale
+    received = np.array([d for _, _, d in board.received])
+    assert np.max(np.abs(received)) == P.DUTY_FULL
+    assert board.max_abs_output <= 1.0
