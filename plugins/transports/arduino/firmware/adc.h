@@ -1,0 +1,14 @@
+/* The six potentiometers A0..A5, converted one after the other in the background. */
+#ifndef ADC_H
+#define ADC_H
+
+#include <stdint.h>
+
+#define ADC_CHANNELS 6
+
+void adc_init(void);
+
+/* The latest 10-bit count of each channel (at most one sweep, ~0.7 ms, old). */
+void adc_latest(uint16_t counts[ADC_CHANNELS]);
+
+#endif

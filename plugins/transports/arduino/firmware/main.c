@@ -1,0 +1,190 @@
+/*
+ * The Brat board: an Arduino UNO (ATmega328P, 16 MHz) between the host and six L293D
+ * channels and six potentiometers, speaking the serial protocol of docs/protocol.md.
+ *
+ * The main loop assembles frames from the receive ring, answers HELLO with HELLO_ACK and
+ * COMMAND with STATE, and trips the 50-ms watchdog. Everything time-critical runs in
+ * interrupts (USART receive/transmit, ADC sweep, Timer0 clock), so the loop never waits
+ * longer than one outgoing frame and sleeps (idle mode) whenever there is nothing to do.
+ */
+#include <avr/interrupt.h>
+#include <avr/sleep.h>
+#include <stdbool.h>
+#include <string.h>
+
+#include "adc.h"
+#include "clock.h"
+#include "frame.h"
+#include "outputs.h"
+#include "uart.h"
+
+#define VERSION 1
+#define FW_MAJOR 1
+#define FW_MINOR 0
+
+enum { HELLO = 0x01, HELLO_ACK = 0x81, COMMAND = 0x02, STATE = 0x82 };
+enum { FLAG_WATCHDOG = 1, FLAG_CRC_ERROR = 2, FLAG_OVERFLOW = 4, FLAG_IDLE = 8 };
+
+#define HELLO_LEN 1
+#define COMMAND_LEN (2 * OUTPUTS)
+#define WATCHDOG_US 50000UL
+
+static uint8_t tx_seq;             /* seq of the next frame this board sends */
+static uint8_t flags;              /* WATCHDOG, CRC_ERROR, OVERFLOW since the last STATE */
+static uint16_t crc_errors;        /* rejected frames since reset */
+static bool idle = true;           /* outputs zero: no COMMAND since reset or the watchdog */
+static uint32_t last_command_us;
+
+static uint8_t rx_frame[FRAME_MAX_WIRE];
+static uint8_t rx_len;
+static bool rx_dropping;           /* the frame being received is lost: skip to the delimiter */
+
+static void put16(uint8_t *p, uint16_t v)
+{
+    p[0] = v >> 8;
+    p[1] = v;
+}
+
+static void put32(uint8_t *p, uint32_t v)
+{
+    put16(p, v >> 16);
+    put16(p + 2, v);
+}
+
+static void send(uint8_t type, const uint8_t *payload, uint8_t len)
+{
+    uint8_t body[FRAME_MAX_BODY];
+    uint8_t wire[FRAME_MAX_WIRE + 1];
+    body[0] = tx_seq++;
+    body[1] = type;
+    memcpy(body + 2, payload, len);
+    put16(body + 2 + len, frame_crc(body, 2 + len));
+    uint8_t n = frame_cobs_encode(body, len + 4, wire);
+    wire[n++] = 0;
+    uart_write(wire, n);
+}
+
+static void send_hello_ack(void)
+{
+    uint8_t p[8] = {VERSION, FW_MAJOR, FW_MINOR, OUTPUTS};
+    put32(p + 4, clock_us());
+    send(HELLO_ACK, p, sizeof p);
+}
+
+static void send_state(uint8_t ack)
+{
+    uint8_t p[20];
+    uint16_t counts[ADC_CHANNELS];
+    adc_latest(counts);
+    for (uint8_t i = 0; i < ADC_CHANNELS; i++)
+        put16(p + 2 * i, counts[i]);
+    put32(p + 12, clock_us());
+    p[16] = flags | (idle ? FLAG_IDLE : 0);
+    put16(p + 17, crc_errors);
+    p[19] = ack;
+    flags = 0;
+    send(STATE, p, sizeof p);
+}
+
+static void apply_command(const uint8_t *payload)
+{
+    last_command_us = clock_us();   /* the watchdog counts from the COMMAND's arrival */
+    for (uint8_t j = 0; j < OUTPUTS; j++)
+        outputs_set(j, (int16_t)((uint16_t)payload[2 * j] << 8 | payload[2 * j + 1]));
+    idle = false;
+}
+
+static void reject(void)
+{
+    crc_errors++;
+    flags |= FLAG_CRC_ERROR;
+}
+
+/* One complete frame (COBS bytes without the delimiter): accepted only if it decodes, its
+ * type is one the host sends, its payload has that type's length and its CRC matches. */
+static void handle_frame(const uint8_t *wire, uint8_t len)
+{
+    uint8_t body[FRAME_MAX_WIRE];
+    int8_t n = frame_cobs_decode(wire, len, body);
+    if (n < 4) {
+        reject();
+        return;
+    }
+    uint8_t type = body[1], payload_len = n - 4;
+    bool known = (type == HELLO && payload_len == HELLO_LEN) || (type == COMMAND && payload_len == COMMAND_LEN);
+    uint16_t crc = (uint16_t)body[n - 2] << 8 | body[n - 1];
+    if (!known || crc != frame_crc(body, n - 2)) {
+        reject();
+        return;
+    }
+    if (type == HELLO) {
+        send_hello_ack();
+    } else {
+        apply_command(body + 2);
+        send_state(body[0]);
+    }
+}
+
+/* Frame assembly: 0x00 ends a frame (an empty one is ignored); a frame longer than any
+ * valid one is dropped up to the next delimiter, so memory stays bounded. */
+static void receive(uint8_t byte)
+{
+    if (byte == 0) {
+        if (rx_dropping)
+            reject();
+        else if (rx_len)
+            handle_frame(rx_frame, rx_len);
+        rx_len = 0;
+        rx_dropping = false;
+    } else if (!rx_dropping) {
+        if (rx_len == sizeof rx_frame) {
+            rx_dropping = true;
+            flags |= FLAG_OVERFLOW;
+        } else {
+            rx_frame[rx_len++] = byte;
+        }
+    }
+}
+
+static void check_watchdog(void)
+{
+    if (!idle && clock_us() - last_command_us > WATCHDOG_US) {
+        outputs_zero();
+        idle = true;
+        flags |= FLAG_WATCHDOG;
+    }
+}
+
+int main(void)
+{
+    outputs_init();   /* first: every output low from reset on */
+    clock_init();
+    adc_init();
+    uart_init();
+    set_sleep_mode(SLEEP_MODE_IDLE);   /* timers, USART and ADC keep running */
+    sei();
+
+    for (;;) {
+        uint8_t byte;
+        while (uart_read(&byte))
+            receive(byte);
+        if (uart_take_lost()) {
+            /* Bytes were lost, most likely from the frame being assembled: drop it. */
+            flags |= FLAG_OVERFLOW;
+            rx_dropping = true;
+        }
+        check_watchdog();
+
+        /* Sleep until the next interrupt (an ADC conversion ends every ~104 us, so the
+         * watchdog is checked at least that often). SEI takes effect after the next
+         * instruction, so a byte that arrives after the check still wakes the SLEEP. */
+        cli();
+        if (!uart_pending()) {
+            sleep_enable();
+            sei();
+            sleep_cpu();
+            sleep_disable();
+        }
+        sei();
+    }
+}

@@ -1,0 +1,269 @@
+"""The real board firmware (firmware/, C for the ATmega328P) on an emulated chip: simavr runs
+it at 16 MHz in a small C harness (simavr/harness.c) whose USART0 is a pty, coupled to the
+simulated Brat (BoardPlant: plant + calibration + DC motor).
+
+A thread steps the two together, paced to the wall clock: each step sends the harness the
+potentiometer counts the plant gives now (BoardPlant.adc_counts()), the harness runs the AVR
+for ``step_us`` of simulated time and answers the signed duty it measured on the emulated
+PWM and direction pins over that step, and the plant is advanced by the same time with that
+duty (BoardPlant.step). Board time and plant time therefore advance together; the wall clock
+only sets the pace. The default step is 1024 us, exactly one period of the 977-Hz PWM, so a
+step's time-high fraction is the PWM duty itself, whatever the phase of the timers.
+
+The firmware and the harness are built with make on first use, into
+``$XDG_CACHE_HOME/biped-adrc/firmware/`` (``~/.cache/...``), one folder per version of their
+sources. Debian/Ubuntu packages: gcc-avr avr-libc binutils-avr (firmware), simavr
+libsimavr-dev libelf-dev pkg-config gcc make (harness).
+"""
+
+from __future__ import annotations
+
+import fcntl
+import hashlib
+import os
+import shutil
+import subprocess
+import threading
+import time
+from collections import deque
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from biped_adrc.errors import UserError
+from biped_adrc.motor import DCMotor, DCMotorParams
+
+from .board_model import BoardPlant
+from .calibration import Calibration
+from .protocol import JOINTS
+
+HERE = Path(__file__).resolve().parent
+FIRMWARE_DIR = HERE / "firmware"
+HARNESS_DIR = HERE / "simavr"
+FIRMWARE_PACKAGES = "gcc-avr avr-libc binutils-avr"
+HARNESS_PACKAGES = "simavr libsimavr-dev libelf-dev pkg-config gcc make"
+STEP_US = 1024                 # one PWM period: 16 MHz / 64 / 256
+BEHIND_RESET_S = 0.1           # further behind the wall clock than this: stop trying to catch up
+
+
+class ToolchainMissing(UserError):
+    """avr-gcc, make, a C compiler or simavr's headers are not installed."""
+
+
+def cache_dir() -> Path:
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "biped-adrc" / "firmware"
+
+
+def _build_dir(sources: Path) -> Path:
+    """A cache folder per version of the sources, so two checkouts never share a stale build."""
+    digest = hashlib.sha1()
+    for path in sorted(sources.iterdir()):
+        if path.is_file() and (path.suffix in (".c", ".h") or path.name == "Makefile"):
+            digest.update(path.name.encode() + b"\0" + path.read_bytes())
+    return cache_dir() / f"{sources.name}-{digest.hexdigest()[:12]}"
+
+
+def _need(tool: str, packages: str) -> None:
+    if shutil.which(tool) is None:
+        raise ToolchainMissing(f"'{tool}' not found: install the Debian/Ubuntu packages {packages}")
+
+
+def _make(directory: Path, out: Path, *args: str) -> None:
+    out.mkdir(parents=True, exist_ok=True)
+    with open(out / ".lock", "w") as lock:          # two processes building at once
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        proc = subprocess.run(["make", "-s", "-C", str(directory), f"BUILD={out}", *args],
+                              capture_output=True, text=True)
+    if proc.returncode != 0:
+        tail = (proc.stderr or proc.stdout).strip().splitlines()[-5:]
+        raise UserError(f"building {directory.name} failed: {' | '.join(tail)}")
+
+
+def build_firmware(baud: int, out: Path | None = None) -> Path:
+    """The firmware ELF for ``baud`` (make BAUD=...), built if missing or stale."""
+    _need("make", HARNESS_PACKAGES)
+    _need("avr-gcc", FIRMWARE_PACKAGES)
+    out = out or _build_dir(FIRMWARE_DIR)
+    _make(FIRMWARE_DIR, out, f"BAUD={int(baud)}")
+    return out / f"brat_board_{int(baud)}.elf"
+
+
+def build_harness(out: Path | None = None) -> Path:
+    """The simavr harness executable, built if missing or stale."""
+    _need("make", HARNESS_PACKAGES)
+    _need("cc", HARNESS_PACKAGES)
+    have_headers = (subprocess.run(["pkg-config", "--exists", "simavr"]).returncode == 0
+                    if shutil.which("pkg-config") else Path("/usr/include/simavr/sim_avr.h").is_file())
+    if not have_headers:
+        raise ToolchainMissing(f"simavr's headers not found: install the Debian/Ubuntu packages {HARNESS_PACKAGES}")
+    out = out or _build_dir(HARNESS_DIR)
+    _make(HARNESS_DIR, out)
+    return out / "brat_simavr"
+
+
+@dataclass(frozen=True)
+class Step:
+    """One harness step: board time at its end (us since reset), the signed duty measured on
+    each joint's pins over it, and the ADC counts the board was given for it."""
+    time_us: int
+    duty: np.ndarray
+    adc: np.ndarray
+
+
+class SimavrBoard:
+    """The emulated UNO running the real firmware; the host opens :attr:`slave_path`.
+
+    ``paced`` (default): a thread steps board and plant in real time. Otherwise nothing runs
+    until the caller calls :meth:`step` (lockstep, independent of the machine's speed)."""
+
+    def __init__(self, plant_board: BoardPlant, baud: int, firmware_elf: str | Path | None = None,
+                 step_us: int = STEP_US, history: int = 20_000, paced: bool = True):
+        if len(plant_board.duty) != JOINTS:
+            raise ValueError(f"the board drives {JOINTS} joints, the plant has {len(plant_board.duty)}")
+        if step_us < 1:
+            raise ValueError(f"step_us must be >= 1, got {step_us}")
+        self.board = plant_board
+        self.baud = baud
+        self.step_us = int(step_us)
+        self.firmware = Path(firmware_elf) if firmware_elf else build_firmware(baud)
+        if not self.firmware.is_file():
+            raise UserError(f"{self.firmware}: firmware ELF not found")
+        harness = build_harness()
+        self.lock = threading.Lock()                 # guards the plant (the host may read its truth)
+        self._io = threading.Lock()                  # one exchange with the harness at a time
+        self.steps: deque[Step] = deque(maxlen=history)
+        self.error: BaseException | None = None
+        self.late_steps = 0                          # steps that ended a step behind the wall clock
+        self.sim_s = 0.0                             # board (= plant) time simulated
+        self.harness_s = 0.0                         # wall time spent inside the harness
+        self._stderr: deque[str] = deque(maxlen=20)
+        self._proc = subprocess.Popen([str(harness), str(self.firmware)], stdin=subprocess.PIPE,
+                                      stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, bufsize=1)
+        threading.Thread(target=self._drain_stderr, name="simavr-stderr", daemon=True).start()
+        first = self._proc.stdout.readline()
+        if not first.startswith("pty "):
+            self._kill()
+            raise UserError(f"the simavr harness did not start: {first.strip() or self._last_words()}")
+        self.slave_path = first.split(maxsplit=1)[1].strip()
+        self._stop = threading.Event()
+        self._stopped = False
+        self._thread = threading.Thread(target=self._run, name="simavr-board", daemon=True)
+        self._t0 = time.perf_counter()
+        if paced:
+            self._thread.start()
+
+    # --- life -----------------------------------------------------------------------------
+    @property
+    def running(self) -> bool:
+        return self._thread.is_alive()
+
+    def stop(self) -> None:
+        """Stop stepping, end the harness (its pty goes with it). Idempotent."""
+        if self._stopped:
+            return
+        self._stopped = True
+        self._stop.set()
+        if self._thread.is_alive() and self._thread is not threading.current_thread():
+            self._thread.join(timeout=5.0)
+        try:
+            self._proc.stdin.write("quit\n")
+            self._proc.stdin.flush()
+        except (OSError, ValueError):
+            pass
+        try:
+            self._proc.wait(timeout=2.0)
+        except subprocess.TimeoutExpired:
+            self._kill()
+
+    def __enter__(self) -> "SimavrBoard":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.stop()
+
+    def _kill(self) -> None:
+        self._proc.kill()
+        self._proc.wait()
+
+    def _drain_stderr(self) -> None:
+        for line in self._proc.stderr:
+            self._stderr.append(line.rstrip())
+
+    def _last_words(self) -> str:
+        return " | ".join(self._stderr) or f"exit code {self._proc.poll()}"
+
+    # --- what the host may look at ------------------------------------------------------------
+    def truth(self) -> tuple[np.ndarray, np.ndarray]:
+        """The plant's true joint positions and velocities now (for run metrics)."""
+        with self.lock:
+            return self.board.plant.q, self.board.plant.v
+
+    def speed(self) -> dict:
+        """How fast the emulation runs, as simulated time over wall time: ``simavr_ratio`` with
+        the wall time simavr spent running the AVR, ``harness_ratio`` with the wall time of the
+        lockstep exchanges (pipes included), ``realtime_ratio`` with the wall time since the
+        start (1 when the pacing keeps up with the wall clock)."""
+        reply = self._exchange("stats")
+        sim_us, run_us = float(reply[1]), float(reply[2])
+        wall = time.perf_counter() - self._t0
+        nan = float("nan")
+        return {"sim_s": self.sim_s, "simavr_ratio": sim_us / run_us if run_us else nan,
+                "harness_ratio": self.sim_s / self.harness_s if self.harness_s else nan,
+                "realtime_ratio": self.sim_s / wall if wall else nan, "late_steps": self.late_steps}
+
+    # --- stepping ------------------------------------------------------------------------------
+    def _exchange(self, line: str) -> list[str]:
+        with self._io:
+            self._proc.stdin.write(line + "\n")
+            self._proc.stdin.flush()
+            reply = self._proc.stdout.readline().split()
+        if not reply or reply[0] == "error":
+            raise RuntimeError(f"simavr harness: {' '.join(reply) or self._last_words()}")
+        return reply
+
+    def step(self) -> Step:
+        """One lockstep exchange with the harness and the matching plant step."""
+        with self.lock:
+            counts = np.asarray(self.board.adc_counts(), dtype=int)
+        t = time.perf_counter()
+        reply = self._exchange(f"step {self.step_us} {' '.join(str(int(c)) for c in counts)}")
+        self.harness_s += time.perf_counter() - t
+        if len(reply) != JOINTS + 2 or reply[0] != "pwm":
+            raise RuntimeError(f"simavr harness: unexpected reply {' '.join(reply)}")
+        duty = np.array([float(x) for x in reply[1:1 + JOINTS]])
+        dt = self.step_us * 1e-6
+        with self.lock:
+            self.board.step(duty, dt)
+        self.sim_s += dt
+        record = Step(int(reply[-1]), duty, counts)
+        self.steps.append(record)
+        return record
+
+    def _run(self) -> None:
+        period = self.step_us * 1e-6
+        deadline = time.perf_counter()
+        try:
+            while not self._stop.is_set():
+                self.step()
+                deadline += period
+                ahead = deadline - time.perf_counter()
+                if ahead > 0:
+                    self._stop.wait(ahead)
+                elif -ahead > period:                  # a whole step behind the wall clock
+                    self.late_steps += 1
+                    if -ahead > BEHIND_RESET_S:        # stalled (or too slow): resume from now
+                        deadline = time.perf_counter()
+        except BaseException as exc:                 # the harness died or the plant diverged
+            self.error = exc
+
+
+def start_simavr_board(plant, calibration: Calibration, motor: DCMotor | DCMotorParams | None = None,
+                       baud: int = 1_000_000) -> tuple[SimavrBoard, str]:
+    """A running SimavrBoard driving ``plant`` (every coordinate a motor-driven joint) and the
+    pty path a host opens: ``(board, slave_path)``. Stop it with ``board.stop()``."""
+    if not isinstance(motor, DCMotor):
+        motor = DCMotor(motor or DCMotorParams())
+    board = SimavrBoard(BoardPlant(plant, calibration, motor), baud)
+    return board, board.slave_path
