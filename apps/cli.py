@@ -8,7 +8,7 @@ import sys
 from biped_adrc import __version__
 from biped_adrc.errors import UserError
 
-from . import bench, compare, plugins_cmd, simulate
+from . import bench, compare, emulate, hil, plugins_cmd, simulate
 
 EXIT_STATUSES = """exit statuses:
   0  success
@@ -26,7 +26,7 @@ def parser() -> argparse.ArgumentParser:
                                 epilog=EXIT_STATUSES)
     p.add_argument("--version", action="version", version=f"biped-adrc {__version__}")
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
-    for mod in (simulate, compare, plugins_cmd, bench):
+    for mod in (simulate, compare, hil, emulate, plugins_cmd, bench):
         mod.add_parser(sub)
     return p
 

@@ -130,7 +130,12 @@ class Robot:
         self.n = model.nq
         idx = {model.names[j]: model.joints[j].idx_q for j in range(1, model.njoints)}
         self._perm = np.array([idx[c] for c in self.names])    # declared -> pinocchio
+        self._inv_perm = np.argsort(self._perm)                # pinocchio -> declared
         self._identity = bool(np.all(self._perm == np.arange(self.n)))
+        # Flat index of element (i, j), declared order, in the upper triangle CRBA and
+        # computeMinverse fill: symmetrising and permuting become one gather.
+        lo, hi = np.minimum.outer(self._perm, self._perm), np.maximum.outer(self._perm, self._perm)
+        self._sym_index = lo * self.n + hi
         self.base_index = np.array([self.names.index(c) for c in description.base if c in self.names], dtype=int)
         self.joint_index = np.array([self.names.index(c) for c in description.joints if c in self.names], dtype=int)
         missing = [t for t in description.tips if not model.existFrame(t)]
@@ -176,32 +181,36 @@ class Robot:
                                 self.description.joints, self.description.tips)
         return Robot(reduced, desc, self.source)
 
+    def set_armature(self, value) -> None:
+        """Rotor inertia reflected to each joint coordinate (one value, or one per joint in
+        declared joint order); enters M(q) in CRBA and ABA."""
+        joints = self.joint_index
+        vals = np.broadcast_to(np.asarray(value, dtype=float), (len(joints),))
+        if not np.all(np.isfinite(vals)) or np.any(vals < 0):
+            raise ModelError(f"{self.source}: armature must be finite and >= 0, got {np.asarray(value).tolist()}")
+        arm = np.array(self.model.armature)
+        arm[self._perm[joints]] = vals
+        self.model.armature = arm
+        self.data = self.model.createData()
+
     # --- ordering ---------------------------------------------------------------------
     def to_pin(self, x: np.ndarray) -> np.ndarray:
         if self._identity:
             return x
-        out = np.empty_like(x)
-        out[self._perm] = x
-        return out
+        return np.asarray(x)[self._inv_perm]
 
     def from_pin(self, x: np.ndarray) -> np.ndarray:
         return x if self._identity else x[self._perm]
 
-    def _matrix_from_pin(self, M: np.ndarray) -> np.ndarray:
-        return M if self._identity else M[np.ix_(self._perm, self._perm)]
-
     # --- dynamics (eq. 1-4) -------------------------------------------------------------
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """M(q) by CRBA (Pinocchio fills the upper triangle; symmetrised here)."""
-        M = pin.crba(self.model, self.data, self.to_pin(q))
-        M = np.triu(M) + np.triu(M, 1).T
-        return self._matrix_from_pin(M)
+        qp = q if self._identity else np.asarray(q)[self._inv_perm]
+        return pin.crba(self.model, self.data, qp).ravel()[self._sym_index]
 
     def mass_matrix_inverse(self, q: np.ndarray) -> np.ndarray:
         """M(q)^-1 by Pinocchio's ABA-based computeMinverse (upper triangle, symmetrised)."""
-        Mi = pin.computeMinverse(self.model, self.data, self.to_pin(q))
-        Mi = np.triu(Mi) + np.triu(Mi, 1).T
-        return self._matrix_from_pin(Mi)
+        return pin.computeMinverse(self.model, self.data, self.to_pin(q)).ravel()[self._sym_index]
 
     def bias(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Coriolis, centrifugal and gravity forces: RNEA with zero acceleration."""

@@ -37,8 +37,8 @@ PLUGIN_TABLES = {"observer": "name", "controller": "name", "reference": "name", 
 TOP_KEYS = {"duration", "seed", "robot", "nominal", "contact", "actuation", "reference", "observer",
             "controller", "transport", "observers", "controllers", "tuning"}
 TABLE_KEYS = {
-    "robot": {"urdf", "torso", "initial", "q0", "v0"},
-    "nominal": {"urdf", "input_gain", "b0"},
+    "robot": {"urdf", "torso", "initial", "q0", "v0", "armature"},
+    "nominal": {"urdf", "input_gain", "b0", "armature"},
     "actuation": {"mode", "limit"},
 }
 
@@ -244,6 +244,13 @@ def build(scenario: Scenario, observer: str | None = None, controller: str | Non
                               supported=supported and nom.get("urdf", urdf).startswith("example-robot-data:"))
     if supported and len(nominal.base_index):
         nominal = nominal.locked(nominal.description.base, q0_full if nominal.n == full.n else None)
+    for robot, table, name in ((plant_robot, rob, "robot"), (nominal, nom, "nominal")):
+        if "armature" in table:
+            try:
+                robot.set_armature(table["armature"])
+            except (ValueError, TypeError) as exc:
+                raise ConfigError(f"one value or one per joint ({len(robot.joint_index)}): {exc}",
+                                  scenario.where(name, "armature")) from None
     if nominal.names != plant_robot.names:
         raise ConfigError(f"the nominal model's coordinates {list(nominal.names)} differ from the plant's {list(plant_robot.names)}",
                           scenario.where("nominal", "urdf"))

@@ -22,7 +22,7 @@ CASES = {
     "missing_urdf": ('[robot]\nurdf = "nowhere/robot.urdf"\n', ["nowhere/robot.urdf", "not found"]),
     "toml_syntax": ('duration = \n[robot\n', ["s.toml", "TOML syntax error"]),
     "unknown_top_key": ('durashun = 3.0\n', ["s.toml", "durashun", "allowed"]),
-    "unknown_table_key": ('[robot]\nurdff = "x"\n', ["[robot]", "urdff", "allowed: initial"]),
+    "unknown_table_key": ('[robot]\nurdff = "x"\n', ["[robot]", "urdff", "allowed:", "initial", "q0"]),
     "unknown_plugin_key": ('[observer]\nname = "gpi"\nbandwith = 3.0\n', ["[observer]", "bandwith", "allowed"]),
     "unknown_observer": ('[observer]\nname = "kalman"\n', ["kalman", "installed", "gpi", "hosm", "st"]),
     "unknown_controller": ('[controller]\nname = "mpc"\n', ["mpc", "installed", "adrc", "pid"]),

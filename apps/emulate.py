@@ -1,0 +1,53 @@
+"""`biped-adrc emulate arduino`: an emulated Brat board on a pty, to try `hil --transport serial`
+without a robot."""
+
+from __future__ import annotations
+
+import importlib.resources as ir
+import signal
+import sys
+import threading
+
+from biped_adrc.motor import DCMotor, DCMotorParams
+from biped_adrc.scenario import Scenario, build
+
+from .hil import HIL_SCENARIO
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("emulate", help="emulate a robot's hardware (an Arduino board on a pty)",
+                       description="Start an emulated Arduino board coupled to the simulated Brat and print its "
+                                   "serial device; then run e.g. 'biped-adrc hil --transport serial --port DEVICE'. "
+                                   "Runs until interrupted (Ctrl-C).")
+    p.add_argument("target", choices=["arduino"], help="what to emulate")
+    p.add_argument("scenario", nargs="?", help="scenario for the simulated robot (default: the Brat on a stand)")
+    p.add_argument("--firmware", choices=["python", "simavr"], default="python",
+                   help="'python': a Python model of the firmware (default); 'simavr': the real firmware on an "
+                        "emulated ATmega328P")
+    p.add_argument("--baud", type=int, choices=[115200, 1000000], default=1000000, help="baud rate (default 1000000)")
+    p.set_defaults(func=main)
+
+
+def main(args) -> int:
+    from biped_adrc.plugins.transports.arduino.calibration import Calibration
+    path = args.scenario or str(ir.files("biped_adrc") / "scenarios" / HIL_SCENARIO)
+    exp = build(Scenario.load(path))
+    plant = exp.context.plant
+    calibration = Calibration.load(None, plant.robot.names)
+    motor = DCMotor(DCMotorParams())
+    if args.firmware == "python":
+        from biped_adrc.plugins.transports.arduino.python_board import start_python_board as start
+    else:
+        from biped_adrc.plugins.transports.arduino.simavr_board import start_simavr_board as start
+    board, device = start(plant, calibration, motor, args.baud)
+    print(device, flush=True)
+    print(f"# {args.firmware} board at {args.baud} baud on {device}; Ctrl-C to stop", file=sys.stderr, flush=True)
+    stop = threading.Event()
+    signal.signal(signal.SIGTERM, lambda *a: stop.set())
+    try:
+        stop.wait()
+    except KeyboardInterrupt:
+        pass
+    finally:
+        board.stop()
+    return 0
