@@ -5,6 +5,16 @@
 - the bare Pinocchio + numpy calls that tick cannot avoid, and the ratio of the two;
 - the 7-s paper scenario end to end: wall time and real-time factor;
 - one physics step (RK4, same dt, same model, two tip contacts) against MuJoCo's mj_step.
+
+``bare_calls`` is a floor, not a model of the tick: each compiled operation the tick's
+arithmetic needs, called once, with the same kernels the tick uses and no Python between
+them. Counted: M(q) by CRBA with the gather that makes it full and symmetric (CRBA fills one
+triangle), its inverse g = M^-1 (eq. 13), the observer's one state-update product (eq. 12),
+the reference's cubic evaluation (its monomials and one small product; eq. 14), the control
+law's product g^-1 nu (eq. 13) and g u for the observer. Not counted: element-wise vector
+arithmetic (the error terms of eq. 13, the saturation clip, the hold-interval feed-forward),
+the reference's scalar leg geometry for y0*, index permutations and the allocation of result
+objects -- work a compiled tick would fold into the products above.
 """
 
 from __future__ import annotations
@@ -16,6 +26,7 @@ import numpy as np
 import pinocchio as pin
 
 from biped_adrc import loop
+from biped_adrc.input_gain import inverse
 from biped_adrc.scenario import build
 
 from .common import add_scenario_args, load_scenario, write_json
@@ -54,33 +65,41 @@ def tick_replay(exp, log, repeat: int) -> np.ndarray:
             g, g_inv = gain.at(yk)
             u = sat.apply(ctl.compute(tk, est, r, g_inv))
             ctl.saturated(u)
-            gu = g @ u
+            gu = g.dot(u)
             samples.append(clock() - s)
     return np.asarray(samples, dtype=float)
 
 
 def bare_calls(exp, log, repeat: int) -> np.ndarray:
-    """The irreducible work of a tick: M(q) by CRBA and its inverse (g = M^-1), the observer's
-    state update (one small matmul and two outer products), the control law's matvec and g u."""
+    """The floor of a tick (module docstring): CRBA and its symmetrising gather, the inverse
+    g = M^-1, the observer's product, the reference's cubic, the law's g^-1 nu and g u."""
     robot = exp.context.nominal
     model, data = robot.model, robot.data
     n = robot.n
-    order = getattr(exp.observer.params, "order", 2) + 3
-    Ad = np.eye(order) * 0.9
-    Bu = np.ones(order)
-    Z = np.zeros((n, order))
+    perm = robot.from_pin(np.arange(n))                 # declared -> Pinocchio index
+    full = (np.minimum.outer(perm, perm) * n + np.maximum.outer(perm, perm)).astype(np.intp)
+    states = (getattr(exp.observer.params, "order", 2) + 3) * n
+    observer = np.full((states, states + 3 * n), 1e-3)   # eq. (12) discretised: [x; y_prev; y; gu] -> x
+    w = np.zeros(states + 3 * n)
+    cubic = np.full((3 * n, 4), 0.1)                     # (q*, v*, s(x*)) in (1, s, s^2, s^3)
+    monomials = np.ones(4)
     y = log["y"]
     samples = []
     clock = time.perf_counter_ns
     for _ in range(repeat):
         for k in range(1, len(y)):
             q = y[k]
+            sk = 1e-3 * k % 1.0
             s = clock()
-            M = pin.crba(model, data, q)
-            Mi = np.linalg.inv(M)
-            Z = Z @ Ad + np.multiply.outer(q, Bu) + np.multiply.outer(q, Bu)
-            u = M @ q
-            gu = Mi @ u
+            M = pin.crba(model, data, q).ravel()[full]
+            Mi = inverse(M)
+            observer.dot(w)
+            monomials[1] = sk
+            monomials[2] = sk * sk
+            monomials[3] = sk * sk * sk
+            cubic.dot(monomials)
+            u = M.dot(q)
+            Mi.dot(u)
             samples.append(clock() - s)
     return np.asarray(samples, dtype=float)
 

@@ -2,11 +2,18 @@
 
 from __future__ import annotations
 
-import argparse
-import sys
+import os
 
-from biped_adrc import __version__
-from biped_adrc.errors import UserError
+# The loop's matrices are 7 x 7: BLAS worker threads cannot speed them up, but they spin
+# on the second core and add latency and jitter to every tick. Set before numpy loads.
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import argparse  # noqa: E402
+import sys  # noqa: E402
+
+from biped_adrc import __version__  # noqa: E402
+from biped_adrc.errors import UserError  # noqa: E402
 
 from . import bench, compare, emulate, hil, plugins_cmd, simulate
 

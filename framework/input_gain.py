@@ -12,6 +12,19 @@ import numpy as np
 
 from .robot import Robot
 
+try:
+    # The LAPACK (gesv) kernel behind np.linalg.inv, without its wrapper's type checks and
+    # error-state context: the same inverse, bit for bit, in half the time of a 7 x 7 call.
+    # A mass matrix (and any principal block of its inverse) is positive definite, so the
+    # wrapper's singular-matrix error cannot occur here.
+    from numpy.linalg import _umath_linalg
+
+    def inverse(a: np.ndarray) -> np.ndarray:
+        """np.linalg.inv(a) of a float64 matrix, bit for bit (no singularity check)."""
+        return _umath_linalg.inv(a, signature="d->d")
+except ImportError:  # pragma: no cover - a numpy without the private module
+    inverse = np.linalg.inv
+
 
 class InputGain:
     """Evaluated once per tick at the measured position (eq. 13 uses g(x_a))."""
@@ -25,16 +38,18 @@ class InputGain:
         self.m = len(self.actuated)
         self._S = np.zeros((self.n, self.m))
         self._S[self.actuated, np.arange(self.m)] = 1.0
-        self._full = self.m == self.n and np.all(self.actuated == np.arange(self.n))
+        self._full = kind != "constant" and bool(self.m == self.n and np.all(self.actuated == np.arange(self.n)))
+        self._constant = (self.b0 * self._S, np.eye(self.m) / self.b0)
 
     def at(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Return (g, g_aa^-1): g is n x m, g_aa^-1 is m x m."""
-        if self.kind == "constant":
-            return self.b0 * self._S, np.eye(self.m) / self.b0
         if self._full:
             # g = M^-1, so g^-1 = M: one CRBA instead of an inverse and an inversion.
             M = self.robot.mass_matrix(q)
-            return np.linalg.inv(M), M
+            return inverse(M), M
+        if self.kind == "constant":
+            g, g_inv = self._constant
+            return g.copy(), g_inv.copy()
         Minv = self.robot.mass_matrix_inverse(q)
         g = Minv[:, self.actuated]
-        return g, np.linalg.inv(g[self.actuated])
+        return g, inverse(g[self.actuated])

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .errors import ConfigError
@@ -18,7 +20,12 @@ class Saturation:
         if not np.all(lim > 0) or not np.all(np.isfinite(lim)):
             raise ConfigError(f"every limit must be positive and finite, got {lim.tolist()}", where)
         self.limit = lim
+        self._lower = -lim
 
     def apply(self, u: np.ndarray) -> np.ndarray:
-        u = np.where(np.isfinite(u), u, 0.0)
-        return np.clip(u, -self.limit, self.limit)
+        """A new array: u clipped to the limits, non-finite entries replaced by zero."""
+        u = np.asarray(u, dtype=float)
+        # The sum is finite when every entry is (a rare overflow only costs the careful path).
+        if not math.isfinite(sum(u.tolist())):
+            u = np.where(np.isfinite(u), u, 0.0)
+        return np.minimum(np.maximum(u, self._lower), self.limit)

@@ -9,6 +9,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Callable
 
 import numpy as np
@@ -42,37 +43,42 @@ def run(exp, duration: float | None = None, progress: Callable[[float], None] | 
     period = ctx.period
     ref_next = reference.at(0.0)
     controller.reset()
+    # Bound once: the loop body runs every period.
+    read, write, update, reference_at = transport.read, transport.write, observer.update, reference.at
+    gain_at, compute, saturate, saturated, record = gain.at, controller.compute, sat.apply, controller.saturated, log.append
     with transport:
         try:
             for k in range(ticks + 1):
                 if pacer is not None:
                     pacer.wait(k)
-                meas = transport.read()
-                y = meas.q
+                meas = read()
+                t, y = meas.t, meas.q
                 flags = 0
-                bad = ~np.isfinite(y)
-                if bad.any():
-                    if y_held is None:
-                        raise LinkLost(f"first measurement at t={meas.t:.3f}s is not finite")
-                    y = np.where(bad, y_held, y)
-                    flags |= FLAG_NAN_MEASUREMENT
-                    log.event(meas.t, "nan_measurement", f"coordinates {np.flatnonzero(bad).tolist()} held; last safe command kept")
+                # The sum is finite when every entry is (a rare overflow only costs the full check).
+                if not math.isfinite(sum(y.tolist())):
+                    bad = ~np.isfinite(y)
+                    if bad.any():
+                        if y_held is None:
+                            raise LinkLost(f"first measurement at t={t:.3f}s is not finite")
+                        y = np.where(bad, y_held, y)
+                        flags |= FLAG_NAN_MEASUREMENT
+                        log.event(t, "nan_measurement", f"coordinates {np.flatnonzero(bad).tolist()} held; last safe command kept")
                 y_held = y
-                est = observer.reset(meas.t, y) if k == 0 else observer.update(meas.t, y, gu)
+                est = observer.reset(t, y) if k == 0 else update(t, y, gu)
                 # The reference runs on the loop's schedule t_k = k T, one period ahead, so that
                 # controllers can feed forward the mean acceleration over the hold interval.
-                ref, ref_next = ref_next, reference.at((k + 1) * period)
+                ref, ref_next = ref_next, reference_at((k + 1) * period)
                 ref.a_hold = (ref_next.v - ref.v) / period
-                g, g_inv = gain.at(y)
+                g, g_inv = gain_at(y)
                 if flags & FLAG_NAN_MEASUREMENT:
                     u_cmd = u                       # hold the last safe command
                 else:
-                    u_cmd = controller.compute(meas.t, est, ref, g_inv)
-                u = sat.apply(u_cmd)
-                controller.saturated(u)
-                transport.write(u)
-                gu = g @ u
-                log.append(meas.t, meas.q, est, ref, u_cmd, u, meas, flags)
+                    u_cmd = compute(t, est, ref, g_inv)
+                u = saturate(u_cmd)
+                saturated(u)
+                write(u)
+                gu = g.dot(u)
+                record(t, meas.q, est, ref, u_cmd, u, meas, flags)
                 if progress is not None and k % 50 == 0:
                     progress(k / ticks if ticks else 1.0)
         except LinkLost as exc:

@@ -39,7 +39,8 @@ class Plant:
         self.contact = contact
         self.n = robot.n
         self.actuated = np.asarray(actuated, dtype=int)
-        self._act_pin = robot.from_pin(np.arange(self.n))[self.actuated]   # their Pinocchio indices
+        self._decl_pin = robot.from_pin(np.arange(self.n))                 # declared -> Pinocchio index
+        self._act_pin = self._decl_pin[self.actuated]                      # the actuated ones
         self._tau = np.zeros(self.n)
         self.t = 0.0
         # RK4 work space, Pinocchio order: B's rows are q, v and the four stage accelerations;
@@ -50,6 +51,7 @@ class Plant:
         self._rows = tuple(self._B)
         self._xrows = tuple(self._X)
         self._coef: dict[float, tuple[np.ndarray, ...]] = {}
+        self._last_schedule: tuple = (None, None)
 
     # --- state ------------------------------------------------------------------------
     def reset(self, q0: np.ndarray, v0: np.ndarray, t0: float = 0.0) -> None:
@@ -65,25 +67,31 @@ class Plant:
 
     @property
     def q(self) -> np.ndarray:
-        return self.robot.from_pin(self._B[0]).copy()
+        """Positions, declared order (a new array)."""
+        return self._rows[0][self._decl_pin]
 
     @property
     def v(self) -> np.ndarray:
-        return self.robot.from_pin(self._B[1]).copy()
+        """Velocities, declared order (a new array)."""
+        return self._rows[1][self._decl_pin]
 
     @property
     def tip_forces(self) -> np.ndarray:
-        """(k, 3) world contact forces at the end of the last step."""
-        return self.contact.tip_forces.copy()
+        """(k, 3) world contact forces at the end of the last step (a new array)."""
+        return self.contact.tip_forces
 
     @property
     def in_contact(self) -> np.ndarray:
-        return self.contact.in_contact.copy()
+        return self.contact.in_contact
 
     def max_stable_step(self) -> float:
         """Largest stable RK4 step of the ground model at the current configuration."""
         return self.contact.max_stable_step(self._rows[0])
 
+
+    def stable_at(self, dt: float) -> bool:
+        """Whether an RK4 step of dt keeps the contact modes at the current state stable."""
+        return self.contact.stable_at(self._rows[0], dt)
     def energy(self) -> float:
         return self.robot.energy(self.q, self.v)
 
@@ -102,26 +110,25 @@ class Plant:
 
     def step(self, u: np.ndarray, duration: float, dt: float) -> None:
         """Hold ``u`` over ``duration`` with RK4 sub-steps of duration/round(duration/dt)."""
-        nsub = max(1, int(round(duration / dt)))
-        h = duration / nsub
-        C2, C3, C4, Cf = self._butcher(h)
-        tau = self.generalised_force(u)
+        nsub, h, (C2, C3, C4, Cf) = self._schedule(duration, dt)
+        tau = self._tau
+        tau[self._act_pin] = u                  # generalised_force(u)
         contact = self.contact
         acc = contact.acceleration
         B, X = self._B, self._X
         q, v, a1, a2, a3, a4 = self._rows
         xq, xv = self._xrows
-        for _ in range(nsub):
+        for _ in range(nsub):       # (row[...] = x: the cheapest copy into a row)
             v_start = contact.begin_step(q, v, tau, h)
             if v_start is not v:
-                v[:] = v_start
-            a1[:] = contact.first_acceleration(q, v, tau)
+                v[...] = v_start
+            a1[...] = contact.first_acceleration(q, v, tau)
             C2.dot(B, out=X)
-            a2[:] = acc(xq, xv, tau)
+            a2[...] = acc(xq, xv, tau)
             C3.dot(B, out=X)
-            a3[:] = acc(xq, xv, tau)
+            a3[...] = acc(xq, xv, tau)
             C4.dot(B, out=X)
-            a4[:] = acc(xq, xv, tau)
+            a4[...] = acc(xq, xv, tau)
             Cf.dot(B, out=X)
             B[:2] = X
             contact.end_step(q, v, tau)
@@ -129,6 +136,15 @@ class Plant:
             raise PlantDiverged(f"simulation diverged before t = {self.t + duration:.4f} s; "
                                 "use a smaller physics_dt or a softer ground")
         self.t += duration
+
+    def _schedule(self, duration: float, dt: float):
+        """(number of sub-steps, their size, RK4 coefficients) of a step; the last one is kept."""
+        key = (duration, dt)
+        if self._last_schedule[0] != key:
+            nsub = max(1, int(round(duration / dt)))
+            h = duration / nsub
+            self._last_schedule = (key, (nsub, h, self._butcher(h)))
+        return self._last_schedule[1]
 
     def _butcher(self, h: float) -> tuple[np.ndarray, ...]:
         """Classical RK4 for q' = v, v' = a as row combinations of B = [q, v, a1, a2, a3, a4]:

@@ -26,27 +26,33 @@ class RunLog:
             "flags": np.zeros(capacity, dtype=np.int64),
         }
         self.events: list[dict] = []
+        a = self.arrays
+        self._columns = tuple(a[key] for key in (
+            "t", "y", "q_hat", "v_hat", "rho_hat", "q_ref", "v_ref", "a_ref", "u_cmd", "u",
+            "q_true", "v_true", "tip_forces", "flags"))
+        self._tip_shape = (k, 3)
 
     def append(self, t, y, est, ref, u_cmd, u, meas, flags: int = 0) -> None:
         i = self.size
-        a = self.arrays
-        a["t"][i] = t
-        a["y"][i] = y
-        a["q_hat"][i] = est.q
-        a["v_hat"][i] = est.v
+        t_, y_, q_hat, v_hat, rho_hat, q_ref, v_ref, a_ref, u_cmd_, u_, q_true, v_true, forces, flags_ = self._columns
+        t_[i] = t
+        y_[i] = y
+        q_hat[i] = est.q
+        v_hat[i] = est.v
         if est.rho is not None:
-            a["rho_hat"][i] = est.rho
-        a["q_ref"][i] = ref.q
-        a["v_ref"][i] = ref.v
-        a["a_ref"][i] = ref.a
-        a["u_cmd"][i] = u_cmd
-        a["u"][i] = u
+            rho_hat[i] = est.rho
+        q_ref[i] = ref.q
+        v_ref[i] = ref.v
+        a_ref[i] = ref.a
+        u_cmd_[i] = u_cmd
+        u_[i] = u
         if meas.true_q is not None:
-            a["q_true"][i] = meas.true_q
-            a["v_true"][i] = meas.true_v
-        if meas.tip_forces is not None and meas.tip_forces.shape == a["tip_forces"].shape[1:]:
-            a["tip_forces"][i] = meas.tip_forces
-        a["flags"][i] = flags
+            q_true[i] = meas.true_q
+            v_true[i] = meas.true_v
+        tip = meas.tip_forces
+        if tip is not None and tip.shape == self._tip_shape:
+            forces[i] = tip
+        flags_[i] = flags
         self.size = i + 1
 
     def event(self, t: float, kind: str, detail: str = "") -> None:

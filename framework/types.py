@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 
-@dataclass
+@dataclass(slots=True)
 class Measurement:
     """What a transport reads: time and joint positions only (output feedback, eq. 12)."""
 
@@ -19,7 +19,7 @@ class Measurement:
     tip_forces: np.ndarray | None = None   # (k, 3) world-frame contact forces, if known
 
 
-@dataclass
+@dataclass(slots=True)
 class Estimate:
     """An observer's output: q-hat, v-hat and the lumped disturbance rho0-hat (eq. 12)."""
 
@@ -28,7 +28,7 @@ class Estimate:
     rho: np.ndarray | None = None        # rho0-hat, the estimate of f + xi; None if not estimated
 
 
-@dataclass
+@dataclass(slots=True)
 class ReferenceSample:
     """x* = (q*, v*) and s(x*) = the reference acceleration (eq. 14), all coordinates."""
 

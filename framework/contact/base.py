@@ -47,13 +47,14 @@ class ContactModel(ABC):
 
     @property
     def tip_forces(self) -> np.ndarray:
-        """(k, 3) world-frame ground forces on the tips at the end of the last step."""
-        return self._tip_forces
+        """(k, 3) world-frame ground forces on the tips at the end of the last step (a new
+        array: an override must not hand out its own buffer either)."""
+        return self._tip_forces.copy()
 
     @property
     def in_contact(self) -> np.ndarray:
-        """(k,) True for the tips the ground is holding at the end of the last step."""
-        return self._in_contact
+        """(k,) True for the tips the ground is holding at the end of the last step (a new array)."""
+        return self._in_contact.copy()
 
     def reset(self, q: np.ndarray, v: np.ndarray) -> None:
         """Start from the state (q, v): forget anchors and stance sets, then classify."""
@@ -81,6 +82,10 @@ class ContactModel(ABC):
     def max_stable_step(self, q: np.ndarray) -> float:
         """Largest stable RK4 step at configuration q (inf: the ground adds no stiffness)."""
         return math.inf
+
+    def stable_at(self, q: np.ndarray, dt: float) -> bool:
+        """Whether an RK4 step of dt is stable for this contact at q."""
+        return dt <= self.max_stable_step(q)
 
     # --- helpers ----------------------------------------------------------------------
     def check_start(self, q: np.ndarray, ground_height: float, tolerance: float = 0.01) -> None:

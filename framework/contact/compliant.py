@@ -67,22 +67,31 @@ def rk4_amplification(z: np.ndarray) -> np.ndarray:
     return np.abs(1 + z * (1 + z * (0.5 + z * (1 / 6 + z / 24))))
 
 
+def _ground_modes(a_max: float, k: float, c: float) -> np.ndarray:
+    """The roots s of s^2 + a c s + a k = 0 for a sweep of a in (0, a_max] (they do not depend on dt)."""
+    a = np.linspace(0.01, 1.0, 100) * a_max
+    disc = np.sqrt((a * a * c * c - 4.0 * a * k).astype(complex))
+    return np.concatenate(((-a * c + disc) / 2, (-a * c - disc) / 2))
+
+
+def rk4_stable(a_max: float, k: float, c: float, dt: float) -> bool:
+    """Whether s^2 + a c s + a k = 0 is RK4-stable at step dt for every a in (0, a_max]."""
+    if not a_max > 0:
+        return True
+    return bool((rk4_amplification(_ground_modes(a_max, k, c) * dt) <= 1.0 + 1e-12).all())
+
+
 def rk4_stable_step(a_max: float, k: float, c: float) -> float:
     """Largest dt for which s^2 + a c s + a k = 0 is RK4-stable for every a in (0, a_max]."""
     if not a_max > 0:
         return math.inf
-    scales = np.linspace(0.01, 1.0, 100) * a_max
-
-    def stable(dt: float) -> bool:
-        b, kk = scales * c * dt, scales * k * dt * dt          # z^2 + b z + kk = 0
-        disc = np.sqrt((b * b - 4 * kk).astype(complex))
-        z = np.concatenate(((-b + disc) / 2, (-b - disc) / 2))
-        return bool(np.all(rk4_amplification(z) <= 1.0 + 1e-12))
-
+    s = _ground_modes(a_max, k, c)
+    # Bisection on dt over [0, 1] s.
     lo, hi = 0.0, 1.0
     for _ in range(60):
         mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if stable(mid) else (lo, mid)
+        stable = bool((rk4_amplification(s * mid) <= 1.0 + 1e-12).all())
+        lo, hi = (mid, hi) if stable else (lo, mid)
     return lo
 
 
@@ -99,6 +108,7 @@ class CompliantContact(ContactModel):
         self._kt = float(p.stiffness if p.tangential_stiffness is None else p.tangential_stiffness)
         self._ct = float(p.damping if p.tangential_damping is None else p.tangential_damping)
         self._mu, self._h = float(p.friction), float(p.ground_height)
+        self._law = (self._h, self._kn, self._cn, self._kt, self._ct, self._mu)
         self._tips = list(enumerate(self.frames))
         self._F6 = np.zeros(6)                  # spatial force buffer; the angular part stays zero
         self._clear()
@@ -106,22 +116,78 @@ class CompliantContact(ContactModel):
     def _clear(self) -> None:
         self._anchor: list[tuple[float, float] | None] = [None] * self.k
         self._rows: list[tuple[float, float, float] | None] = [None] * self.k
+        self._forces = [0.0] * (3 * self.k)     # the rows' forces, flat (zero when free)
         self._z = [math.inf] * self.k           # tip heights at the end of the last step
         self._dz = [0.0] * self.k               # their change over the last step
         self._watch = self._tips                # tips that may touch during the coming step
         self._dt = math.inf                     # the last step size (inf: watch every tip)
         self._tc0 = None                        # sum J^T F at the state the next step starts from
 
-    # --- the force law (module docstring); one pass over the watched tips --------------
-    def _generalised_force(self, q, v, tips, rows=None):
-        """sum_i J_i^T F_i at (q, v) with the frozen anchors; None if no tip is loaded.
-        Written flat: it runs three times per RK4 step."""
-        m, d, F6 = self.model, self.data, self._F6
-        h, kn, cn, kt, ct, mu = self._h, self._kn, self._cn, self._kt, self._ct, self._mu
+    # --- ContactModel -------------------------------------------------------------------
+    def reset(self, q, v):
+        super().reset(q, v)
+        self.check_start(q, self._h)
+        self._clear()
+        self.end_step(q, v, None)
+
+    def max_stable_step(self, q) -> float:
+        """Largest RK4 step for which the ground modes at configuration q are stable.
+
+        Linearised about a loaded tip, the contact adds s^2 + a c s + a k = 0 for each
+        eigenvalue a of J M^-1 J^T (the inverse of a tip's effective mass; exact when k and
+        c are the same in all directions, taken with the larger of each otherwise); RK4 is
+        stable while |R(s dt)| <= 1 for every such mode (omega dt < 2.8 undamped).
+        """
+        return rk4_stable_step(self._largest_inverse_mass(q), max(self._kn, self._kt), max(self._cn, self._ct))
+
+    def stable_at(self, q, dt: float) -> bool:
+        """Whether RK4 with step dt keeps every ground mode at q stable: one evaluation of
+        |R(s dt)| instead of the bisection of max_stable_step."""
+        return rk4_stable(self._largest_inverse_mass(q), max(self._kn, self._kt), max(self._cn, self._ct), dt)
+
+    def _largest_inverse_mass(self, q) -> float:
+        """The largest eigenvalue of J M^-1 J^T over the tips at q."""
+        m, d = self.model, self.data
+        pin.computeJointJacobians(m, d, q)
+        J = np.vstack([pin.getFrameJacobian(m, d, f, LWA)[:3] for f in self.frames])
+        Minv = pin.computeMinverse(m, d, q)
+        Minv = np.triu(Minv) + np.triu(Minv, 1).T
+        return float(np.linalg.eigvalsh(J @ Minv @ J.T).max())
+
+    def begin_step(self, q, v, tau, dt):
+        if dt != self._dt:
+            self._dt = dt
+            self._update_watch()
+        return v
+
+    def _reach(self) -> float:
+        """How far above the ground a free tip must be watched in a step (WATCH_MARGIN)."""
+        return WATCH_MARGIN + 0.5 * A_MAX * self._dt * self._dt
+
+    def _update_watch(self) -> None:
+        reach = self._reach()
+        h, z, dz, anchors = self._h, self._z, self._dz, self._anchor
+        self._watch = [(i, f) for i, f in self._tips
+                       if anchors[i] is not None or z[i] - h < reach + 2.0 * abs(dz[i])]
+
+    def first_acceleration(self, q, v, tau):
+        tc = self._tc0
+        return _aba(self.model, self.data, q, v, tau if tc is None else tau + tc, WORLD)
+
+    def acceleration(self, q, v, tau):
+        """ABA under tau + sum_i J_i^T F_i, F_i the force law (module docstring) at (q, v)
+        with the frozen anchors, over the watched tips. Written flat: it runs three times
+        per RK4 step."""
+        m, d = self.model, self.data
+        watch = self._watch
+        if not watch:
+            return _aba(m, d, q, v, tau, WORLD)
+        F6 = self._F6
+        h, kn, cn, kt, ct, mu = self._law
         anchors = self._anchor
         _joint_jacobians(m, d, q)
         tc = None
-        for i, f in tips:
+        for i, f in watch:
             p = _frame_placement(m, d, f).translation.tolist()
             pen = h - p[2]
             if pen <= 0.0:
@@ -147,76 +213,42 @@ class CompliantContact(ContactModel):
             F6[2] = fn
             g = F6.dot(J)
             tc = g if tc is None else tc + g
-            if rows is not None:
-                rows[i] = (fx, fy, fn)
-        return tc
-
-    # --- ContactModel -------------------------------------------------------------------
-    def reset(self, q, v):
-        super().reset(q, v)
-        self.check_start(q, self._h)
-        self._clear()
-        self.end_step(q, v, None)
-
-    def max_stable_step(self, q) -> float:
-        """Largest RK4 step for which the ground modes at configuration q are stable.
-
-        Linearised about a loaded tip, the contact adds s^2 + a c s + a k = 0 for each
-        eigenvalue a of J M^-1 J^T (the inverse of a tip's effective mass; exact when k and
-        c are the same in all directions, taken with the larger of each otherwise); RK4 is
-        stable while |R(s dt)| <= 1 for every such mode (omega dt < 2.8 undamped).
-        """
-        m, d = self.model, self.data
-        pin.computeJointJacobians(m, d, q)
-        J = np.vstack([pin.getFrameJacobian(m, d, f, LWA)[:3] for f in self.frames])
-        Minv = pin.computeMinverse(m, d, q)
-        Minv = np.triu(Minv) + np.triu(Minv, 1).T
-        a_max = float(np.linalg.eigvalsh(J @ Minv @ J.T).max())
-        return rk4_stable_step(a_max, max(self._kn, self._kt), max(self._cn, self._ct))
-
-    def begin_step(self, q, v, tau, dt):
-        if dt != self._dt:
-            self._dt = dt
-            self._update_watch()
-        return v
-
-    def _update_watch(self) -> None:
-        reach = WATCH_MARGIN + 0.5 * A_MAX * self._dt * self._dt
-        h, z, dz, anchors = self._h, self._z, self._dz, self._anchor
-        self._watch = [(i, f) for i, f in self._tips
-                       if anchors[i] is not None or z[i] - h < reach + 2.0 * abs(dz[i])]
-
-    def first_acceleration(self, q, v, tau):
-        tc = self._tc0
-        return _aba(self.model, self.data, q, v, tau if tc is None else tau + tc, WORLD)
-
-    def acceleration(self, q, v, tau):
-        tc = self._generalised_force(q, v, self._watch) if self._watch else None
-        return _aba(self.model, self.data, q, v, tau if tc is None else tau + tc, WORLD)
+        return _aba(m, d, q, v, tau if tc is None else tau + tc, WORLD)
 
     def end_step(self, q, v, tau):
         """One exact pass at the step's end state: touchdown anchors, lift-off releases and
         slipping anchors, then the forces (reported, and reused by the next first stage)."""
         m, d, F6 = self.model, self.data, self._F6
-        h, kn, cn, kt, ct, mu = self._h, self._kn, self._cn, self._kt, self._ct, self._mu
+        h, kn, cn, kt, ct, mu = self._law
         anchors, z, dz = self._anchor, self._z, self._dz
         rows = [None] * self.k
+        forces = [0.0] * (3 * self.k)
+        watch = []                                      # _update_watch(), done in this pass
+        reach = self._reach()
         tc = None
         _joint_jacobians(m, d, q)
-        for i, f in self._tips:
+        for tip in self._tips:
+            i, f = tip
             p = _frame_placement(m, d, f).translation.tolist()
-            dz[i] = 0.0 if z[i] == math.inf else p[2] - z[i]
-            z[i] = p[2]
-            pen = h - p[2]
+            zi = p[2]
+            dz[i] = dzi = 0.0 if z[i] == math.inf else zi - z[i]
+            z[i] = zi
+            pen = h - zi
+            near = zi - h < reach + 2.0 * abs(dzi)
             if pen <= 0.0:
                 anchors[i] = None                       # above ground: free
+                if near:
+                    watch.append(tip)
                 continue
             J = _frame_jacobian(m, d, f, LWA)
             w = J.dot(v).tolist()
             fn = kn * pen - cn * w[2]
             if fn <= 0.0:
                 anchors[i] = None                       # lift-off: the ground would pull
+                if near:
+                    watch.append(tip)
                 continue
+            watch.append(tip)                           # anchored: watched
             a = anchors[i]
             if a is None:
                 anchors[i] = a = (p[0], p[1])           # touchdown: anchor where the tip stands
@@ -239,13 +271,15 @@ class CompliantContact(ContactModel):
             g = F6.dot(J)
             tc = g if tc is None else tc + g
             rows[i] = (fx, fy, fn)
+            forces[3 * i:3 * i + 3] = rows[i]
         self._tc0 = tc
         self._rows = rows
-        self._update_watch()
+        self._forces = forces
+        self._watch = watch
 
     @property
     def tip_forces(self) -> np.ndarray:
-        return np.array([r or (0.0, 0.0, 0.0) for r in self._rows])
+        return np.array(self._forces).reshape(self.k, 3)
 
     @property
     def in_contact(self) -> np.ndarray:

@@ -74,10 +74,19 @@ class ADRCController(Controller):
         K = controller_gain_matrix(params, context.n)[context.actuated]
         self.kp, self.kd = K[:, 0].copy(), K[:, 1].copy()
         self.act = context.actuated
+        # All coordinates actuated (the paper's g in R^{n x n}): no selection needed.
+        self._all = bool(len(self.act) == context.n and np.all(self.act == np.arange(context.n)))
+        self._hold = params.feedforward == "hold"
 
     def compute(self, t, estimate, ref, g_inv):
-        a = self.act
-        nu = feedforward(ref, self.params.feedforward)[a] - self.kp * (estimate.q[a] - ref.q[a]) - self.kd * (estimate.v[a] - ref.v[a])
-        if estimate.rho is not None and self.params.cancel_disturbance:
-            nu = nu - estimate.rho[a]
-        return g_inv @ nu
+        ff = ref.a_hold if self._hold and ref.a_hold is not None else ref.a     # feedforward()
+        q, v, rho = estimate.q, estimate.v, estimate.rho
+        q_ref, v_ref = ref.q, ref.v
+        if not self._all:
+            a = self.act
+            ff, q, v, q_ref, v_ref = ff[a], q[a], v[a], q_ref[a], v_ref[a]
+            rho = None if rho is None else rho[a]
+        nu = ff - self.kp * (q - q_ref) - self.kd * (v - v_ref)
+        if rho is not None and self.params.cancel_disturbance:
+            nu = nu - rho
+        return g_inv.dot(nu)

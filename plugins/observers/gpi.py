@@ -242,23 +242,31 @@ class GPIObserver(Observer):
         self._M = M
         self._w = np.zeros(Nn + 3 * n)       # [x-hat; y_{k-1}; y_k; gu]
         self._Nn = Nn
+        # The pieces of w and of x-hat, as slices made once (the update runs every tick).
+        self._x_part, self._yp_part = slice(0, Nn), slice(Nn, Nn + n)
+        self._y_part, self._gu_part = slice(Nn + n, Nn + 2 * n), slice(Nn + 2 * n, Nn + 3 * n)
+        self._q_part, self._v_part, self._rho_part = slice(0, n), slice(n, 2 * n), slice(2 * n, 3 * n)
+        # The zoh observer takes only the newest sample: its y_{k-1} columns are zero.
+        self._uses_previous = bool(np.any(M[:, self._yp_part]))
+        # Views of w, written through with [...] (cheaper than slice assignment every tick).
+        w = self._w
+        self._w_x, self._w_yp, self._w_y, self._w_gu = w[self._x_part], w[self._yp_part], w[self._y_part], w[self._gu_part]
 
     def _estimate(self, x: np.ndarray) -> Estimate:
-        n = self.n
-        return Estimate(q=x[:n], v=x[n:2 * n], rho=x[2 * n:3 * n])
+        return Estimate(x[self._q_part], x[self._v_part], x[self._rho_part])
 
     def reset(self, t0: float, y0: np.ndarray) -> Estimate:
-        n, Nn, w = self.n, self._Nn, self._w
+        w = self._w
         w[:] = 0.0
-        w[:n] = y0
-        w[Nn:Nn + n] = y0
-        return self._estimate(w[:Nn].copy())
+        w[self._q_part] = y0
+        w[self._yp_part] = y0
+        return self._estimate(w[self._x_part].copy())
 
     def update(self, t: float, y: np.ndarray, gu: np.ndarray) -> Estimate:
-        n, Nn, w = self.n, self._Nn, self._w
-        w[Nn + n:Nn + 2 * n] = y
-        w[Nn + 2 * n:] = gu
-        x = self._M @ w
-        w[:Nn] = x
-        w[Nn:Nn + n] = y
-        return self._estimate(x)
+        self._w_y[...] = y
+        self._w_gu[...] = gu
+        x = self._M.dot(self._w)
+        self._w_x[...] = x
+        if self._uses_previous:
+            self._w_yp[...] = y
+        return Estimate(x[self._q_part], x[self._v_part], x[self._rho_part])

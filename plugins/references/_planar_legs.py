@@ -101,6 +101,21 @@ class PlanarLegs:
         z = [0.0] + [float(p[2]) for p in points]
         return z[0] - z[1], z[1] - z[2], z[2] - z[3]
 
+    def down(self, leg: int, alpha, beta, gamma, beta_d, gamma_d, beta_dd, gamma_dd):
+        """(down, down', down'') of ``leg`` for a torso held at ``alpha`` (alpha' = alpha'' = 0):
+        the down components of :meth:`extents`, operation for operation, with the torso
+        link's rate terms (exact zeros) left out. It runs every control tick."""
+        l0, l1, l2 = self.lengths[leg]
+        p1 = beta - alpha
+        p2 = beta - gamma - alpha
+        v2 = beta_d - gamma_d
+        a2 = beta_dd - gamma_dd
+        ls1, lc1 = l1 * math.sin(p1), l1 * math.cos(p1)
+        ls2, lc2 = l2 * math.sin(p2), l2 * math.cos(p2)
+        return (l0 * math.cos(-alpha) + lc1 + lc2,
+                -(ls1 * beta_d + ls2 * v2),
+                -(ls1 * beta_dd + ls2 * a2) - (lc1 * beta_d * beta_d + lc2 * v2 * v2))
+
     def extents(self, leg: int, alpha, beta, gamma, d1, d2):
         """Tip of ``leg`` (0 left, 1 right): forward, down and derivatives. ``d1``/``d2`` are
         the first/second derivatives of (alpha, beta, gamma)."""

@@ -91,27 +91,42 @@ class GaitReference(Reference):
         for order in range(3):
             table[:, order, jm.index] = gain[:, None] * poly[:, order] / params.period ** order
         table[:, 0, jm.index, 0] += jm.sign * self.curve.mean[jm.kind] * (1.0 - params.amplitude)
-        self._table = table.reshape(knots, 3 * self.n, 4)
         self._legs = PlanarLegs(robot) if PlanarLegs.applies(robot) else None
+        if self._legs is not None:
+            # alpha* = torso_pitch and x0*' = speed are constants: the constant coefficient of
+            # their rows (the base rows are zero, so the product returns them exactly).
+            table[:, 0, self._legs.alpha, 0] = params.torso_pitch
+            table[:, 1, self._legs.x0, 0] = params.speed
+        self._table = table.reshape(knots, 3 * self.n, 4)
+        self._knots, self._phase, self._period = knots, params.phase, params.period
+        self._monomials = np.ones(4)                # (1, s, s^2, s^3), filled in place each call
+        n = self.n
+        self._q_part, self._v_part, self._a_part = slice(0, n), slice(n, 2 * n), slice(2 * n, 3 * n)
 
     def at(self, t: float) -> ReferenceSample:
-        p = self.params
-        u = (p.phase + t / p.period) * self.curve.knots
+        u = (self._phase + t / self._period) * self._knots
         cell = math.floor(u)
         s = u - cell
-        qva = (self._table[cell % self.curve.knots] @ np.array((1.0, s, s * s, s * s * s))).reshape(3, self.n)
+        mono = self._monomials
+        mono[1] = s
+        mono[2] = s2 = s * s
+        mono[3] = s2 * s
+        qva = self._table[cell % self._knots].dot(mono)       # [q*; v*; s(x*)], 3n values
         if self._legs is not None:
             self._base(t, qva)
-        return ReferenceSample(qva[0], qva[1], qva[2])
+        return ReferenceSample(qva[self._q_part], qva[self._v_part], qva[self._a_part])
 
     def _base(self, t: float, qva: np.ndarray) -> None:
-        """x0* = speed t, alpha* = torso_pitch, y0* = smooth max of the legs' down extents."""
-        legs, p = self._legs, self.params
+        """x0* = speed t, alpha* = torso_pitch (set by the table), y0* = smooth max of the
+        legs' down extents; ``qva`` is [q*; v*; s(x*)] flat."""
+        legs, p, n = self._legs, self.params, self.n
         alpha = p.torso_pitch
         (bl, br), (gl, gr) = legs.beta, legs.gamma
-        q, v, a = qva.tolist()                       # Python floats: cheaper scalar arithmetic
-        _, dl, _, dl_d, _, dl_dd = legs.extents(0, alpha, q[bl], q[gl], (0.0, v[bl], v[gl]), (0.0, a[bl], a[gl]))
-        _, dr, _, dr_d, _, dr_dd = legs.extents(1, alpha, q[br], q[gr], (0.0, v[br], v[gr]), (0.0, a[br], a[gr]))
-        qva[:, legs.y0] = smooth_max(dl, dr, dl_d, dr_d, dl_dd, dr_dd, p.ground_blend)
-        qva[:, legs.x0] = p.speed * t, p.speed, 0.0
-        qva[:, legs.alpha] = alpha, 0.0, 0.0
+        x = qva.tolist()                             # Python floats: cheaper scalar arithmetic
+        dl, dl_d, dl_dd = legs.down(0, alpha, x[bl], x[gl], x[n + bl], x[n + gl], x[2 * n + bl], x[2 * n + gl])
+        dr, dr_d, dr_dd = legs.down(1, alpha, x[br], x[gr], x[n + br], x[n + gr], x[2 * n + br], x[2 * n + gr])
+        y0, y0_d, y0_dd = smooth_max(dl, dr, dl_d, dr_d, dl_dd, dr_dd, p.ground_blend)
+        qva[legs.y0] = y0
+        qva[n + legs.y0] = y0_d
+        qva[2 * n + legs.y0] = y0_dd
+        qva[legs.x0] = p.speed * t

@@ -46,25 +46,26 @@ class SimTransport(Transport):
         self.plant = context.plant
         self.physics_dt = float(params.physics_dt) if params.physics_dt is not None else float(context.period)
         self._rng = np.random.default_rng(context.seed)
+        self._hold = self.period             # each command is held one control period
 
     def on_configure(self) -> None:
         if self.plant is None:
             raise TransportError("the sim transport needs a plant; none was built for this scenario")
         if self.physics_dt > self.period * (1 + 1e-9):
             raise TransportError(f"physics_dt = {self.physics_dt} s is longer than the control period {self.period} s")
-        limit = self.plant.max_stable_step()
-        if self.physics_dt > limit:
+        if not self.plant.stable_at(self.physics_dt):
+            limit = self.plant.max_stable_step()
             raise TransportError(f"physics_dt = {self.physics_dt:g} s exceeds the stable RK4 step {limit:.3g} s "
                                  "of the ground model for this robot (its lightest tip); set [transport] "
                                  "physics_dt below it or soften [contact] stiffness/damping")
         self._rng = np.random.default_rng(self.context.seed)   # same seed, same noise, every run
 
-    def _check_active(self) -> None:
-        if self.state is not State.ACTIVE:
-            raise RuntimeError(f"transport is {self.state.value}; read/write need it active (call open())")
+    def _inactive(self) -> RuntimeError:
+        return RuntimeError(f"transport is {self.state.value}; read/write need it active (call open())")
 
     def read(self) -> Measurement:
-        self._check_active()
+        if self.state is not State.ACTIVE:
+            raise self._inactive()
         plant = self.plant
         q = plant.q
         y = q
@@ -77,6 +78,7 @@ class SimTransport(Transport):
         return Measurement(plant.t, y if y is not q else q.copy(), q, plant.v, plant.tip_forces)
 
     def write(self, u: np.ndarray) -> None:
-        self._check_active()
-        self.plant.step(u, self.period, self.physics_dt)
+        if self.state is not State.ACTIVE:
+            raise self._inactive()
+        self.plant.step(u, self._hold, self.physics_dt)
         self.counters.frames_sent += 1
