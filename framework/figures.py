@@ -48,45 +48,14 @@ def run_figures(logs: dict, out_dir) -> list[Path]:
     t0 = first["t"]
     paths = []
 
-    fig, ax = plt.subplots(3, 1, figsize=(8, 9))
-    ax[0].plot(t0, first["v_true"][:, j], color="tab:green", lw=2, label="biped (truth)")
-    ax[1].plot(t0, first["v_true"][:, j], color="tab:green", lw=2, label="biped (truth)")
-    for label, log in logs.items():
-        c = COLORS.get(label)
-        for a in ax[:2]:
-            a.plot(log["t"], log["v_hat"][:, j], "--", color=c, label=label)
-        ax[2].plot(log["t"], error_norms(log)[0], color=c, label=label)
-    ax[0].set_title(f"velocity of {names[j]}: truth and estimates")
-    ax[1].set_title("zoom")
-    ax[1].set_xlim(0, ZOOM_S)
-    ax[2].set_title("estimation error ||x - x_hat||")
-    ax[2].set_yscale("log")
-    for a in ax:
-        a.set_xlabel("time (s)")
-        a.legend(fontsize=8)
-        a.grid(alpha=0.3)
-    ax[0].set_ylabel("rad/s")
-    ax[1].set_ylabel("rad/s")
-    paths.append(_save(fig, out / "fig2_velocity_estimate.png"))
-
-    fig, ax = plt.subplots(3, 1, figsize=(8, 9))
-    for a in ax[:2]:
-        a.plot(t0, first["q_ref"][:, j], color="tab:green", lw=2, label="reference")
-    for label, log in logs.items():
-        c = COLORS.get(label)
-        for a in ax[:2]:
-            a.plot(log["t"], log["q_true"][:, j], "--", color=c, label=label)
-        ax[2].plot(log["t"], error_norms(log)[1], color=c, label=label)
-    ax[0].set_title(f"{names[j]}: reference and closed loop")
-    ax[1].set_title("zoom")
-    ax[1].set_xlim(0, ZOOM_S)
-    ax[2].set_title("tracking error ||x - x*|| (driven coordinates)")
-    ax[2].set_yscale("log")
-    for a in ax:
-        a.set_xlabel("time (s)")
-        a.legend(fontsize=8)
-        a.grid(alpha=0.3)
-    paths.append(_save(fig, out / "fig3_tracking.png"))
+    paths.append(_signal_figure(
+        plt, logs, t0, first["v_true"][:, j], "biped (truth)", lambda log: log["v_hat"][:, j], 0,
+        f"velocity of {names[j]}: truth and estimates", "estimation error ||x - x_hat||", "rad/s",
+        out / "fig2_velocity_estimate.png"))
+    paths.append(_signal_figure(
+        plt, logs, t0, first["q_ref"][:, j], "reference", lambda log: log["q_true"][:, j], 1,
+        f"{names[j]}: reference and closed loop", "tracking error ||x - x*|| (driven coordinates)", "rad",
+        out / "fig3_tracking.png"))
 
     n = len(names)
     cols = 2
@@ -105,6 +74,31 @@ def run_figures(logs: dict, out_dir) -> list[Path]:
     fig.supxlabel("time (s)")
     paths.append(_save(fig, out / "fig4_coordinates.png"))
     return paths
+
+
+def _signal_figure(plt, logs, t0, target, target_label, signal, norm_index, title, norm_title, unit, path):
+    """One coordinate's signal against a target, with a zoom on the start, over an error norm
+    (0: estimation, 1: tracking) of every run."""
+    fig, ax = plt.subplots(3, 1, figsize=(8, 9))
+    for a in ax[:2]:
+        a.plot(t0, target, color="tab:green", lw=2, label=target_label)
+    for label, log in logs.items():
+        c = COLORS.get(label)
+        for a in ax[:2]:
+            a.plot(log["t"], signal(log), "--", color=c, label=label)
+        ax[2].plot(log["t"], error_norms(log)[norm_index], color=c, label=label)
+    ax[0].set_title(title)
+    ax[1].set_title("zoom")
+    ax[1].set_xlim(0, ZOOM_S)
+    ax[2].set_title(norm_title)
+    ax[2].set_yscale("log")
+    for a in ax:
+        a.set_xlabel("time (s)")
+        a.legend(fontsize=8)
+        a.grid(alpha=0.3)
+    ax[0].set_ylabel(unit)
+    ax[1].set_ylabel(unit)
+    return _save(fig, path)
 
 
 def _save(fig, path: Path) -> Path:
