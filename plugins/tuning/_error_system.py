@@ -1,0 +1,126 @@
+"""The linear error system of eq. (25), z' = Pi(H, L, K) z + D f~, shared by the certificates.
+
+Per coordinate the error z = [Delta (2), delta (p+1), sigma (2)] (eq. 24) obeys
+
+    Delta_q' = Delta_v - h1 Delta_q                          # eq. (20), A - H C^T
+    Delta_v' = delta_0 - h2 Delta_q + f~                     # eq. (20), B D^T delta + B f~
+    delta_i' = delta_{i+1} - l_i Delta_q,  delta_p' = -l_p Delta_q      # eq. (21)
+    sigma_q' = sigma_v + h1 Delta_q                          # eq. (23), H C^T Delta
+    sigma_v' = -k_p sigma_q - k_d sigma_v + h2 Delta_q       # eq. (23), A - B K
+
+The modeling error f~ of Assumption 2 enters through B = [0; I] of eq. (20), i.e. only
+the velocity row of Delta (Delta_v): the first block row of eq. (25) is B f~, the delta
+and sigma rows get nothing (the controller (13) cancels rho0-hat, not f~, and sigma is
+driven by the observer error alone). The tracking error is x - x* = Delta + sigma
+(x - x-hat + x-hat - x*), so it is E z with E picking Delta_q + sigma_q, Delta_v + sigma_v.
+
+Two forms:
+- decoupled: one system per coordinate, N = 2 + (p+1) + 2;
+- coupled: the whole robot, N = 4n + n(p+1), stacked state-major as eq. (16) writes it:
+  z = [Delta_q (n), Delta_v (n), delta_0 (n) .. delta_p (n), sigma_q (n), sigma_v (n)].
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from biped_adrc.errors import DesignError
+
+FORMS = ("decoupled", "coupled")
+
+
+@dataclass(frozen=True)
+class ErrorSystem:
+    """z' = Pi z + D w (eq. 25) with tracking error x - x* = E z; ``name`` says which
+    coordinate (decoupled) or 'coupled'; ``labels`` name the entries of z."""
+
+    name: str
+    Pi: np.ndarray        # (N, N), eq. (16)
+    D: np.ndarray         # (N, m), the input of f~ (m = 1 decoupled, n coupled)
+    E: np.ndarray         # (2 m, N), rows [q - q*, v - v*]
+    labels: tuple[str, ...]
+
+    @property
+    def N(self) -> int:
+        return self.Pi.shape[0]
+
+
+def coordinate_error_matrix(h, l, k) -> np.ndarray:
+    """Pi(H, L, K) of eq. (16) for one coordinate: h = [h1, h2], l = [l0..lp], k = [k_p, k_d]."""
+    h, l, k = (np.asarray(a, dtype=float).ravel() for a in (h, l, k))
+    Nc = 2 + len(l) + 2
+    Pi = np.zeros((Nc, Nc))
+    Pi[:Nc - 2, :Nc - 2] = np.eye(Nc - 2, k=1)        # chain: Delta_q -> Delta_v -> delta_0 -> ..
+    Pi[:Nc - 2, 0] -= np.concatenate([h, l])          # -H C^T, -L C^T (observer companion form)
+    Pi[Nc - 2:, 0] = h                                # H C^T Delta drives sigma (eq. 23)
+    Pi[Nc - 2:, Nc - 2:] = [[0.0, 1.0], [-k[0], -k[1]]]   # A - B K
+    return Pi
+
+
+def coordinate_disturbance_input(order: int) -> np.ndarray:
+    """(p+5, 1): f~ enters Delta_v only (B f~ in eq. 20/25)."""
+    D = np.zeros((order + 5, 1))
+    D[1, 0] = 1.0
+    return D
+
+
+def coordinate_tracking_output(order: int) -> np.ndarray:
+    """(2, p+5): [q - q*, v - v*] = Delta + sigma."""
+    E = np.zeros((2, order + 5))
+    E[0, 0] = E[0, order + 3] = 1.0
+    E[1, 1] = E[1, order + 4] = 1.0
+    return E
+
+
+def coordinate_labels(order: int) -> tuple[str, ...]:
+    return ("Delta_q", "Delta_v", *(f"delta_{i}" for i in range(order + 1)), "sigma_q", "sigma_v")
+
+
+def state_major(n: int, order: int) -> np.ndarray:
+    """Index map: perm[s * n + i] = i * Nc + s, from coordinate-major blocks to the
+    state-major stacking of eq. (16). ``M_coupled = M_blocks[perm][:, perm]``."""
+    Nc = order + 5
+    return np.array([i * Nc + s for s in range(Nc) for i in range(n)])
+
+
+def _block_diag(blocks) -> np.ndarray:
+    rows = sum(b.shape[0] for b in blocks)
+    cols = sum(b.shape[1] for b in blocks)
+    M = np.zeros((rows, cols))
+    r = c = 0
+    for b in blocks:
+        M[r:r + b.shape[0], c:c + b.shape[1]] = b
+        r, c = r + b.shape[0], c + b.shape[1]
+    return M
+
+
+def _checked(H, L, K) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    H, L, K = (np.atleast_2d(np.asarray(a, dtype=float)) for a in (H, L, K))
+    n = H.shape[0]
+    if H.shape != (n, 2) or K.shape != (n, 2) or L.shape[0] != n or L.shape[1] < 1:
+        raise DesignError(f"gains need H (n, 2), L (n, p+1), K (n, 2); got {H.shape}, {L.shape}, {K.shape}")
+    return H, L, K
+
+
+def error_systems(H, L, K, form: str = "decoupled", names=None) -> list[ErrorSystem]:
+    """The error system(s) of eq. (25) for per-coordinate gains (rows of H, L, K):
+    n systems of size p+5 (decoupled) or one of size 4n + n(p+1) (coupled)."""
+    H, L, K = _checked(H, L, K)
+    n, order = H.shape[0], L.shape[1] - 1
+    names = list(names) if names is not None else [f"q{i}" for i in range(n)]
+    if form not in FORMS:
+        raise DesignError(f"form {form!r} is not allowed; allowed: {', '.join(map(repr, FORMS))}")
+    D1, E1, lab1 = coordinate_disturbance_input(order), coordinate_tracking_output(order), coordinate_labels(order)
+    Pis = [coordinate_error_matrix(H[i], L[i], K[i]) for i in range(n)]
+    if form == "decoupled":
+        return [ErrorSystem(names[i], Pis[i], D1.copy(), E1.copy(), lab1) for i in range(n)]
+    perm = state_major(n, order)
+    Pi = _block_diag(Pis)[perm][:, perm]
+    D = _block_diag([D1] * n)[perm]                    # column i: row (1 * n + i), Delta_v of coordinate i
+    E_blocks = _block_diag([E1] * n)                   # rows (i, q), (i, v) -> reorder to [q (n); v (n)]
+    rows = np.array([2 * i + j for j in range(2) for i in range(n)])
+    E = E_blocks[rows][:, perm]
+    labels = tuple(f"{lab1[s]}[{names[i]}]" for s in range(order + 5) for i in range(n))
+    return [ErrorSystem("coupled", Pi, D, E, labels)]

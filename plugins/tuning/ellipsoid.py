@@ -1,0 +1,206 @@
+"""Lemma 3 (eqs. 37-41) as a semidefinite program: the smallest invariant ellipsoid
+{z : z^T P z <= 1} of the error system (25), z' = Pi z + D w, for disturbances with
+||w||^2 <= c0 + c1 ||E z||^2, c0 = f0 + f1 (1 + s) x*_max^2, c1 = f1 (1 + 1/s)
+(the bound of Theorem 1 with x = x* + E z, docs/certificates.md).
+
+S-procedure: V = z^T P z, V' <= 0 whenever V >= 1 and the bound holds, if for some alpha > 0
+
+    [[P Pi + Pi^T P + alpha P + (alpha c1 / c0) E^T E,  P D],
+     [D^T P,                                   -(alpha / c0) I]] <= 0,
+
+which also gives V' <= -alpha (V - 1), so V(t) - 1 <= (V(0) - 1) e^(-alpha t). With
+X = P^-1 (congruence by diag(X, I), Schur complement on the c1 term) it is linear in X:
+
+    [[Pi X + X Pi^T + alpha X,   D,                 X E^T            ],
+     [D^T,                      -(alpha / c0) I,    0                ],
+     [E X,                       0,                -(c0 / (alpha c1)) I]] <= 0.
+
+Objective: tr(E X E^T) -> min, the sum of the squared semi-axes of the ellipsoid's
+projection onto the tracking error x - x* = E z. (The paper's tr P -> max also shrinks the
+directions of the observer's extended states, which do not matter for tracking, and is
+not linear in the projection.) alpha is searched in (0, 2 |max Re eig Pi|).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from biped_adrc.errors import DesignError
+from biped_adrc.gains import check_hurwitz
+from biped_adrc.tuner import Design, Tuner
+
+from ._error_system import FORMS, ErrorSystem, error_systems
+from .riccati import ackermann_gains
+
+SOLVERS = ("CLARABEL", "SCS")
+_OK = ("optimal", "optimal_inaccurate")
+
+
+class _EllipsoidSDP:
+    """The LMI in X for one error system, with alpha as cvxpy Parameters (compiled once)."""
+
+    def __init__(self, system: ErrorSystem, c0: float, c1: float, solver: str):
+        import cvxpy as cp
+
+        self.cp, self.system, self.c0, self.c1, self.solver = cp, system, c0, c1, solver
+        N, m, Pi, D, E = system.N, system.D.shape[1], system.Pi, system.D, system.E
+        # Work in balanced coordinates z = T z_b (states span orders of magnitude).
+        import scipy.linalg
+        _, (t, _) = scipy.linalg.matrix_balance(Pi, permute=False, separate=True)
+        self.t = t
+        Pi_b, D_b, E_b = Pi * np.outer(1.0 / t, t), D / t[:, None], E * t[None, :]
+        self.X = cp.Variable((N, N), symmetric=True)
+        self.alpha = cp.Parameter(nonneg=True)
+        self.alpha_c0 = cp.Parameter(nonneg=True)         # alpha / c0
+        X = self.X
+        top = Pi_b @ X + X @ Pi_b.T + self.alpha * X
+        blocks = [[top, D_b], [D_b.T, -self.alpha_c0 * np.eye(m)]]
+        if c1 > 0:
+            self.inv_alpha_c1 = cp.Parameter(nonneg=True)  # c0 / (alpha c1)
+            k = E_b.shape[0]
+            blocks = [[top, D_b, X @ E_b.T],
+                      [D_b.T, -self.alpha_c0 * np.eye(m), np.zeros((m, k))],
+                      [E_b @ X, np.zeros((k, m)), -self.inv_alpha_c1 * np.eye(k)]]
+        lmi = cp.bmat(blocks)
+        size = lmi.shape[0]
+        lmi = 0.5 * (lmi + lmi.T)
+        eps = 1e-9
+        self.problem = cp.Problem(cp.Minimize(cp.trace(E_b @ X @ E_b.T)),
+                                  [lmi << -eps * np.eye(size), X >> eps * np.eye(N)])
+
+    def solve(self, alpha: float):
+        self.alpha.value = alpha
+        self.alpha_c0.value = alpha / self.c0
+        if self.c1 > 0:
+            self.inv_alpha_c1.value = self.c0 / (alpha * self.c1)
+        try:
+            self.problem.solve(solver=self.solver)
+        except self.cp.error.SolverError as exc:
+            return np.inf, f"solver error ({exc})".splitlines()[0], None
+        status = self.problem.status
+        if status not in _OK or self.X.value is None:
+            return np.inf, status, None
+        X = self.X.value * np.outer(self.t, self.t)          # back to physical coordinates
+        return float(np.trace(self.system.E @ X @ self.system.E.T)), status, 0.5 * (X + X.T)
+
+
+def invariant_ellipsoid(system: ErrorSystem, c0: float, c1: float = 0.0, solver: str = "CLARABEL",
+                        grid: int = 12, refine: int = 12) -> dict:
+    """Lemma 3: the smallest (tr E X E^T) invariant ellipsoid of one error system, with the
+    multiplier alpha found by a log grid and golden-section refinement."""
+    what = f"'{system.name}'"
+    eig = check_hurwitz(system.Pi, f"Pi(H, L, K) of eq. (16) for {what}")
+    a_max = 2.0 * float(-np.max(eig.real))
+    start = time.perf_counter()
+    sdp = _EllipsoidSDP(system, c0, c1, solver)
+    tried: dict[float, tuple] = {}
+
+    def cost(log_a):
+        a = float(np.exp(log_a))
+        if a not in tried:
+            tried[a] = sdp.solve(a)
+        return tried[a][0]
+
+    logs = np.log(a_max) + np.linspace(np.log(1e-4), np.log(0.999), grid)
+    values = [cost(g) for g in logs]
+    i = int(np.argmin(values))
+    if not np.isfinite(values[i]):
+        statuses = sorted({v[1] for v in tried.values()})
+        best_a = float(np.exp(logs[len(logs) // 2]))
+        raise DesignError(f"invariant-ellipsoid LMI of {what} is infeasible for every multiplier alpha tried in "
+                          f"({np.exp(logs[0]):.3g}, {np.exp(logs[-1]):.3g}) (solver {solver}: {', '.join(statuses)}; "
+                          f"e.g. alpha = {best_a:.3g}); lower f1 or x_star_max")
+    lo, hi = logs[max(i - 1, 0)], logs[min(i + 1, len(logs) - 1)]
+    g = (np.sqrt(5.0) - 1.0) / 2.0
+    a, b = hi - g * (hi - lo), lo + g * (hi - lo)
+    fa, fb = cost(a), cost(b)
+    for _ in range(refine):
+        if fa < fb:
+            hi, b, fb = b, a, fa
+            a = hi - g * (hi - lo)
+            fa = cost(a)
+        else:
+            lo, a, fa = a, b, fb
+            b = lo + g * (hi - lo)
+            fb = cost(b)
+    best_alpha = min(tried, key=lambda k: tried[k][0])
+    value, status, X = tried[best_alpha]
+    elapsed = time.perf_counter() - start
+    P = np.linalg.inv(X)
+    P = 0.5 * (P + P.T)
+    track = system.E @ X @ system.E.T
+    m = track.shape[0] // 2
+    axes, directions = np.linalg.eigh(track)
+    return {
+        "name": system.name, "N": system.N, "alpha": best_alpha, "alpha_range": [0.0, a_max],
+        "objective": value, "solver": solver, "status": status, "solve_time": elapsed, "solves": len(tried),
+        "P": P.tolist(), "X": X.tolist(), "c0": c0, "c1": c1,
+        "tracking_semi_axes": np.sqrt(np.clip(axes, 0.0, None)).tolist(),
+        "tracking_axes_directions": directions.tolist(),
+        "tracking_bound": float(np.sqrt(max(axes[-1], 0.0))),
+        "position_bounds": np.sqrt(np.diag(track)[:m]).tolist(),
+        "velocity_bounds": np.sqrt(np.diag(track)[m:]).tolist(),
+        "Pi_eigenvalues": [complex(e) for e in eig], "labels": list(system.labels),
+    }
+
+
+@dataclass(frozen=True)
+class EllipsoidParams:
+    order: int = field(default=2, metadata={"help": "GPI extension order p (p + 1 extended states)"})
+    observer_bandwidth: float = field(default=40.0, metadata={
+        "help": "Ackermann observer poles at -w_o (the gains being certified)", "unit": "rad/s"})
+    controller_bandwidth: float = field(default=20.0, metadata={
+        "help": "Ackermann controller poles at -w_c (the gains being certified)", "unit": "rad/s"})
+    f0: float = field(default=1.0, metadata={
+        "help": "||f~||^2 <= f0 + f1 ||x||^2: constant part (per coordinate when decoupled)", "unit": "(rad/s^2)^2"})
+    f1: float = field(default=0.0, metadata={
+        "help": "||f~||^2 <= f0 + f1 ||x||^2: state-proportional part", "unit": "1/s^4"})
+    x_star_max: float = field(default=1.0, metadata={
+        "help": "bound on ||x*|| of the reference state (per coordinate when decoupled)"})
+    split: float = field(default=1.0, metadata={
+        "help": "Young weight s in ||x||^2 <= (1+s)||x*||^2 + (1+1/s)||x - x*||^2"})
+    form: str = field(default="decoupled", metadata={
+        "help": "'decoupled': one SDP per coordinate (N = p+5); 'coupled': one for the robot (N = 4n + n(p+1))"})
+    solver: str = field(default="CLARABEL", metadata={"help": "cvxpy SDP solver: 'CLARABEL' or 'SCS'"})
+
+    def validate(self) -> None:
+        if isinstance(self.order, bool) or not isinstance(self.order, int) or not 0 <= self.order <= 6:
+            raise ValueError(f"key 'order' must be an integer from 0 to 6, got {self.order!r}")
+        if self.form not in FORMS:
+            raise ValueError(f"key 'form' = {self.form!r} is not allowed; allowed: {', '.join(map(repr, FORMS))}")
+        if self.solver not in SOLVERS:
+            raise ValueError(f"key 'solver' = {self.solver!r} is not allowed; allowed: {', '.join(map(repr, SOLVERS))}")
+        for key in ("observer_bandwidth", "controller_bandwidth", "f0", "split"):
+            if not getattr(self, key) > 0:
+                raise ValueError(f"key '{key}' must be positive, got {getattr(self, key)}")
+        for key in ("f1", "x_star_max"):
+            if not getattr(self, key) >= 0:
+                raise ValueError(f"key '{key}' must be >= 0, got {getattr(self, key)}")
+
+
+def disturbance_bound(f0: float, f1: float, x_star_max: float, split: float) -> tuple[float, float]:
+    """(c0, c1) of ||f~||^2 <= c0 + c1 ||x - x*||^2, from f0 + f1 ||x||^2 by Young's inequality."""
+    return f0 + f1 * (1.0 + split) * x_star_max ** 2, f1 * (1.0 + 1.0 / split)
+
+
+def certify(H, L, K, params: EllipsoidParams, names=None) -> dict:
+    """Lemma 3 certificates for given per-coordinate gains."""
+    c0, c1 = disturbance_bound(params.f0, params.f1, params.x_star_max, params.split)
+    certs = [invariant_ellipsoid(s, c0, c1, params.solver) for s in error_systems(H, L, K, params.form, names)]
+    return {"form": params.form, "systems": certs,
+            "tracking_bound": float(np.sqrt(sum(c["tracking_bound"] ** 2 for c in certs))),
+            "solve_time": float(sum(c["solve_time"] for c in certs))}
+
+
+class EllipsoidTuner(Tuner):
+    """Ackermann gains (eq. 15) with the invariant-ellipsoid certificate of Lemma 3."""
+
+    Params = EllipsoidParams
+
+    def design(self) -> Design:
+        p = self.params
+        H, L, K = ackermann_gains(p.order, p.observer_bandwidth, p.controller_bandwidth, self.context.n)
+        return Design("ellipsoid", H, L, K, certify(H, L, K, p, self.context.nominal.names))

@@ -1,0 +1,245 @@
+"""Theorem 1 as a certificate: the Riccati equation (18) for the error system (25) and the
+ultimate bound it gives on V = z^T P z and on the tracking error x - x*.
+
+Derivation (docs/certificates.md): with ||f~||^2 <= f0 + f1 ||x||^2, Young's inequality
+2 z^T P D f~ <= lambda z^T P D D^T P z + ||f~||^2 / lambda, and
+||x||^2 <= (1 + s) ||x*||^2 + (1 + 1/s) ||E z||^2 (x = x* + Delta + sigma, any s > 0),
+
+    R = lambda D D^T,   Q = Q0 + (f1 / lambda)(1 + 1/s) E^T E,   Q0 = q_scale W^2 > 0,
+    beta0 = (f0 + f1 (1 + s) x*_max^2) / lambda,
+
+and Ric(P) = P Pi + Pi^T P + P R P + Q = 0 with P > 0 gives V' <= -alpha_Q V + beta0,
+alpha_Q = lambda_min(P^-1/2 Q0 P^-1/2) (eqs. 30-36), so limsup V <= beta = beta0 / alpha_Q,
+the ellipsoid z^T P_alpha z <= 1 with P_alpha = alpha_Q P / beta0 attracts every trajectory
+and limsup ||x - x*|| <= sqrt(beta lambda_max(E P^-1 E^T)).
+
+The paper's R of eq. (17) carries the f1 terms; they multiply z, not P z, so they belong in Q.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.linalg
+
+from biped_adrc.errors import DesignError
+from biped_adrc.gains import bandwidth_poles, check_hurwitz, controller_gains, observer_gains
+from biped_adrc.tuner import Design, Tuner
+
+from ._error_system import FORMS, ErrorSystem, error_systems
+
+RESIDUAL_TOLERANCE = 1e-8     # relative to ||Q|| + ||P|| (||Pi|| + ||R|| ||P||)
+
+
+def _shown(values, count: int = 4) -> str:
+    vals = sorted(np.asarray(values, dtype=complex), key=lambda e: abs(e.real))[:count]
+    return ", ".join(f"{e.real:.4g}{e.imag:+.4g}j" for e in vals)
+
+
+def solve_riccati(Pi: np.ndarray, R: np.ndarray, Q: np.ndarray, what: str = "the error system") -> np.ndarray:
+    """The stabilising solution of P Pi + Pi^T P + P R P + Q = 0 (eq. 18), from the stable
+    invariant subspace of the Hamiltonian [[Pi, R], [-Q, -Pi^T]] (ordered real Schur form):
+    P = U21 U11^-1, symmetrised; the residual is checked."""
+    N = Pi.shape[0]
+    # Diagonal balancing z = T z_b first: the error states span many orders of magnitude
+    # (delta_p ~ w_o^(p+2) Delta_q). In z_b: Pi_b = T^-1 Pi T, R_b = T^-1 R T^-T, Q_b = T Q T.
+    _, (t, _) = scipy.linalg.matrix_balance(Pi, permute=False, separate=True)
+    Pi_b, R_b, Q_b = Pi * np.outer(1.0 / t, t), R / np.outer(t, t), Q * np.outer(t, t)
+    P_b = _solve_balanced(Pi_b, R_b, Q_b, what)
+    P = P_b / np.outer(t, t)
+    P = 0.5 * (P + P.T)
+    res = P_b @ Pi_b + Pi_b.T @ P_b + P_b @ R_b @ P_b + Q_b
+    size = np.linalg.norm(Q_b) + np.linalg.norm(P_b) * (2 * np.linalg.norm(Pi_b) + np.linalg.norm(R_b) * np.linalg.norm(P_b))
+    if np.linalg.norm(res) > RESIDUAL_TOLERANCE * size:
+        raise DesignError(f"Riccati equation (18) of {what}: residual {np.linalg.norm(res):.3g} is too large "
+                          f"(relative {np.linalg.norm(res) / size:.3g})")
+    return P
+
+
+def _solve_balanced(Pi, R, Q, what):
+    N = Pi.shape[0]
+    Ham = np.block([[Pi, R], [-Q, -Pi.T]])
+    scale = max(1.0, np.linalg.norm(Ham, 1))
+    try:
+        T, U, sdim = scipy.linalg.schur(Ham, output="real", sort="lhp")
+    except np.linalg.LinAlgError:      # reordering failed: eigenvalues too close to the axis to sort
+        T, U, sdim = Ham, None, -1
+    eig = np.linalg.eigvals(T)
+    on_axis = np.abs(eig.real) <= 1e-10 * scale
+    if np.any(on_axis) or sdim != N:
+        shown = _shown(eig[on_axis] if np.any(on_axis) else eig)
+        raise DesignError(f"Riccati equation (18) of {what} has no stabilising solution: the Hamiltonian has "
+                          f"eigenvalues on the imaginary axis ({shown}); lower f1 or q_scale, or change lambda_scale")
+    U11, U21 = U[:N, :N], U[N:, :N]
+    if np.linalg.cond(U11) > 1e12:
+        raise DesignError(f"Riccati equation (18) of {what}: the stable subspace is not a graph (U11 singular, "
+                          f"condition {np.linalg.cond(U11):.3g})")
+    P = np.linalg.solve(U11.T, U21.T).T
+    return 0.5 * (P + P.T)
+
+
+@dataclass(frozen=True)
+class RiccatiParams:
+    order: int = field(default=2, metadata={"help": "GPI extension order p (p + 1 extended states)"})
+    observer_bandwidth: float = field(default=40.0, metadata={
+        "help": "Ackermann observer poles at -w_o (the gains being certified)", "unit": "rad/s"})
+    controller_bandwidth: float = field(default=20.0, metadata={
+        "help": "Ackermann controller poles at -w_c (the gains being certified)", "unit": "rad/s"})
+    f0: float = field(default=1.0, metadata={
+        "help": "||f~||^2 <= f0 + f1 ||x||^2: constant part (per coordinate when decoupled)", "unit": "(rad/s^2)^2"})
+    f1: float = field(default=0.0, metadata={
+        "help": "||f~||^2 <= f0 + f1 ||x||^2: state-proportional part", "unit": "1/s^4"})
+    x_star_max: float = field(default=1.0, metadata={
+        "help": "bound on ||x*|| of the reference state (per coordinate when decoupled)"})
+    split: float = field(default=1.0, metadata={
+        "help": "Young weight s in ||x||^2 <= (1+s)||x*||^2 + (1+1/s)||x - x*||^2"})
+    q_scale: float = field(default=0.1, metadata={"help": "Q0 = q_scale W^2 (see q_weighting)"})
+    q_weighting: str = field(default="bandwidth", metadata={
+        "help": "'identity': W = I as in eq. (17); 'bandwidth': W scales each error state by the bandwidths "
+                "to the unit of a position (Delta_v / w_o, delta_j / w_o^(j+2), sigma_v / w_c)"})
+    lambda_scale: float = field(default=0.0, metadata={
+        "help": "Young weight lambda (R = lambda D D^T); 0 = search for the smallest tracking bound"})
+    form: str = field(default="decoupled", metadata={
+        "help": "'decoupled': one Riccati equation per coordinate (N = p+5); 'coupled': one for the robot (N = 4n + n(p+1))"})
+
+    def validate(self) -> None:
+        if isinstance(self.order, bool) or not isinstance(self.order, int) or not 0 <= self.order <= 6:
+            raise ValueError(f"key 'order' must be an integer from 0 to 6, got {self.order!r}")
+        if self.q_weighting not in ("identity", "bandwidth"):
+            raise ValueError(f"key 'q_weighting' = {self.q_weighting!r} is not allowed; allowed: 'identity', 'bandwidth'")
+        if self.form not in FORMS:
+            raise ValueError(f"key 'form' = {self.form!r} is not allowed; allowed: {', '.join(map(repr, FORMS))}")
+        for key in ("observer_bandwidth", "controller_bandwidth", "f0", "split", "q_scale"):
+            if not getattr(self, key) > 0:
+                raise ValueError(f"key '{key}' must be positive, got {getattr(self, key)}")
+        for key in ("f1", "x_star_max", "lambda_scale"):
+            if not getattr(self, key) >= 0:
+                raise ValueError(f"key '{key}' must be >= 0, got {getattr(self, key)}")
+
+
+def bandwidth_weight(system: ErrorSystem, observer_bandwidth: float, controller_bandwidth: float) -> np.ndarray:
+    """Diagonal W: each error state in the unit of its position (Delta_v / w_o, delta_j / w_o^(j+2),
+    sigma_v / w_c), so Q0 = q_scale W^2 weights the states alike after time scaling."""
+    per = []
+    for label in system.labels:
+        state = label.split("[")[0]
+        if state == "sigma_v":
+            per.append(1.0 / controller_bandwidth)
+        elif state == "sigma_q" or state == "Delta_q":
+            per.append(1.0)
+        elif state == "Delta_v":
+            per.append(1.0 / observer_bandwidth)
+        else:
+            per.append(observer_bandwidth ** -(int(state.split("_")[1]) + 2))
+    return np.diag(per)
+
+
+def riccati_certificate(system: ErrorSystem, f0: float, f1: float, x_star_max: float, Q0: np.ndarray,
+                        lam: float, split: float = 1.0) -> dict:
+    """Theorem 1 for one error system with the corrected R, Q, beta0 (module docstring)."""
+    what = f"'{system.name}'"
+    eig = check_hurwitz(system.Pi, f"Pi(H, L, K) of eq. (16) for {what}")
+    N, D, E = system.N, system.D, system.E
+    R = lam * D @ D.T
+    Q = Q0 + (f1 / lam) * (1.0 + 1.0 / split) * E.T @ E
+    P = solve_riccati(system.Pi, R, Q, what)
+    p_eig = np.linalg.eigvalsh(P)
+    if p_eig[0] <= 0:
+        raise DesignError(f"the Riccati solution P of {what} is not positive definite: smallest eigenvalue "
+                          f"{p_eig[0]:.3g} (of {N}; largest {p_eig[-1]:.3g})")
+    Lc = np.linalg.cholesky(P)
+    Li = np.linalg.inv(Lc)                          # P^-1/2 Q0 P^-1/2 ~ L^-1 Q0 L^-T (same spectrum)
+    alpha_Q = float(np.linalg.eigvalsh(Li @ Q0 @ Li.T)[0])
+    beta0 = (f0 + f1 * (1.0 + split) * x_star_max ** 2) / lam
+    beta = beta0 / alpha_Q
+    P_inv = Li.T @ Li
+    track = E @ P_inv @ E.T                          # projection of {z^T P z <= 1} onto x - x*
+    m = E.shape[0] // 2
+    residual = P @ system.Pi + system.Pi.T @ P + P @ R @ P + Q
+    return {
+        "name": system.name, "N": N, "lambda": lam, "alpha_Q": alpha_Q, "beta0": beta0, "beta": beta,
+        "tracking_bound": float(np.sqrt(beta * np.linalg.eigvalsh(track)[-1])),
+        "position_bounds": np.sqrt(beta * np.diag(track)[:m]).tolist(),
+        "velocity_bounds": np.sqrt(beta * np.diag(track)[m:]).tolist(),
+        "residual": float(np.linalg.norm(residual)), "P_min_eigenvalue": float(p_eig[0]),
+        "P": P.tolist(), "P_alpha": (P / beta).tolist(), "R": R.tolist(), "Q": Q.tolist(),
+        "Pi_eigenvalues": [complex(e) for e in eig], "labels": list(system.labels),
+    }
+
+
+def best_lambda_certificate(system: ErrorSystem, f0, f1, x_star_max, Q0, split=1.0) -> dict:
+    """riccati_certificate with lambda chosen (golden section on log lambda over the range
+    where the Riccati equation is solvable) for the smallest tracking bound."""
+    def bound(log_lam):
+        try:
+            return riccati_certificate(system, f0, f1, x_star_max, Q0, 10.0 ** log_lam, split)
+        except DesignError:
+            return None
+    grid = np.linspace(-4.0, 9.0, 27)
+    certs = [bound(g) for g in grid]
+    ok = [i for i, c in enumerate(certs) if c is not None]
+    if not ok:
+        # report the error of a representative lambda
+        riccati_certificate(system, f0, f1, x_star_max, Q0, 1.0, split)
+    i = min(ok, key=lambda j: certs[j]["tracking_bound"])
+    lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, len(grid) - 1)]
+    best = certs[i]
+    g = (np.sqrt(5.0) - 1.0) / 2.0
+    a, b = hi - g * (hi - lo), lo + g * (hi - lo)
+    ca, cb = bound(a), bound(b)
+    for _ in range(20):
+        fa = ca["tracking_bound"] if ca else np.inf
+        fb = cb["tracking_bound"] if cb else np.inf
+        if fa < fb:
+            hi, b, cb = b, a, ca
+            a = hi - g * (hi - lo)
+            ca = bound(a)
+        else:
+            lo, a, ca = a, b, cb
+            b = lo + g * (hi - lo)
+            cb = bound(b)
+    for c in (ca, cb):
+        if c is not None and c["tracking_bound"] < best["tracking_bound"]:
+            best = c
+    return best
+
+
+def ackermann_gains(order: int, observer_bandwidth: float, controller_bandwidth: float, n: int):
+    """Pole-placement gains (eq. 15) as per-coordinate rows H (n, 2), L (n, p+1), K (n, 2)."""
+    lo = observer_gains(bandwidth_poles(observer_bandwidth, order + 3))
+    k = controller_gains(bandwidth_poles(controller_bandwidth, 2))
+    return np.tile(lo[:2], (n, 1)), np.tile(lo[2:], (n, 1)), np.tile(k, (n, 1))
+
+
+def certify(H, L, K, params: RiccatiParams, names=None) -> dict:
+    """Theorem 1 certificates for given per-coordinate gains: {'form', 'systems': [...],
+    'tracking_bound'} (decoupled: the root sum of squares of the coordinates' bounds)."""
+    systems = error_systems(H, L, K, params.form, names)
+    certs = []
+    for s in systems:
+        if params.q_weighting == "bandwidth":
+            W = bandwidth_weight(s, params.observer_bandwidth, params.controller_bandwidth)
+            Q0 = params.q_scale * W @ W
+        else:
+            Q0 = params.q_scale * np.eye(s.N)
+        args = (s, params.f0, params.f1, params.x_star_max, Q0)
+        if params.lambda_scale > 0:
+            certs.append(riccati_certificate(*args, params.lambda_scale, params.split))
+        else:
+            certs.append(best_lambda_certificate(*args, params.split))
+    total = float(np.sqrt(sum(c["tracking_bound"] ** 2 for c in certs)))
+    return {"form": params.form, "systems": certs, "tracking_bound": total,
+            "alpha_Q": [c["alpha_Q"] for c in certs], "beta": [c["beta"] for c in certs]}
+
+
+class RiccatiTuner(Tuner):
+    """Ackermann gains (eq. 15) with the Theorem 1 certificate (eqs. 16-18, 24-36)."""
+
+    Params = RiccatiParams
+
+    def design(self) -> Design:
+        p = self.params
+        n = self.context.n
+        H, L, K = ackermann_gains(p.order, p.observer_bandwidth, p.controller_bandwidth, n)
+        return Design("riccati", H, L, K, certify(H, L, K, p, self.context.nominal.names))
