@@ -15,7 +15,7 @@ import sys  # noqa: E402
 from biped_adrc import __version__  # noqa: E402
 from biped_adrc.errors import UserError  # noqa: E402
 
-from . import bench, compare, emulate, hil, plugins_cmd, simulate
+from . import bench, compare, emulate, hil, plugins_cmd, simulate, tune
 
 EXIT_STATUSES = """exit statuses:
   0  success
@@ -33,7 +33,7 @@ def parser() -> argparse.ArgumentParser:
                                 epilog=EXIT_STATUSES)
     p.add_argument("--version", action="version", version=f"biped-adrc {__version__}")
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
-    for mod in (simulate, compare, hil, emulate, plugins_cmd, bench):
+    for mod in (simulate, compare, hil, emulate, tune, plugins_cmd, bench):
         mod.add_parser(sub)
     return p
 

@@ -20,6 +20,7 @@ def add_scenario_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, help="random seed (overrides 'seed')")
     p.add_argument("--json", metavar="PATH", help="write the results as JSON to PATH ('-' for stdout)")
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    p.add_argument("--gains", metavar="PATH", help="observer/controller gains from a TOML file (biped-adrc tune --gains-out)")
 
 
 def load_scenario(args, extra: dict | None = None) -> Scenario:
@@ -35,8 +36,31 @@ def load_scenario(args, extra: dict | None = None) -> Scenario:
         overrides["duration"] = args.duration
     if args.seed is not None:
         overrides["seed"] = args.seed
+    if getattr(args, "gains", None):
+        overrides.update(_gains_overrides(args.gains))
     overrides.update(extra or {})
     return Scenario.load(args.scenario, overrides)
+
+
+def _gains_overrides(path: str) -> dict:
+    """[observer] and [controller] tables of a gains file, as scenario overrides."""
+    import tomllib
+    try:
+        table = tomllib.loads(Path(path).read_text())
+    except FileNotFoundError:
+        raise ConfigError("gains file not found", path) from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"not a TOML gains file ({exc})", path) from None
+    bad = sorted(set(table) - {"observer", "controller"})
+    if bad:
+        raise ConfigError(f"unknown table '{bad[0]}'; a gains file has [observer] and [controller]", path)
+    out = {}
+    for kind, keys in table.items():
+        if not isinstance(keys, dict):
+            raise ConfigError(f"'{kind}' must be a table", path)
+        for key, value in keys.items():
+            out[f"{kind}.{key}"] = value
+    return out
 
 
 class Progress:

@@ -1,0 +1,113 @@
+"""`biped-adrc tune`: observer and controller gains with a certificate (paper sections 5-6)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from biped_adrc import params, registry
+from biped_adrc.errors import ConfigError
+from biped_adrc.scenario import build
+
+from .common import add_scenario_args, load_scenario, write_json
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("tune", help="design gains by Ackermann, Riccati (Theorem 1) or invariant ellipsoid (Lemma 3)",
+                       description="Design GPI observer and ADRC gains for the scenario's robot and report the "
+                                   "certificate: pole placement (Ackermann, eq. 15), the Riccati certificate of "
+                                   "Theorem 1 (eq. 16-18) or the smallest invariant ellipsoid of Lemma 3. Tuner "
+                                   "parameters come from the scenario's [tuning] table; the observer order and the "
+                                   "bandwidths default to the scenario's [observer] and [controller].")
+    add_scenario_args(p)
+    p.add_argument("--method", help="tuner plugin: ackermann, riccati, ellipsoid, or an installed one "
+                                    "(default: [tuning] name, else ackermann)")
+    p.add_argument("--gains-out", metavar="PATH", help="write the gains as TOML, for simulate/compare --gains PATH")
+    p.set_defaults(func=main)
+
+
+def _defaults_from_scenario(cfg: dict, fields: set) -> dict:
+    """The gains being certified: the scenario's own GPI order and bandwidths."""
+    out = {}
+    obs, ctl = cfg.get("observer", {}), cfg.get("controller", {})
+    if obs.get("name") == "gpi":
+        if "order" in obs and "order" in fields:
+            out["order"] = obs["order"]
+        if isinstance(obs.get("bandwidth"), (int, float)) and "observer_bandwidth" in fields:
+            out["observer_bandwidth"] = float(obs["bandwidth"])
+    if ctl.get("name") == "adrc" and isinstance(ctl.get("bandwidth"), (int, float)) and "controller_bandwidth" in fields:
+        out["controller_bandwidth"] = float(ctl["bandwidth"])
+    return out
+
+
+def _first(value):
+    """A per-system certificate entry as one number (the largest over coordinates)."""
+    if isinstance(value, (list, tuple, np.ndarray)):
+        arr = np.asarray(value, dtype=float)
+        return float(np.max(arr)) if arr.size else None
+    return None if value is None else float(value)
+
+
+def main(args) -> int:
+    scenario = load_scenario(args)
+    table = dict(scenario.config.get("tuning", {}))
+    method = args.method or table.get("name") or "ackermann"
+    if table.get("name", method) != method:
+        table = {}
+    table.pop("name", None)
+    cls = registry.load("tuner", method, "--method")
+    fields = {row["name"] for row in params.describe(cls.Params)}
+    table = {**_defaults_from_scenario(scenario.config, fields), **table}
+    where = f"{scenario.source}: [tuning]"
+    exp = build(scenario)
+    design = cls(params.build(cls.Params, table, where), exp.context).design()
+    cert = design.certificate
+    result = {
+        "method": design.method,
+        "coordinates": list(exp.context.nominal.names),
+        "gains": {"H": np.asarray(design.H).tolist(), "L": np.asarray(design.L).tolist(), "K": np.asarray(design.K).tolist()},
+        "certified_tracking_bound": cert.get("tracking_bound"),
+        "alpha_q": _first(cert.get("alpha_Q")),
+        "beta": _first(cert.get("beta")),
+        "solver_status": _status(cert, method),
+        "solve_time_s": cert.get("solve_time"),
+        "certificate": cert,
+    }
+    if args.gains_out:
+        _write_gains(args.gains_out, design)
+    if not args.quiet:
+        print(f"# {scenario.source}; tuner {method}, {len(result['coordinates'])} coordinates")
+        H, L, K = (np.asarray(x) for x in (design.H, design.L, design.K))
+        print(f"observer injection gains [h1 h2 | l0..lp] (first coordinate): {np.r_[H[0], L[0]].round(4).tolist()}")
+        print(f"controller gains [k_p k_d] (first coordinate): {K[0].round(4).tolist()}")
+        if result["certified_tracking_bound"] is not None:
+            print(f"certified ultimate bound on ||x - x*||: {result['certified_tracking_bound']:.4g}")
+        for key in ("alpha_q", "beta", "solve_time_s"):
+            if result[key] is not None:
+                print(f"{key}: {result[key]:.4g}")
+    write_json(args.json, result)
+    return 0
+
+
+def _status(cert: dict, method: str) -> str:
+    """The solver's own status words over every system solved ('optimal', ...)."""
+    found = sorted({s["status"] for s in cert.get("systems", []) if "status" in s} | ({cert["status"]} if "status" in cert else set()))
+    if found:
+        return ", ".join(found)
+    if method == "riccati":
+        return "solved (Hamiltonian ordered Schur)"
+    return "not applicable (pole placement)"
+
+
+def _write_gains(path: str, design) -> None:
+    H, L, K = (np.asarray(x, dtype=float) for x in (design.H, design.L, design.K))
+    if not np.allclose(K, K[0]):
+        raise ConfigError("the controller gains differ between coordinates; the adrc plugin takes one [k_p, k_d]", path)
+    rows = ",\n    ".join("[" + ", ".join(f"{v:.17g}" for v in np.r_[h, l]) + "]" for h, l in zip(H, L))
+    text = (f"# Gains designed by `biped-adrc tune --method {design.method}`; use with --gains {path}\n"
+            f"[observer]\nname = \"gpi\"\norder = {L.shape[1] - 1}\ngains = [\n    {rows},\n]\n\n"
+            f"[controller]\nname = \"adrc\"\ngains = [{K[0, 0]:.17g}, {K[0, 1]:.17g}]\n")
+    try:
+        with open(path, "w") as f:
+            f.write(text)
+    except OSError as exc:
+        raise ConfigError(f"cannot write gains ({exc.strerror})", path) from None
