@@ -228,7 +228,6 @@ class Robot:
         """World positions (k, 3), linear velocities (k, 3) and Jacobians (k, 3, n) of the
         tips, in declared coordinate order. One kinematics pass serves all three."""
         qp = self.to_pin(q)
-        vp = self.to_pin(self._v if v is None else v)
         pin.computeJointJacobians(self.model, self.data, qp)
         pin.updateFramePlacements(self.model, self.data)
         k = len(self.tip_frames)

@@ -101,7 +101,7 @@ class Scenario:
         if path is not None:
             p = Path(path)
             if not p.is_file():
-                raise ConfigError(f"scenario file not found", str(path))
+                raise ConfigError("scenario file not found", str(path))
             try:
                 text = p.read_text()
             except (OSError, UnicodeDecodeError) as exc:

@@ -1,5 +1,4 @@
 import numpy as np
-import pytest
 
 from biped_adrc import loop, metrics
 from biped_adrc.runlog import FLAG_NAN_MEASUREMENT

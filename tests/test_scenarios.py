@@ -2,7 +2,6 @@
 a third-party biped from example-robot-data, and the sit-stand reference."""
 
 import numpy as np
-import pytest
 
 from biped_adrc import loop, metrics
 from biped_adrc.scenario import Scenario, build

@@ -9,7 +9,7 @@ The tip of a leg then lies
     down    = sum_j l_j cos(phi_j)   below it (y0, the world z),
 
 with l = (r0, l1, l2). Putting the lower tip on the ground (z = 0) gives
-y0* = max over legs of down (= r0 cos(alpha*) + max[l1 cos + l2 cos], the brief's formula).
+y0* = max over legs of down (= r0 cos(alpha*) + max[l1 cos + l2 cos]).
 Time derivatives are exact (chain rule on phi, phi', phi''), so s(x*) of eq. (14) stays analytic.
 """
 

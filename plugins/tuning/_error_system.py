@@ -22,7 +22,7 @@ Two forms:
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -124,3 +124,36 @@ def error_systems(H, L, K, form: str = "decoupled", names=None) -> list[ErrorSys
     E = E_blocks[rows][:, perm]
     labels = tuple(f"{lab1[s]}[{names[i]}]" for s in range(order + 5) for i in range(n))
     return [ErrorSystem("coupled", Pi, D, E, labels)]
+
+
+@dataclass(frozen=True)
+class BoundParams:
+    """What both certificates take: the gains being certified (Ackermann, eq. 15) and the
+    disturbance class of Assumption 1, ||f~||^2 <= f0 + f1 ||x||^2."""
+
+    order: int = field(default=2, metadata={"help": "GPI extension order p (p + 1 extended states)"})
+    observer_bandwidth: float = field(default=40.0, metadata={
+        "help": "Ackermann observer poles at -w_o (the gains being certified)", "unit": "rad/s"})
+    controller_bandwidth: float = field(default=20.0, metadata={
+        "help": "Ackermann controller poles at -w_c (the gains being certified)", "unit": "rad/s"})
+    f0: float = field(default=1.0, metadata={
+        "help": "||f~||^2 <= f0 + f1 ||x||^2: constant part (per coordinate when decoupled)", "unit": "(rad/s^2)^2"})
+    f1: float = field(default=0.0, metadata={
+        "help": "||f~||^2 <= f0 + f1 ||x||^2: state-proportional part", "unit": "1/s^4"})
+    x_star_max: float = field(default=1.0, metadata={
+        "help": "bound on ||x*|| of the reference state (per coordinate when decoupled)"})
+    split: float = field(default=1.0, metadata={
+        "help": "Young weight s in ||x||^2 <= (1+s)||x*||^2 + (1+1/s)||x - x*||^2"})
+
+    def validate(self) -> None:
+        if isinstance(self.order, bool) or not isinstance(self.order, int) or not 0 <= self.order <= 6:
+            raise ValueError(f"key 'order' must be an integer from 0 to 6, got {self.order!r}")
+        form = getattr(self, "form", FORMS[0])
+        if form not in FORMS:
+            raise ValueError(f"key 'form' = {form!r} is not allowed; allowed: {', '.join(map(repr, FORMS))}")
+        for key in ("observer_bandwidth", "controller_bandwidth", "f0", "split"):
+            if not getattr(self, key) > 0:
+                raise ValueError(f"key '{key}' must be positive, got {getattr(self, key)}")
+        for key in ("f1", "x_star_max"):
+            if not getattr(self, key) >= 0:
+                raise ValueError(f"key '{key}' must be >= 0, got {getattr(self, key)}")

@@ -32,7 +32,7 @@ from biped_adrc.errors import DesignError
 from biped_adrc.gains import check_hurwitz
 from biped_adrc.tuner import Design, Tuner
 
-from ._error_system import FORMS, ErrorSystem, error_systems
+from ._error_system import BoundParams, ErrorSystem, error_systems
 from .riccati import ackermann_gains
 
 SOLVERS = ("CLARABEL", "SCS")
@@ -148,37 +148,15 @@ def invariant_ellipsoid(system: ErrorSystem, c0: float, c1: float = 0.0, solver:
 
 
 @dataclass(frozen=True)
-class EllipsoidParams:
-    order: int = field(default=2, metadata={"help": "GPI extension order p (p + 1 extended states)"})
-    observer_bandwidth: float = field(default=40.0, metadata={
-        "help": "Ackermann observer poles at -w_o (the gains being certified)", "unit": "rad/s"})
-    controller_bandwidth: float = field(default=20.0, metadata={
-        "help": "Ackermann controller poles at -w_c (the gains being certified)", "unit": "rad/s"})
-    f0: float = field(default=1.0, metadata={
-        "help": "||f~||^2 <= f0 + f1 ||x||^2: constant part (per coordinate when decoupled)", "unit": "(rad/s^2)^2"})
-    f1: float = field(default=0.0, metadata={
-        "help": "||f~||^2 <= f0 + f1 ||x||^2: state-proportional part", "unit": "1/s^4"})
-    x_star_max: float = field(default=1.0, metadata={
-        "help": "bound on ||x*|| of the reference state (per coordinate when decoupled)"})
-    split: float = field(default=1.0, metadata={
-        "help": "Young weight s in ||x||^2 <= (1+s)||x*||^2 + (1+1/s)||x - x*||^2"})
+class EllipsoidParams(BoundParams):
     form: str = field(default="decoupled", metadata={
         "help": "'decoupled': one SDP per coordinate (N = p+5); 'coupled': one for the robot (N = 4n + n(p+1))"})
     solver: str = field(default="CLARABEL", metadata={"help": "cvxpy SDP solver: 'CLARABEL' or 'SCS'"})
 
     def validate(self) -> None:
-        if isinstance(self.order, bool) or not isinstance(self.order, int) or not 0 <= self.order <= 6:
-            raise ValueError(f"key 'order' must be an integer from 0 to 6, got {self.order!r}")
-        if self.form not in FORMS:
-            raise ValueError(f"key 'form' = {self.form!r} is not allowed; allowed: {', '.join(map(repr, FORMS))}")
+        super().validate()
         if self.solver not in SOLVERS:
             raise ValueError(f"key 'solver' = {self.solver!r} is not allowed; allowed: {', '.join(map(repr, SOLVERS))}")
-        for key in ("observer_bandwidth", "controller_bandwidth", "f0", "split"):
-            if not getattr(self, key) > 0:
-                raise ValueError(f"key '{key}' must be positive, got {getattr(self, key)}")
-        for key in ("f1", "x_star_max"):
-            if not getattr(self, key) >= 0:
-                raise ValueError(f"key '{key}' must be >= 0, got {getattr(self, key)}")
 
 
 def disturbance_bound(f0: float, f1: float, x_star_max: float, split: float) -> tuple[float, float]:

@@ -27,7 +27,7 @@ from biped_adrc.errors import DesignError
 from biped_adrc.gains import bandwidth_poles, check_hurwitz, controller_gains, observer_gains
 from biped_adrc.tuner import Design, Tuner
 
-from ._error_system import FORMS, ErrorSystem, error_systems
+from ._error_system import BoundParams, ErrorSystem, error_systems
 
 RESIDUAL_TOLERANCE = 1e-8     # relative to ||Q|| + ||P|| (||Pi|| + ||R|| ||P||)
 
@@ -41,7 +41,6 @@ def solve_riccati(Pi: np.ndarray, R: np.ndarray, Q: np.ndarray, what: str = "the
     """The stabilising solution of P Pi + Pi^T P + P R P + Q = 0 (eq. 18), from the stable
     invariant subspace of the Hamiltonian [[Pi, R], [-Q, -Pi^T]] (ordered real Schur form):
     P = U21 U11^-1, symmetrised; the residual is checked."""
-    N = Pi.shape[0]
     # Diagonal balancing z = T z_b first: the error states span many orders of magnitude
     # (delta_p ~ w_o^(p+2) Delta_q). In z_b: Pi_b = T^-1 Pi T, R_b = T^-1 R T^-T, Q_b = T Q T.
     _, (t, _) = scipy.linalg.matrix_balance(Pi, permute=False, separate=True)
@@ -80,20 +79,7 @@ def _solve_balanced(Pi, R, Q, what):
 
 
 @dataclass(frozen=True)
-class RiccatiParams:
-    order: int = field(default=2, metadata={"help": "GPI extension order p (p + 1 extended states)"})
-    observer_bandwidth: float = field(default=40.0, metadata={
-        "help": "Ackermann observer poles at -w_o (the gains being certified)", "unit": "rad/s"})
-    controller_bandwidth: float = field(default=20.0, metadata={
-        "help": "Ackermann controller poles at -w_c (the gains being certified)", "unit": "rad/s"})
-    f0: float = field(default=1.0, metadata={
-        "help": "||f~||^2 <= f0 + f1 ||x||^2: constant part (per coordinate when decoupled)", "unit": "(rad/s^2)^2"})
-    f1: float = field(default=0.0, metadata={
-        "help": "||f~||^2 <= f0 + f1 ||x||^2: state-proportional part", "unit": "1/s^4"})
-    x_star_max: float = field(default=1.0, metadata={
-        "help": "bound on ||x*|| of the reference state (per coordinate when decoupled)"})
-    split: float = field(default=1.0, metadata={
-        "help": "Young weight s in ||x||^2 <= (1+s)||x*||^2 + (1+1/s)||x - x*||^2"})
+class RiccatiParams(BoundParams):
     q_scale: float = field(default=0.1, metadata={"help": "Q0 = q_scale W^2 (see q_weighting)"})
     q_weighting: str = field(default="bandwidth", metadata={
         "help": "'identity': W = I as in eq. (17); 'bandwidth': W scales each error state by the bandwidths "
@@ -104,18 +90,13 @@ class RiccatiParams:
         "help": "'decoupled': one Riccati equation per coordinate (N = p+5); 'coupled': one for the robot (N = 4n + n(p+1))"})
 
     def validate(self) -> None:
-        if isinstance(self.order, bool) or not isinstance(self.order, int) or not 0 <= self.order <= 6:
-            raise ValueError(f"key 'order' must be an integer from 0 to 6, got {self.order!r}")
+        super().validate()
         if self.q_weighting not in ("identity", "bandwidth"):
             raise ValueError(f"key 'q_weighting' = {self.q_weighting!r} is not allowed; allowed: 'identity', 'bandwidth'")
-        if self.form not in FORMS:
-            raise ValueError(f"key 'form' = {self.form!r} is not allowed; allowed: {', '.join(map(repr, FORMS))}")
-        for key in ("observer_bandwidth", "controller_bandwidth", "f0", "split", "q_scale"):
-            if not getattr(self, key) > 0:
-                raise ValueError(f"key '{key}' must be positive, got {getattr(self, key)}")
-        for key in ("f1", "x_star_max", "lambda_scale"):
-            if not getattr(self, key) >= 0:
-                raise ValueError(f"key '{key}' must be >= 0, got {getattr(self, key)}")
+        if not self.q_scale > 0:
+            raise ValueError(f"key 'q_scale' must be positive, got {self.q_scale}")
+        if not self.lambda_scale >= 0:
+            raise ValueError(f"key 'lambda_scale' must be >= 0, got {self.lambda_scale}")
 
 
 def bandwidth_weight(system: ErrorSystem, observer_bandwidth: float, controller_bandwidth: float) -> np.ndarray:
