@@ -203,6 +203,8 @@ class CompliantContact(ContactModel):
             else:
                 fx = -kt * (p[0] - a[0]) - ct * w[0]
                 fy = -kt * (p[1] - a[1]) - ct * w[1]
+            # The cone and J^T F are written out here and again in end_step: this runs at
+            # every RK4 stage for every loaded tip, where a shared function's call costs more.
             lim = mu * fn
             ft2 = fx * fx + fy * fy
             if ft2 > lim * lim:

@@ -157,3 +157,21 @@ class BoundParams:
         for key in ("f1", "x_star_max"):
             if not getattr(self, key) >= 0:
                 raise ValueError(f"key '{key}' must be >= 0, got {getattr(self, key)}")
+
+
+def golden_section(cost, lo: float, hi: float, iterations: int) -> None:
+    """Golden-section search for the minimum of ``cost`` on [lo, hi]. Both tuners use it
+    for their scalar multiplier (on a log scale, after a coarse grid) and keep every value
+    they computed, so nothing is returned."""
+    g = (np.sqrt(5.0) - 1.0) / 2.0
+    a, b = hi - g * (hi - lo), lo + g * (hi - lo)
+    fa, fb = cost(a), cost(b)
+    for _ in range(iterations):
+        if fa < fb:
+            hi, b, fb = b, a, fa
+            a = hi - g * (hi - lo)
+            fa = cost(a)
+        else:
+            lo, a, fa = a, b, fb
+            b = lo + g * (hi - lo)
+            fb = cost(b)

@@ -32,7 +32,7 @@ from biped_adrc.errors import DesignError
 from biped_adrc.gains import check_hurwitz
 from biped_adrc.tuner import Design, Tuner
 
-from ._error_system import BoundParams, ErrorSystem, error_systems
+from ._error_system import BoundParams, ErrorSystem, error_systems, golden_section
 from .riccati import ackermann_gains
 
 SOLVERS = ("CLARABEL", "SCS")
@@ -114,18 +114,7 @@ def invariant_ellipsoid(system: ErrorSystem, c0: float, c1: float = 0.0, solver:
                           f"({np.exp(logs[0]):.3g}, {np.exp(logs[-1]):.3g}) (solver {solver}: {', '.join(statuses)}; "
                           f"e.g. alpha = {best_a:.3g}); lower f1 or x_star_max")
     lo, hi = logs[max(i - 1, 0)], logs[min(i + 1, len(logs) - 1)]
-    g = (np.sqrt(5.0) - 1.0) / 2.0
-    a, b = hi - g * (hi - lo), lo + g * (hi - lo)
-    fa, fb = cost(a), cost(b)
-    for _ in range(refine):
-        if fa < fb:
-            hi, b, fb = b, a, fa
-            a = hi - g * (hi - lo)
-            fa = cost(a)
-        else:
-            lo, a, fa = a, b, fb
-            b = lo + g * (hi - lo)
-            fb = cost(b)
+    golden_section(cost, lo, hi, refine)
     best_alpha = min(tried, key=lambda k: tried[k][0])
     value, status, X = tried[best_alpha]
     elapsed = time.perf_counter() - start

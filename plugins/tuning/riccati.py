@@ -27,7 +27,7 @@ from biped_adrc.errors import DesignError
 from biped_adrc.gains import bandwidth_poles, check_hurwitz, controller_gains, observer_gains
 from biped_adrc.tuner import Design, Tuner
 
-from ._error_system import BoundParams, ErrorSystem, error_systems
+from ._error_system import BoundParams, ErrorSystem, error_systems, golden_section
 
 RESIDUAL_TOLERANCE = 1e-8     # relative to ||Q|| + ||P|| (||Pi|| + ||R|| ||P||)
 
@@ -152,38 +152,25 @@ def riccati_certificate(system: ErrorSystem, f0: float, f1: float, x_star_max: f
 def best_lambda_certificate(system: ErrorSystem, f0, f1, x_star_max, Q0, split=1.0) -> dict:
     """riccati_certificate with lambda chosen (golden section on log lambda over the range
     where the Riccati equation is solvable) for the smallest tracking bound."""
+    certs: dict[float, dict | None] = {}
+
     def bound(log_lam):
-        try:
-            return riccati_certificate(system, f0, f1, x_star_max, Q0, 10.0 ** log_lam, split)
-        except DesignError:
-            return None
+        if log_lam not in certs:
+            try:
+                certs[log_lam] = riccati_certificate(system, f0, f1, x_star_max, Q0, 10.0 ** log_lam, split)
+            except DesignError:
+                certs[log_lam] = None
+        c = certs[log_lam]
+        return c["tracking_bound"] if c is not None else np.inf
+
     grid = np.linspace(-4.0, 9.0, 27)
-    certs = [bound(g) for g in grid]
-    ok = [i for i, c in enumerate(certs) if c is not None]
-    if not ok:
+    values = [bound(x) for x in grid]
+    i = int(np.argmin(values))
+    if not np.isfinite(values[i]):
         # report the error of a representative lambda
         riccati_certificate(system, f0, f1, x_star_max, Q0, 1.0, split)
-    i = min(ok, key=lambda j: certs[j]["tracking_bound"])
-    lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, len(grid) - 1)]
-    best = certs[i]
-    g = (np.sqrt(5.0) - 1.0) / 2.0
-    a, b = hi - g * (hi - lo), lo + g * (hi - lo)
-    ca, cb = bound(a), bound(b)
-    for _ in range(20):
-        fa = ca["tracking_bound"] if ca else np.inf
-        fb = cb["tracking_bound"] if cb else np.inf
-        if fa < fb:
-            hi, b, cb = b, a, ca
-            a = hi - g * (hi - lo)
-            ca = bound(a)
-        else:
-            lo, a, ca = a, b, cb
-            b = lo + g * (hi - lo)
-            cb = bound(b)
-    for c in (ca, cb):
-        if c is not None and c["tracking_bound"] < best["tracking_bound"]:
-            best = c
-    return best
+    golden_section(bound, grid[max(i - 1, 0)], grid[min(i + 1, len(grid) - 1)], 20)
+    return min((c for c in certs.values() if c is not None), key=lambda c: c["tracking_bound"])
 
 
 def ackermann_gains(order: int, observer_bandwidth: float, controller_bandwidth: float, n: int):
