@@ -283,16 +283,23 @@ def test_a_board_that_stops_answering_is_a_lost_link_after_two_periods():
     assert log["flags"][-1] & 1                               # the first miss: sample and command held
 
 
-def test_corrupted_states_are_all_rejected_and_counted():
-    probe = brat(emulate="", port="unused")
-    board = own_board(probe)
-    tamper = board.tamper_tx = FrameTamper("mixed", every=4, frame_len=P.wire_length(P.STATE), first=3, seed=1)
+def run_tampered(direction: str, ftype: int, seed: int):
+    """A 1-s paced run against a board whose link corrupts, drops or inserts bytes in one
+    frame out of four in ``direction`` ('tx': board to host, 'rx': host to board)."""
+    board = own_board(brat(emulate="", port="unused"))
+    tamper = FrameTamper("mixed", every=4, frame_len=P.wire_length(ftype), first=3, seed=seed)
+    setattr(board, f"tamper_{direction}", tamper)
     exp = build(Scenario.load(BRAT, {"duration": 1.0, "transport": {
         "name": "serial", "port": board.slave_path, "control_period": FAULT_PERIOD}}))
     try:
         log, _ = run_paced(exp)
     finally:
         board.stop()
+    return exp, board, tamper, log
+
+
+def test_corrupted_states_are_all_rejected_and_counted():
+    exp, board, tamper, log = run_tampered("tx", P.STATE, seed=1)
     tr, c = exp.transport, exp.transport.counters
     assert metrics.summarize(log)["status"] == "completed"          # one lost STATE at a time is no lost link
     assert tamper.hits >= 20
@@ -308,15 +315,7 @@ def test_corrupted_states_are_all_rejected_and_counted():
 
 
 def test_corrupted_commands_are_rejected_by_the_board_and_reported():
-    probe = brat(emulate="", port="unused")
-    board = own_board(probe)
-    tamper = board.tamper_rx = FrameTamper("mixed", every=4, frame_len=P.wire_length(P.COMMAND), first=3, seed=2)
-    exp = build(Scenario.load(BRAT, {"duration": 1.0, "transport": {
-        "name": "serial", "port": board.slave_path, "control_period": FAULT_PERIOD}}))
-    try:
-        log, _ = run_paced(exp)
-    finally:
-        board.stop()
+    exp, board, tamper, log = run_tampered("rx", P.COMMAND, seed=2)
     tr = exp.transport
     assert metrics.summarize(log)["status"] == "completed"
     assert tamper.hits >= 20
