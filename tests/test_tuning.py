@@ -6,7 +6,9 @@ import scipy.linalg
 
 from biped_adrc.errors import DesignError
 from biped_adrc.plugins.tuning._error_system import error_systems, state_major
-from biped_adrc.plugins.tuning.ellipsoid import EllipsoidParams, disturbance_bound, invariant_ellipsoid
+from biped_adrc.plugins.tuning.ellipsoid import (EllipsoidParams, coupled_invariant_ellipsoid, disturbance_bound,
+                                                invariant_ellipsoid, synthesized_gains)
+from biped_adrc.plugins.tuning.ellipsoid import certify as ellipsoid_certify
 from biped_adrc.plugins.tuning.riccati import RiccatiParams, ackermann_gains, certify, solve_riccati
 
 GAINS = ackermann_gains(2, 40.0, 20.0, 7)
@@ -128,3 +130,38 @@ def test_ellipsoid_is_tighter_than_theorem1_and_reports_semi_axes():
 def test_ellipsoid_params_validate():
     with pytest.raises(ValueError, match="form"):
         EllipsoidParams(form="both").validate()
+
+
+@pytest.mark.parametrize("c1", [0.0, 2.0])
+def test_coupled_ellipsoid_by_blocks_is_the_dense_sdp(c1):
+    """The block-structured coupled solve (n SDPs sharing alpha) reaches the optimum of the
+    one dense SDP of size 4n + n(p+1), here for two coordinates with different gains."""
+    H, L, K = ackermann_gains(1, 40.0, 20.0, 2)
+    H2, L2, K2 = ackermann_gains(1, 25.0, 10.0, 1)
+    H[1], L[1], K[1] = H2[0], L2[0], K2[0]
+    blocks, coupled = error_systems(H, L, K, "decoupled"), error_systems(H, L, K, "coupled")[0]
+    dense = invariant_ellipsoid(coupled, 1.0, c1)
+    split = coupled_invariant_ellipsoid(blocks, coupled, 1.0, c1)
+    assert split["objective"] == pytest.approx(dense["objective"], rel=1e-5)
+    assert split["tracking_bound"] == pytest.approx(dense["tracking_bound"], rel=1e-5)
+    X = np.array(split["X"])
+    assert np.allclose(X, X.T) and np.linalg.eigvalsh(X)[0] > 0
+    # the assembled X satisfies the dense LMI at its alpha (Lemma 3, c1 = 0 form checked)
+    if c1 == 0.0:
+        a, Pi, D = split["alpha"], coupled.Pi, coupled.D
+        lmi = np.block([[Pi @ X + X @ Pi.T + a * X, D], [D.T, -a * np.eye(D.shape[1])]])
+        assert np.linalg.eigvalsh(lmi)[-1] <= 1e-7 * np.abs(lmi).max()
+
+
+def test_synthesised_controller_gain_certifies_a_smaller_bound_than_ackermann():
+    H, L, K = ackermann_gains(2, 150.0, 20.0, 1)
+    params = EllipsoidParams(observer_bandwidth=150.0, synthesize=True)
+    K_new, info = synthesized_gains(H, L, K, params)
+    lmi = info[0]["lmi"]
+    assert max(abs(p) for p in lmi["controller_poles"]) <= 150.0 * (1 + 1e-6)   # the LMI's disk
+    assert all(complex(p).real < 0 for p in lmi["controller_poles"])
+    default = ellipsoid_certify(H, L, K, EllipsoidParams(observer_bandwidth=150.0))["tracking_bound"]
+    tuned = ellipsoid_certify(H, L, K_new, EllipsoidParams(observer_bandwidth=150.0))["tracking_bound"]
+    assert tuned == pytest.approx(info[0]["refined"]["tracking_bound"], rel=1e-3)
+    assert tuned < 0.95 * default
+    assert K_new[0, 0] <= 150.0 ** 2 * (1 + 1e-9) and K_new[0, 1] <= 300.0 * (1 + 1e-9)

@@ -24,15 +24,18 @@ not linear in the projection.) alpha is searched in (0, 2 |max Re eig Pi|).
 from __future__ import annotations
 
 import time
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
+import scipy.linalg
 
 from biped_adrc.errors import DesignError
 from biped_adrc.gains import check_hurwitz
 from biped_adrc.tuner import Design, Tuner
 
-from ._error_system import BoundParams, ErrorSystem, error_systems, golden_section
+from ._error_system import BoundParams, ErrorSystem, error_systems, golden_section, state_major
+from ._synthesis import refine_controller, synthesize_controller
 from .riccati import ackermann_gains
 
 SOLVERS = ("CLARABEL", "SCS")
@@ -48,7 +51,6 @@ class _EllipsoidSDP:
         self.cp, self.system, self.c0, self.c1, self.solver = cp, system, c0, c1, solver
         N, m, Pi, D, E = system.N, system.D.shape[1], system.Pi, system.D, system.E
         # Work in balanced coordinates z = T z_b (states span orders of magnitude).
-        import scipy.linalg
         _, (t, _) = scipy.linalg.matrix_balance(Pi, permute=False, separate=True)
         self.t = t
         Pi_b, D_b, E_b = Pi * np.outer(1.0 / t, t), D / t[:, None], E * t[None, :]
@@ -77,7 +79,9 @@ class _EllipsoidSDP:
         if self.c1 > 0:
             self.inv_alpha_c1.value = self.c0 / (alpha * self.c1)
         try:
-            self.problem.solve(solver=self.solver)
+            with warnings.catch_warnings():    # 'optimal_inaccurate' is reported in the status
+                warnings.filterwarnings("ignore", message="Solution may be inaccurate")
+                self.problem.solve(solver=self.solver)
         except self.cp.error.SolverError as exc:
             return np.inf, f"solver error ({exc})".splitlines()[0], None
         status = self.problem.status
@@ -87,21 +91,16 @@ class _EllipsoidSDP:
         return float(np.trace(self.system.E @ X @ self.system.E.T)), status, 0.5 * (X + X.T)
 
 
-def invariant_ellipsoid(system: ErrorSystem, c0: float, c1: float = 0.0, solver: str = "CLARABEL",
-                        grid: int = 12, refine: int = 12) -> dict:
-    """Lemma 3: the smallest (tr E X E^T) invariant ellipsoid of one error system, with the
-    multiplier alpha found by a log grid and golden-section refinement."""
-    what = f"'{system.name}'"
-    eig = check_hurwitz(system.Pi, f"Pi(H, L, K) of eq. (16) for {what}")
-    a_max = 2.0 * float(-np.max(eig.real))
-    start = time.perf_counter()
-    sdp = _EllipsoidSDP(system, c0, c1, solver)
+def alpha_search(solve, a_max: float, what: str, solver: str, grid: int = 12, refine: int = 12):
+    """The multiplier alpha of Lemma 3 by a log grid on (0, a_max) and golden-section
+    refinement. ``solve(alpha) -> (objective, status, solution)``; returns the best
+    (alpha, objective, status, solution) and the number of solves."""
     tried: dict[float, tuple] = {}
 
     def cost(log_a):
         a = float(np.exp(log_a))
         if a not in tried:
-            tried[a] = sdp.solve(a)
+            tried[a] = solve(a)
         return tried[a][0]
 
     logs = np.log(a_max) + np.linspace(np.log(1e-4), np.log(0.999), grid)
@@ -113,20 +112,27 @@ def invariant_ellipsoid(system: ErrorSystem, c0: float, c1: float = 0.0, solver:
         raise DesignError(f"invariant-ellipsoid LMI of {what} is infeasible for every multiplier alpha tried in "
                           f"({np.exp(logs[0]):.3g}, {np.exp(logs[-1]):.3g}) (solver {solver}: {', '.join(statuses)}; "
                           f"e.g. alpha = {best_a:.3g}); lower f1 or x_star_max")
-    lo, hi = logs[max(i - 1, 0)], logs[min(i + 1, len(logs) - 1)]
-    golden_section(cost, lo, hi, refine)
-    best_alpha = min(tried, key=lambda k: tried[k][0])
-    value, status, X = tried[best_alpha]
-    elapsed = time.perf_counter() - start
+    golden_section(cost, logs[max(i - 1, 0)], logs[min(i + 1, len(logs) - 1)], refine)
+    best = min(tried, key=lambda k: tried[k][0])
+    return (best, *tried[best]), len(tried)
+
+
+def _decay_limit(Pi: np.ndarray, what: str) -> tuple[np.ndarray, float]:
+    """Hurwitz check of Pi and the multiplier range (0, 2 |max Re eig Pi|) of the line search."""
+    eig = check_hurwitz(Pi, f"Pi(H, L, K) of eq. (16) for {what}")
+    return eig, 2.0 * float(-np.max(eig.real))
+
+
+def _ellipsoid_report(system: ErrorSystem, X: np.ndarray, eig, **solve_info) -> dict:
+    """The certificate of one error system from X = P^-1: P, the tracking-error projection
+    E X E^T (its semi-axes and directions) and the bounds."""
     P = np.linalg.inv(X)
     P = 0.5 * (P + P.T)
     track = system.E @ X @ system.E.T
     m = track.shape[0] // 2
     axes, directions = np.linalg.eigh(track)
     return {
-        "name": system.name, "N": system.N, "alpha": best_alpha, "alpha_range": [0.0, a_max],
-        "objective": value, "solver": solver, "status": status, "solve_time": elapsed, "solves": len(tried),
-        "P": P.tolist(), "X": X.tolist(), "c0": c0, "c1": c1,
+        "name": system.name, "N": system.N, **solve_info, "P": P.tolist(), "X": X.tolist(),
         "tracking_semi_axes": np.sqrt(np.clip(axes, 0.0, None)).tolist(),
         "tracking_axes_directions": directions.tolist(),
         "tracking_bound": float(np.sqrt(max(axes[-1], 0.0))),
@@ -136,14 +142,70 @@ def invariant_ellipsoid(system: ErrorSystem, c0: float, c1: float = 0.0, solver:
     }
 
 
+def invariant_ellipsoid(system: ErrorSystem, c0: float, c1: float = 0.0, solver: str = "CLARABEL",
+                        grid: int = 12, refine: int = 12) -> dict:
+    """Lemma 3: the smallest (tr E X E^T) invariant ellipsoid of one error system, with the
+    multiplier alpha found by a log grid and golden-section refinement."""
+    what = f"'{system.name}'"
+    eig, a_max = _decay_limit(system.Pi, what)
+    start = time.perf_counter()
+    sdp = _EllipsoidSDP(system, c0, c1, solver)
+    (alpha, value, status, X), solves = alpha_search(sdp.solve, a_max, what, solver, grid, refine)
+    return _ellipsoid_report(system, X, eig, alpha=alpha, alpha_range=[0.0, a_max], objective=value,
+                             solver=solver, status=status, solve_time=time.perf_counter() - start,
+                             solves=solves, c0=c0, c1=c1)
+
+
+def coupled_invariant_ellipsoid(blocks: list[ErrorSystem], coupled: ErrorSystem, c0: float, c1: float = 0.0,
+                                solver: str = "CLARABEL") -> dict:
+    """Lemma 3 for the whole robot (N = 4n + n(p+1)), solved through its block structure.
+
+    The coupled error system is the coordinates' systems stacked (Pi, D, E block diagonal up
+    to the state-major permutation), with one disturbance bound ||w||^2 <= c0 + c1 ||E z||^2
+    and one multiplier alpha. Flipping the sign of one coordinate's error states maps the
+    SDP to itself, so (the SDP being convex) averaging an optimal X over these flips gives
+    an optimal X that is block diagonal; with X block diagonal the LMI splits into one LMI
+    a coordinate -- the decoupled LMI with the coupled c0, c1 and a shared alpha. So the
+    coupled optimum is n SDPs of size p + 5 a multiplier instead of one of size 4n + n(p+1);
+    the same optimum (tests/test_tuning.py compares it with the dense SDP).
+    """
+    start = time.perf_counter()
+    limits = [_decay_limit(b.Pi, f"'{b.name}'") for b in blocks]
+    a_max = min(limit for _, limit in limits)
+    sdps = [_EllipsoidSDP(b, c0, c1, solver) for b in blocks]
+
+    def solve(alpha):
+        parts = [sdp.solve(alpha) for sdp in sdps]
+        if not all(np.isfinite(v) for v, _, _ in parts):
+            return np.inf, next(st for v, st, _ in parts if not np.isfinite(v)), None
+        return sum(v for v, _, _ in parts), ", ".join(sorted({st for _, st, _ in parts})), [X for _, _, X in parts]
+
+    (alpha, value, status, Xs), solves = alpha_search(solve, a_max, "the coupled system", solver)
+    n, Nc = len(blocks), blocks[0].N
+    perm = state_major(n, Nc - 5)
+    X = scipy.linalg.block_diag(*Xs)[perm][:, perm]
+    eig = np.concatenate([e for e, _ in limits])
+    return _ellipsoid_report(coupled, X, eig, alpha=alpha, alpha_range=[0.0, a_max], objective=value,
+                             solver=solver, status=status, solve_time=time.perf_counter() - start,
+                             solves=solves * n, c0=c0, c1=c1, structure="blocks")
+
+
 @dataclass(frozen=True)
 class EllipsoidParams(BoundParams):
     form: str = field(default="decoupled", metadata={
         "help": "'decoupled': one SDP per coordinate (N = p+5); 'coupled': one for the robot (N = 4n + n(p+1))"})
     solver: str = field(default="CLARABEL", metadata={"help": "cvxpy SDP solver: 'CLARABEL' or 'SCS'"})
+    synthesize: bool = field(default=False, metadata={
+        "help": "synthesise the controller gain K inside the LMI (Y = K X_s) instead of Ackermann's"})
+    pole_radius: float = field(default=0.0, metadata={
+        "help": "with synthesize: the poles of A - B K stay in |s| <= pole_radius (LMI) and the gains within "
+                "a double pole's there (refinement); 0 = observer_bandwidth (the controller no faster than the observer)",
+        "unit": "rad/s"})
 
     def validate(self) -> None:
         super().validate()
+        if not self.pole_radius >= 0:
+            raise ValueError(f"key 'pole_radius' must be >= 0, got {self.pole_radius}")
         if self.solver not in SOLVERS:
             raise ValueError(f"key 'solver' = {self.solver!r} is not allowed; allowed: {', '.join(map(repr, SOLVERS))}")
 
@@ -156,18 +218,58 @@ def disturbance_bound(f0: float, f1: float, x_star_max: float, split: float) -> 
 def certify(H, L, K, params: EllipsoidParams, names=None) -> dict:
     """Lemma 3 certificates for given per-coordinate gains."""
     c0, c1 = disturbance_bound(params.f0, params.f1, params.x_star_max, params.split)
-    certs = [invariant_ellipsoid(s, c0, c1, params.solver) for s in error_systems(H, L, K, params.form, names)]
+    blocks = error_systems(H, L, K, "decoupled", names)
+    if params.form == "coupled":
+        certs = [coupled_invariant_ellipsoid(blocks, error_systems(H, L, K, "coupled", names)[0], c0, c1, params.solver)]
+    else:
+        certs = [invariant_ellipsoid(s, c0, c1, params.solver) for s in blocks]
     return {"form": params.form, "systems": certs,
             "tracking_bound": float(np.sqrt(sum(c["tracking_bound"] ** 2 for c in certs))),
             "solve_time": float(sum(c["solve_time"] for c in certs))}
 
 
+def synthesized_gains(H, L, K, params: EllipsoidParams, names=None) -> tuple[np.ndarray, list[dict]]:
+    """K of every coordinate synthesised in the LMI (_synthesis.py) and refined on the full
+    certificate, the observer gains kept. Coordinates with the same error system share one
+    design (identical problems)."""
+    c0, c1 = disturbance_bound(params.f0, params.f1, params.x_star_max, params.split)
+    radius = params.pole_radius or params.observer_bandwidth
+    H, L, K = (np.atleast_2d(np.asarray(a, dtype=float)) for a in (H, L, K))
+    done: dict[bytes, dict] = {}
+    found = []
+    for i, system in enumerate(error_systems(H, L, K, "decoupled", names)):
+        key = np.r_[H[i], L[i], K[i]].tobytes()
+        if key not in done:
+            bound_of = lambda k, i=i: invariant_ellipsoid(
+                error_systems(H[i:i + 1], L[i:i + 1], np.atleast_2d(k))[0], c0, c1, params.solver,
+                grid=8, refine=8)["tracking_bound"]
+            start = time.perf_counter()
+            lmi = synthesize_controller(system, c0, c1, radius, params.solver, alpha_search)
+            ackermann_bound, lmi_bound = bound_of(K[i]), bound_of(np.array(lmi["K"]))
+            seed = K[i] if ackermann_bound <= lmi_bound else np.array(lmi["K"])
+            refined = refine_controller(bound_of, seed, radius)
+            done[key] = {"K": refined["K"], "ackermann_K": K[i].tolist(), "ackermann_bound": ackermann_bound,
+                         "lmi": lmi, "lmi_bound": lmi_bound, "refined": refined,
+                         "solve_time": time.perf_counter() - start}
+        found.append({"name": system.name, **done[key]})
+    return np.array([f["K"] for f in found]), found
+
+
 class EllipsoidTuner(Tuner):
-    """Ackermann gains (eq. 15) with the invariant-ellipsoid certificate of Lemma 3."""
+    """Ackermann gains (eq. 15) with the invariant-ellipsoid certificate of Lemma 3, or
+    (synthesize = true) the controller gain K synthesised inside the LMI and then certified."""
 
     Params = EllipsoidParams
 
     def design(self) -> Design:
         p = self.params
+        names = self.context.nominal.names
         H, L, K = ackermann_gains(p.order, p.observer_bandwidth, p.controller_bandwidth, self.context.n)
-        return Design("ellipsoid", H, L, K, certify(H, L, K, p, self.context.nominal.names))
+        synthesis = None
+        if p.synthesize:
+            K, synthesis = synthesized_gains(H, L, K, p, names)
+        cert = certify(H, L, K, p, names)
+        if synthesis is not None:
+            cert["synthesis"] = synthesis
+            cert["solve_time"] += float(sum({id(s["lmi"]): s["solve_time"] for s in synthesis}.values()))
+        return Design("ellipsoid", H, L, K, cert)
