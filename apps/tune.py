@@ -22,6 +22,10 @@ def add_parser(sub) -> None:
     p.add_argument("--method", help="tuner plugin: ackermann, riccati, ellipsoid, or an installed one "
                                     "(default: [tuning] name, else ackermann)")
     p.add_argument("--gains-out", metavar="PATH", help="write the gains as TOML, for simulate/compare --gains PATH")
+    p.add_argument("--check", action="store_true",
+                   help="simulate the scenario with the designed gains, measure the disturbance bound of "
+                        "Assumption 1 on the run (second half), certify the gains for it and report the "
+                        "measured / certified ultimate tracking bound")
     p.set_defaults(func=main)
 
 
@@ -59,7 +63,8 @@ def main(args) -> int:
     table = {**_defaults_from_scenario(scenario.config, fields), **table}
     where = f"{scenario.source}: [tuning]"
     exp = build(scenario)
-    design = cls(params.build(cls.Params, table, where), exp.context).design()
+    tuner = cls(params.build(cls.Params, table, where), exp.context)
+    design = tuner.design()
     cert = design.certificate
     result = {
         "method": design.method,
@@ -72,6 +77,8 @@ def main(args) -> int:
         "solve_time_s": cert.get("solve_time"),
         "certificate": cert,
     }
+    if args.check:
+        result["check"] = _check(args, tuner, design, method)
     if args.gains_out:
         _write_gains(args.gains_out, design)
     if not args.quiet:
@@ -84,8 +91,50 @@ def main(args) -> int:
         for key in ("alpha_q", "beta", "solve_time_s"):
             if result[key] is not None:
                 print(f"{key}: {result[key]:.4g}")
+        if args.check:
+            c = result["check"]
+            print(f"check on a {c['duration_s']:.3g}-s run ({c['status']}): disturbance bound sqrt(f0) per coordinate "
+                  f"{np.sqrt(c['f0']).round(3).tolist()} (t >= {c['since_s']:.3g} s)")
+            print(f"measured ultimate bound {c['measured_tracking_bound']:.4g}, certified {c['certified_tracking_bound']:.4g}, "
+                  f"measured / certified = {c['ratio']:.3g}")
     write_json(args.json, result)
     return 0
+
+
+def _gains_table(design) -> dict:
+    """The designed gains as scenario overrides (the keys --gains-out writes)."""
+    H, L, K = (np.asarray(x, dtype=float) for x in (design.H, design.L, design.K))
+    if not np.allclose(K, K[0]):
+        raise ConfigError("the controller gains differ between coordinates; the adrc plugin takes one [k_p, k_d]")
+    return {"observer.name": "gpi", "observer.order": L.shape[1] - 1,
+            "observer.gains": [np.r_[h, l].tolist() for h, l in zip(H, L)],
+            "controller.name": "adrc", "controller.gains": K[0].tolist()}
+
+
+def _check(args, tuner, design, method: str) -> dict:
+    """The certificate against the nonlinear closed loop: simulate with the designed gains,
+    measure f0 of Assumption 1 on the second half of the run (biped_adrc.disturbance),
+    certify the gains for it, compare the ultimate bounds over the driven coordinates."""
+    from biped_adrc import loop, metrics
+    from biped_adrc.disturbance import assumption_bounds, lumped_disturbance
+
+    from .common import Progress
+    scenario = load_scenario(args, _gains_table(design))
+    exp = build(scenario)
+    log = loop.run(exp, progress=Progress("check", not args.quiet))
+    run = metrics.summarize(log)
+    t, rho = lumped_disturbance(log, exp.context.input_gain)
+    act = exp.context.actuated
+    bounds = assumption_bounds(t, rho[:, act], since=0.5 * float(log["t"][-1]))
+    cert = tuner.certify(*(np.asarray(g)[act] for g in (design.H, design.L, design.K)), bounds["f0"])
+    if cert is None:
+        raise ConfigError(f"--check: tuner '{method}' gives no certificate; use --method riccati or ellipsoid")
+    measured, certified = run["tracking_bound"], cert["tracking_bound"]
+    return {"status": run["status"], "duration_s": float(log["t"][-1]), "since_s": bounds["since_s"],
+            "coordinates": [exp.context.nominal.names[i] for i in act], "f0": bounds["f0"].tolist(),
+            "disturbance_center": bounds["center"].tolist(), "measured_tracking_bound": measured,
+            "certified_tracking_bound": certified, "ratio": measured / certified, "holds": bool(measured <= certified),
+            "certified_per_coordinate": [c["tracking_bound"] for c in cert["systems"]]}
 
 
 def _status(cert: dict, method: str) -> str:

@@ -32,3 +32,9 @@ class Tuner(ABC):
     @abstractmethod
     def design(self) -> Design:
         """Return gains for every coordinate of the context's robot."""
+
+    def certify(self, H, L, K, f0) -> dict | None:
+        """The method's certificate of given per-coordinate gains for per-coordinate bounds
+        |f~_i|^2 <= f0[i] (Assumption 1 with f1 = 0): a dict with 'tracking_bound' and
+        'systems', one per coordinate; None when the method certifies nothing."""
+        return None

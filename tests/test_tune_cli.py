@@ -35,3 +35,30 @@ def test_tune_bad_input(cli, tmp_path):
     bad.write_text("[observer]\ngains = 3\n[extra]\n")
     res = cli("simulate", "--gains", bad, "--quiet")
     assert res.returncode == 2 and "bad.toml" in res.stderr and len(res.stderr.strip().splitlines()) == 1
+
+
+def _check(cli, tmp_path, name, *extra):
+    out = tmp_path / f"{name}.json"
+    res = cli("tune", "--method", "ellipsoid", "--check", "--json", out, "--quiet", *extra)
+    assert res.returncode == 0, res.stderr
+    return json.loads(out.read_text())
+
+
+def test_tune_check_and_synthesised_gains_on_the_paper_scenario(cli, tmp_path):
+    """tune --check compares the measured ultimate bound with the certificate for the run's
+    own disturbance; LMI-synthesised gains certify a smaller bound than Ackermann's and
+    track the paper scenario no worse."""
+    default = _check(cli, tmp_path, "default")
+    synth = _check(cli, tmp_path, "synth", "--set", "tuning.synthesize=true")
+    for d in (default, synth):
+        c = d["check"]
+        assert c["status"] == "completed" and len(c["f0"]) == 7 and min(c["f0"]) > 0
+        assert c["ratio"] == c["measured_tracking_bound"] / c["certified_tracking_bound"]
+        assert c["holds"] and c["ratio"] < 1.0
+    assert synth["certified_tracking_bound"] < default["certified_tracking_bound"]
+    assert synth["check"]["measured_tracking_bound"] <= default["check"]["measured_tracking_bound"]
+    # the check simulated the designed gains: the default design is the scenario's own
+    sim = cli("simulate", "--json", tmp_path / "s.json", "--quiet")
+    assert json.loads((tmp_path / "s.json").read_text())["run"]["tracking_bound"] == default["check"]["measured_tracking_bound"]
+    res = cli("tune", "--method", "ackermann", "--check", "--quiet")
+    assert res.returncode == 2 and "no certificate" in res.stderr and "Traceback" not in res.stderr

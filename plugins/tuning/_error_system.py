@@ -22,7 +22,7 @@ Two forms:
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -157,6 +157,19 @@ class BoundParams:
         for key in ("f1", "x_star_max"):
             if not getattr(self, key) >= 0:
                 raise ValueError(f"key '{key}' must be >= 0, got {getattr(self, key)}")
+
+
+def certify_each(certify, H, L, K, f0, params, names) -> dict:
+    """``certify`` (a tuner's) one coordinate at a time, each with its own bound f0[i] and
+    f1 = 0: the decoupled certificate of a measured disturbance (tune --check)."""
+    H, L, K = _checked(H, L, K)
+    names = list(names)
+    certs = []
+    for i in range(H.shape[0]):
+        one = replace(params, f0=max(float(f0[i]), 1e-12), f1=0.0, form="decoupled")
+        certs.extend(certify(H[i:i + 1], L[i:i + 1], K[i:i + 1], one, [names[i]])["systems"])
+    return {"form": "decoupled", "systems": certs,
+            "tracking_bound": float(np.sqrt(sum(c["tracking_bound"] ** 2 for c in certs)))}
 
 
 def golden_section(cost, lo: float, hi: float, iterations: int) -> None:

@@ -143,8 +143,9 @@ def refine_controller(bound_of, start: np.ndarray, radius: float, grid: int = 6,
     start_bound = cost(x0)
     for x in np.stack(np.meshgrid(*[np.linspace(lo, hi, grid) for lo, hi in box]), -1).reshape(-1, 2):
         cost(x)
-    best = min(seen, key=seen.get)
-    res = scipy.optimize.minimize(cost, np.array(best), method="Nelder-Mead", bounds=box,
+    lo, hi = np.array([b[0] for b in box]), np.array([b[1] for b in box])
+    best = np.clip(np.array(min(seen, key=seen.get)), lo, hi)
+    res = scipy.optimize.minimize(cost, best, method="Nelder-Mead", bounds=box,
                                   options={"xatol": 1e-2, "fatol": 1e-6, "maxfev": evaluations})
     best = min(seen, key=seen.get)
     return {"K": np.exp(np.array(best)).tolist(), "tracking_bound": seen[best], "start": np.exp(x0).tolist(),

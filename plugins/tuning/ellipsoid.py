@@ -34,7 +34,7 @@ from biped_adrc.errors import DesignError
 from biped_adrc.gains import check_hurwitz
 from biped_adrc.tuner import Design, Tuner
 
-from ._error_system import BoundParams, ErrorSystem, error_systems, golden_section, state_major
+from ._error_system import BoundParams, ErrorSystem, certify_each, error_systems, golden_section, state_major
 from ._synthesis import refine_controller, synthesize_controller
 from .riccati import ackermann_gains
 
@@ -136,8 +136,8 @@ def _ellipsoid_report(system: ErrorSystem, X: np.ndarray, eig, **solve_info) -> 
         "tracking_semi_axes": np.sqrt(np.clip(axes, 0.0, None)).tolist(),
         "tracking_axes_directions": directions.tolist(),
         "tracking_bound": float(np.sqrt(max(axes[-1], 0.0))),
-        "position_bounds": np.sqrt(np.diag(track)[:m]).tolist(),
-        "velocity_bounds": np.sqrt(np.diag(track)[m:]).tolist(),
+        "position_bounds": np.sqrt(np.clip(np.diag(track)[:m], 0.0, None)).tolist(),
+        "velocity_bounds": np.sqrt(np.clip(np.diag(track)[m:], 0.0, None)).tolist(),
         "Pi_eigenvalues": [complex(e) for e in eig], "labels": list(system.labels),
     }
 
@@ -273,3 +273,6 @@ class EllipsoidTuner(Tuner):
             cert["synthesis"] = synthesis
             cert["solve_time"] += float(sum({id(s["lmi"]): s["solve_time"] for s in synthesis}.values()))
         return Design("ellipsoid", H, L, K, cert)
+
+    def certify(self, H, L, K, f0) -> dict:
+        return certify_each(certify, H, L, K, f0, self.params, self.context.nominal.names)

@@ -27,7 +27,7 @@ from biped_adrc.errors import DesignError
 from biped_adrc.gains import bandwidth_poles, check_hurwitz, controller_gains, observer_gains
 from biped_adrc.tuner import Design, Tuner
 
-from ._error_system import BoundParams, ErrorSystem, error_systems, golden_section
+from ._error_system import BoundParams, ErrorSystem, certify_each, error_systems, golden_section
 
 RESIDUAL_TOLERANCE = 1e-8     # relative to ||Q|| + ||P|| (||Pi|| + ||R|| ||P||)
 
@@ -211,3 +211,6 @@ class RiccatiTuner(Tuner):
         n = self.context.n
         H, L, K = ackermann_gains(p.order, p.observer_bandwidth, p.controller_bandwidth, n)
         return Design("riccati", H, L, K, certify(H, L, K, p, self.context.nominal.names))
+
+    def certify(self, H, L, K, f0) -> dict:
+        return certify_each(certify, H, L, K, f0, self.params, self.context.nominal.names)
