@@ -125,17 +125,20 @@ def riccati_certificate(system: ErrorSystem, f0: float, f1: float, x_star_max: f
     R = lam * D @ D.T
     Q = Q0 + (f1 / lam) * (1.0 + 1.0 / split) * E.T @ E
     P = solve_riccati(system.Pi, R, Q, what)
-    p_eig = np.linalg.eigvalsh(P)
+    # Definiteness and the spectra below in the balanced coordinates of solve_riccati: a
+    # diagonal congruence keeps the inertia (Sylvester), and there P is well conditioned
+    # while in z its entries span as many decades as the error states do.
+    _, (t, _) = scipy.linalg.matrix_balance(system.Pi, permute=False, separate=True)
+    P_b, Q0_b, E_b = P * np.outer(t, t), Q0 * np.outer(t, t), E * t[None, :]
+    p_eig = np.linalg.eigvalsh(P_b)
     if p_eig[0] <= 0:
         raise DesignError(f"the Riccati solution P of {what} is not positive definite: smallest eigenvalue "
-                          f"{p_eig[0]:.3g} (of {N}; largest {p_eig[-1]:.3g})")
-    Lc = np.linalg.cholesky(P)
-    Li = np.linalg.inv(Lc)                          # P^-1/2 Q0 P^-1/2 ~ L^-1 Q0 L^-T (same spectrum)
-    alpha_Q = float(np.linalg.eigvalsh(Li @ Q0 @ Li.T)[0])
+                          f"{p_eig[0]:.3g} (of {N}, balanced coordinates; largest {p_eig[-1]:.3g})")
+    Li = np.linalg.inv(np.linalg.cholesky(P_b))    # P^-1/2 Q0 P^-1/2 ~ L^-1 Q0 L^-T (same spectrum)
+    alpha_Q = float(np.linalg.eigvalsh(Li @ Q0_b @ Li.T)[0])
     beta0 = (f0 + f1 * (1.0 + split) * x_star_max ** 2) / lam
     beta = beta0 / alpha_Q
-    P_inv = Li.T @ Li
-    track = E @ P_inv @ E.T                          # projection of {z^T P z <= 1} onto x - x*
+    track = E_b @ (Li.T @ Li) @ E_b.T                # projection of {z^T P z <= 1} onto x - x*
     m = E.shape[0] // 2
     residual = P @ system.Pi + system.Pi.T @ P + P @ R @ P + Q
     return {
