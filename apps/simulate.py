@@ -5,13 +5,11 @@ from __future__ import annotations
 import sys
 
 from biped_adrc import loop, metrics
+from biped_adrc.metrics import COLUMNS
 from biped_adrc.scenario import build
 
+from . import view
 from .common import Progress, add_scenario_args, format_table, load_scenario, write_json
-
-COLUMNS = [("estimation_bound", "est.bound", ".4f"), ("tracking_bound", "trk.bound", ".4f"),
-           ("convergence_time_s", "conv.t[s]", ".3f"), ("rms_tracking", "rms.trk", ".4f"),
-           ("max_abs_u", "max|u|", ".1f"), ("u_total_variation", "TV(u)", ".1f")]
 
 
 def add_parser(sub) -> None:
@@ -21,13 +19,15 @@ def add_parser(sub) -> None:
     p.add_argument("--observer", help="observer plugin (see 'biped-adrc plugins')")
     p.add_argument("--controller", help="controller plugin")
     p.add_argument("--plots", metavar="DIR", help="write PNG figures of the run to DIR")
-    p.add_argument("--log", metavar="PATH", help="save the run's arrays (NPZ)")
+    p.add_argument("--log", metavar="PATH", help="save the run to PATH as it runs: .mcap (Foxglove, mcap) or "
+                                                 ".npz (numpy); see docs/logs.md")
+    view.add_live_args(p)
     p.set_defaults(func=main)
 
 
-def run_one(scenario, observer=None, controller=None, progress=None):
+def run_one(scenario, observer=None, controller=None, progress=None, log_path=None):
     exp = build(scenario, observer=observer, controller=controller)
-    log = loop.run(exp, progress=progress)
+    log = loop.run(exp, progress=progress, log_path=log_path)
     return exp, log
 
 
@@ -46,10 +46,12 @@ def main(args) -> int:
         extra["controller.name"] = args.controller
     scenario = load_scenario(args, extra)
     label = f"{scenario.config['observer']['name']}+{scenario.config['controller']['name']}"
-    exp, log = run_one(scenario, progress=Progress(label, not args.quiet))
+    session = None
+    if args.meshcat:
+        exp, log, session = view.run_live(args, scenario, progress=Progress(label, not args.quiet), log_path=args.log)
+    else:
+        exp, log = run_one(scenario, progress=Progress(label, not args.quiet), log_path=args.log)
     result = metrics.summarize(log)
-    if args.log:
-        log.save_npz(args.log)
     if args.plots:
         from biped_adrc import figures
         figures.run_figures({label: log}, args.plots)
@@ -60,4 +62,7 @@ def main(args) -> int:
             print(f"event at t={ev['t']:.3f}s: {ev['kind']} {ev['detail']}", file=sys.stderr)
     write_json(args.json, {"scenario": scenario.source, "actuation": exp.actuation_mode, "run": result,
                            "events": log.events, "plugins": exp.names})
+    if session is not None:
+        with session:
+            return view.serve(session, args.quiet)
     return 0

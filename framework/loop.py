@@ -14,29 +14,52 @@ from typing import Callable
 
 import numpy as np
 
+from .logs import FLUSH_TICKS, FLUSH_TICKS_PACED, open_writer
+from .logs.meta import run_meta
 from .plant import PlantDiverged
 from .runlog import FLAG_NAN_MEASUREMENT, RunLog
 from .transport import LinkLost
 
 
 def run(exp, duration: float | None = None, progress: Callable[[float], None] | None = None,
-        pacer=None) -> RunLog:
+        pacer=None, log_path=None) -> RunLog:
     """Run ``exp`` (a scenario.Experiment) for ``duration`` seconds and return its log.
 
     ``pacer`` (hardware runs) is called before each tick to wait for its deadline; the
     simulator is free-running. A lost link ends the run with a safe stop, a simulation
     that blows up ends it as 'diverged'; either way the log keeps everything up to then.
+    ``log_path`` (.mcap or .npz) also writes the log to a file as the run goes, flushed every
+    logs.FLUSH_TICKS ticks (paced: every FLUSH_TICKS_PACED, so that a flush fits in the slack
+    of one period) and closed however the run ends (an exception is recorded as an
+    'aborted' event, then raised).
     """
     ctx = exp.context
     duration = ctx.extras["duration"] if duration is None else duration
     ticks = int(round(duration / ctx.period))
+    log = RunLog(ticks + 1, ctx.n, ctx.m, len(ctx.nominal.tip_names), meta=run_meta(exp))
+    flush = None
+    if log_path is not None:
+        counters = getattr(exp.transport, "counters", None)
+        log.stream_to(open_writer(log_path, log.meta, log.columns),
+                      counters.as_dict if counters is not None else None)
+        flush = log.flush
+    try:
+        _ticks(exp, log, ticks, progress, pacer, flush)
+    except BaseException as exc:
+        log.event(log["t"][-1] if log.size else 0.0, "aborted", f"{type(exc).__name__}: {exc}")
+        raise
+    finally:
+        log.close()
+    if progress is not None:
+        progress(1.0)
+    return log
+
+
+def _ticks(exp, log: RunLog, ticks: int, progress, pacer, flush) -> None:
+    ctx = exp.context
     transport, observer, controller, reference = exp.transport, exp.observer, exp.controller, exp.reference
     gain, sat = ctx.input_gain, exp.saturation
     n, m = ctx.n, ctx.m
-    log = RunLog(ticks + 1, n, m, len(ctx.nominal.tip_names), meta={
-        "coordinates": list(ctx.nominal.names), "actuated": ctx.actuated.tolist(),
-        "plugins": exp.names, "actuation_mode": exp.actuation_mode, "period": ctx.period,
-        "seed": ctx.seed, "scenario_source": exp.scenario.source, "scenario": exp.scenario.config})
     u = np.zeros(m)
     gu = np.zeros(n)
     y_held = None
@@ -46,6 +69,7 @@ def run(exp, duration: float | None = None, progress: Callable[[float], None] | 
     # Bound once: the loop body runs every period.
     read, write, update, reference_at = transport.read, transport.write, observer.update, reference.at
     gain_at, compute, saturate, saturated, record = gain.at, controller.compute, sat.apply, controller.saturated, log.append
+    every = FLUSH_TICKS if pacer is None else FLUSH_TICKS_PACED
     with transport:
         try:
             for k in range(ticks + 1):
@@ -79,6 +103,8 @@ def run(exp, duration: float | None = None, progress: Callable[[float], None] | 
                 write(u)
                 gu = g.dot(u)
                 record(t, meas.q, est, ref, u_cmd, u, meas, flags)
+                if flush is not None and k % every == every - 1:
+                    flush()
                 if progress is not None and k % 50 == 0:
                     progress(k / ticks if ticks else 1.0)
         except LinkLost as exc:
@@ -87,6 +113,3 @@ def run(exp, duration: float | None = None, progress: Callable[[float], None] | 
         except PlantDiverged as exc:
             # The closed loop drove the simulated robot to infinity: a result, not a crash.
             log.event(log["t"][-1] if log.size else 0.0, "diverged", str(exc))
-    if progress is not None:
-        progress(1.0)
-    return log

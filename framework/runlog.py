@@ -3,7 +3,12 @@
 Keys: t (N,), y, q_true, v_true, q_hat, v_hat, rho_hat, q_ref, v_ref, a_ref (N, n),
 u_cmd, u (N, m: asked for and applied after saturation), tip_forces (N, k, 3),
 flags (N,) with bit 1 = NaN measurement held. ``meta`` carries coordinate names,
-actuated indices, plugin names and the scenario.
+actuated indices, plugin names, gains, version and the scenario (logs/meta.py).
+
+A log can stream to a file as it fills (``stream_to``; biped_adrc.logs): ``flush`` hands the
+writer the rows, events and a transport-counters sample since the last flush, ``close``
+flushes and finishes the file. The loop flushes every logs.FLUSH_TICKS ticks, so a tick
+costs nothing more than ``append``.
 """
 
 from __future__ import annotations
@@ -26,11 +31,31 @@ class RunLog:
             "flags": np.zeros(capacity, dtype=np.int64),
         }
         self.events: list[dict] = []
+        self._bind()
+
+    def _bind(self) -> None:
         a = self.arrays
         self._columns = tuple(a[key] for key in (
             "t", "y", "q_hat", "v_hat", "rho_hat", "q_ref", "v_ref", "a_ref", "u_cmd", "u",
             "q_true", "v_true", "tip_forces", "flags"))
-        self._tip_shape = (k, 3)
+        self._tip_shape = a["tip_forces"].shape[1:]
+        self.counters: list[dict] = []      # transport counters, sampled at each flush
+        self.sink = None
+
+    @classmethod
+    def from_arrays(cls, arrays: dict, meta: dict, events: list, counters: list = ()) -> "RunLog":
+        """A full log from stored arrays (biped_adrc.logs.open_log)."""
+        log = cls.__new__(cls)
+        log.meta, log.events, log.arrays = meta, list(events), dict(arrays)
+        log.size = len(arrays["t"])
+        log._bind()
+        log.counters = list(counters)
+        return log
+
+    @property
+    def columns(self) -> dict:
+        """Every array's dtype and per-row shape: what a log file needs to restore it."""
+        return {k: {"dtype": v.dtype.str, "shape": list(v.shape[1:])} for k, v in self.arrays.items()}
 
     def append(self, t, y, est, ref, u_cmd, u, meas, flags: int = 0) -> None:
         i = self.size
@@ -61,7 +86,47 @@ class RunLog:
     def __getitem__(self, key: str) -> np.ndarray:
         return self.arrays[key][: self.size]
 
-    def save_npz(self, path) -> None:
-        import json
-        np.savez_compressed(path, **{k: v[: self.size] for k, v in self.arrays.items()},
-                            meta=json.dumps(self.meta, default=str), events=json.dumps(self.events))
+    # --- streaming to a file -----------------------------------------------------------
+    def stream_to(self, writer, counters=None) -> None:
+        """Send everything from now on to ``writer`` (biped_adrc.logs.open_writer); ``counters``:
+        a callable returning the transport's counters as a dict, sampled at each flush."""
+        self.sink, self._sample_counters = writer, counters
+        self._rows_sent = self._events_sent = 0
+
+    def flush(self) -> None:
+        i, j = self._rows_sent, self.size
+        sample = None
+        if self._sample_counters is not None:
+            sample = {"t": float(self.arrays["t"][j - 1]) if j else 0.0, **self._sample_counters()}
+            self.counters.append(sample)
+        events = self.events[self._events_sent:]
+        self._rows_sent, self._events_sent = j, len(self.events)
+        self.sink.write({k: v[i:j] for k, v in self.arrays.items()}, events, sample)
+
+    def close(self) -> None:
+        """Flush and finish the file (no-op without one). If writing fails the file keeps its
+        last flush and the error propagates."""
+        sink = self.sink
+        if sink is None:
+            return
+        try:
+            self.flush()
+        except BaseException:
+            sink.abandon()
+            raise
+        finally:
+            self.sink = None
+        sink.close(self.status())
+
+    def status(self) -> str:
+        """'completed', or the kind of the event that ended the run ('safe_stop', 'diverged', 'aborted')."""
+        for ev in reversed(self.events):
+            if ev["kind"] in ("safe_stop", "diverged", "aborted"):
+                return ev["kind"]
+        return "completed"
+
+    def save(self, path) -> None:
+        """Write the whole log to ``path`` (.mcap or .npz) at once."""
+        from biped_adrc.logs import open_writer
+        self.stream_to(open_writer(path, self.meta, self.columns))
+        self.close()

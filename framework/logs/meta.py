@@ -1,0 +1,49 @@
+"""What a run log records about its run: coordinates, plugins, scenario, seed, version and
+the observer and controller gains as the plugins actually hold them.
+
+The gains are read from the plugin objects, not recomputed: a plugin's ``params`` (the
+dataclass the scenario filled) and whichever of the attributes below it has, e.g.
+GPIObserver.gains_per_coordinate ([h1, h2, l0..lp] of eq. 12 per coordinate) and
+error_poles, ADRCController.kp/kd (eq. 13), PIDController.kp/ki/kd, the super-twisting
+k1/k2. A new plugin's gains are recorded by giving them one of these names.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from .encoding import normalized
+
+GAIN_ATTRIBUTES = ("gains_per_coordinate", "error_poles", "kp", "ki", "kd", "k1", "k2")
+
+
+def plugin_gains(plugin) -> dict:
+    """``{"class", "params", <gain attribute>: list}``; complex values as {"real", "imag"}."""
+    params = getattr(plugin, "params", None)
+    out = {"class": f"{type(plugin).__module__}.{type(plugin).__qualname__}",
+           "params": dataclasses.asdict(params) if dataclasses.is_dataclass(params) else None}
+    for name in GAIN_ATTRIBUTES:
+        value = getattr(plugin, name, None)
+        if value is None:
+            continue
+        a = np.asarray(value)
+        if a.dtype.kind == "c":
+            out[name] = {"real": a.real.tolist(), "imag": a.imag.tolist()}
+        elif a.dtype.kind in "fiu":
+            out[name] = a.astype(float).tolist()
+    return out
+
+
+def run_meta(exp) -> dict:
+    """The meta of a RunLog for the experiment ``exp`` (a scenario.Experiment), JSON-normal."""
+    from biped_adrc import __version__
+    ctx = exp.context
+    return normalized({
+        "coordinates": list(ctx.nominal.names), "actuated": ctx.actuated.tolist(),
+        "tips": list(ctx.nominal.tip_names),
+        "plugins": exp.names, "actuation_mode": exp.actuation_mode, "period": ctx.period,
+        "seed": ctx.seed, "version": __version__,
+        "gains": {"observer": plugin_gains(exp.observer), "controller": plugin_gains(exp.controller)},
+        "scenario_source": exp.scenario.source, "scenario": exp.scenario.config})
