@@ -15,6 +15,11 @@ from .runlog import RunLog
 
 WINDOW_S = 1.0
 
+# The comparison table of `simulate`, `compare` and `report`: (key of summarize, header, format).
+COLUMNS = [("estimation_bound", "est.bound", ".4f"), ("tracking_bound", "trk.bound", ".4f"),
+           ("convergence_time_s", "conv.t[s]", ".3f"), ("rms_tracking", "rms.trk", ".4f"),
+           ("max_abs_u", "max|u|", ".1f"), ("u_total_variation", "TV(u)", ".1f")]
+
 
 def error_norms(log: RunLog) -> tuple[np.ndarray, np.ndarray]:
     act = np.asarray(log.meta["actuated"])

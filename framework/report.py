@@ -1,0 +1,145 @@
+"""The report of a set of runs: the paper's Figs. 2-5 (figures.py) and the comparison table of
+`compare` (metrics.summarize over metrics.COLUMNS), as report.md and report.html.
+
+report.md links the PNG figures next to it; report.html is one self-contained file with
+the SVG figures inline.
+"""
+
+from __future__ import annotations
+
+import html
+import re
+from pathlib import Path
+
+from . import figures, metrics
+from .errors import ConfigError
+
+CAPTIONS = {
+    "fig2_velocity_estimate": "Fig. 2 — velocity of the left knee: each run's truth (green) and its "
+                              "estimate (dashed), whole run and zoom on the start; bottom: norm of the "
+                              "whole estimation error ||Delta|| (the paper's MSE) on a log scale.",
+    "fig3_tracking": "Fig. 3 — angle of the left knee: the reference (green) and each closed loop (dashed), "
+                     "whole run and zoom; bottom: norm of the whole tracking error ||Delta + sigma|| "
+                     "(the paper's MSE_tr) on a log scale.",
+    "fig4_coordinates": "Fig. 4 — every coordinate, position and velocity: the reference (green) and each run.",
+    "fig5_posture": "Fig. 5 — postures at the paper's instants, from Pinocchio forward kinematics of the "
+                    "scenario's robot: the reference (thick green) and each run.",
+}
+METRICS_NOTE = ("Ultimate bound = max of the error norm over the last second; estimation error over all "
+                "states, tracking error over the driven coordinates' positions and velocities; convergence "
+                "time = first time after which the tracking norm stays within twice its ultimate bound; "
+                "TV(u) = total variation of the applied command (chattering).")
+
+
+def run_label(meta: dict) -> str:
+    """'observer+controller' from the run's plugins ('gpi+adrc')."""
+    plugins = meta.get("plugins") or {}
+    return f"{plugins.get('observer', '?')}+{plugins.get('controller', '?')}"
+
+
+def labelled(logs) -> dict:
+    """Runs keyed by their label, a repeated label numbered: 'gpi+adrc', 'gpi+adrc (2)'."""
+    out = {}
+    for log in logs:
+        base = run_label(log.meta)
+        label, k = base, 1
+        while label in out:
+            k += 1
+            label = f"{base} ({k})"
+        out[label] = log
+    return out
+
+
+def markdown_table(results: dict[str, dict]) -> str:
+    head = ["run", *(h.replace("|", "\\|") for _, h, _ in metrics.COLUMNS), "status"]
+    lines = ["| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]
+    for label, r in results.items():
+        lines.append("| " + " | ".join([label, *_cells(r), _status(r)]) + " |")
+    return "\n".join(lines)
+
+
+def write_report(logs: dict, out_dir, sources: dict | None = None) -> list[Path]:
+    """Figs. 2-5 (PNG and SVG), report.md and report.html of ``logs`` (label -> RunLog) in
+    ``out_dir``; ``sources`` (label -> file) names where each run was read from. The paths."""
+    out = Path(out_dir)
+    paths = figures.run_figures(logs, out)
+    results = {label: summary(log) for label, log in logs.items()}
+    sources = sources or {}
+    md, page = out / "report.md", out / "report.html"
+    _write(md, _markdown(logs, results, sources))
+    _write(page, _html(logs, results, sources, out))
+    return [*paths, md, page]
+
+
+def summary(log) -> dict:
+    """metrics.summarize, with the status of a log cut short by a stopped process ('incomplete')."""
+    r = metrics.summarize(log)
+    if r["status"] == "completed" and log.meta.get("status") == "incomplete":
+        r["status"] = "incomplete"
+    return r
+
+
+def _cells(r: dict) -> list[str]:
+    return [format(r[key], fmt) for key, _, fmt in metrics.COLUMNS]
+
+
+def _status(r: dict) -> str:
+    return r["status"] if r["status"] == "completed" else f"{r['status']} at t={r['ended_at_s']:.3f} s"
+
+
+def _runs_rows(logs, sources):
+    for label, log in logs.items():
+        meta = log.meta
+        t = log["t"]
+        plugins = meta.get("plugins") or {}
+        yield (label, ", ".join(f"{k} {v}" for k, v in plugins.items()), str(meta.get("scenario_source", "")),
+               meta.get("actuation_mode", ""), f"{t[-1] - t[0]:.2f}" if len(t) else "0", str(sources.get(label, "")))
+
+
+RUNS_HEAD = ("run", "plugins", "scenario", "actuation", "duration (s)", "file")
+
+
+def _markdown(logs, results, sources) -> str:
+    parts = ["# Runs compared", "", markdown_table(results), "", METRICS_NOTE, "", "## Runs", "",
+             "| " + " | ".join(RUNS_HEAD) + " |", "|" + " --- |" * len(RUNS_HEAD)]
+    parts += ["| " + " | ".join(row) + " |" for row in _runs_rows(logs, sources)]
+    events = [(label, ev) for label, log in logs.items() for ev in log.events]
+    if events:
+        parts += ["", "Events:", ""] + [f"- {label}, t = {ev['t']:.3f} s: {ev['kind']} {ev['detail']}".rstrip()
+                                        for label, ev in events]
+    for name in figures.NAMES:
+        parts += ["", f"![{CAPTIONS[name].split(' — ')[0]}]({name}.png)", "", CAPTIONS[name]]
+    return "\n".join(parts) + "\n"
+
+
+def _html(logs, results, sources, out: Path) -> str:
+    esc = html.escape
+    head = "".join(f"<th>{esc(h)}</th>" for h in ["run", *(h for _, h, _ in metrics.COLUMNS), "status"])
+    rows = "".join("<tr>" + "".join(f"<td>{esc(c)}</td>" for c in [label, *_cells(r), _status(r)]) + "</tr>"
+                   for label, r in results.items())
+    runs = "".join("<tr>" + "".join(f"<td>{esc(c)}</td>" for c in row) + "</tr>" for row in _runs_rows(logs, sources))
+    body = [f"<h1>Runs compared</h1><table><thead><tr>{head}</tr></thead><tbody>{rows}</tbody></table>",
+            f"<p>{esc(METRICS_NOTE)}</p><h2>Runs</h2><table class=\"runs\"><thead><tr>"
+            + "".join(f"<th>{esc(h)}</th>" for h in RUNS_HEAD) + f"</tr></thead><tbody>{runs}</tbody></table>"]
+    for name in figures.NAMES:
+        svg = _inline_svg((out / f"{name}.svg").read_text())
+        body.append(f'<figure id="{name}">{svg}<figcaption>{esc(CAPTIONS[name])}</figcaption></figure>')
+    style = ("body{font-family:sans-serif;max-width:1100px;margin:2em auto;padding:0 1em}"
+             "table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #bbb;padding:.25em .6em;"
+             "text-align:right}td:first-child,th:first-child,table.runs td,table.runs th{text-align:left}"
+             "figure{margin:2em 0}figure svg{width:100%;height:auto}figcaption{font-size:.9em;color:#333}")
+    return ("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>biped-adrc report</title>"
+            f"<style>{style}</style></head><body>\n" + "\n".join(body) + "\n</body></html>\n")
+
+
+def _inline_svg(text: str) -> str:
+    """An SVG file's <svg> element, without the XML declaration and doctype."""
+    start = text.find("<svg")
+    return re.sub(r"\s+$", "", text[start:])
+
+
+def _write(path: Path, text: str) -> None:
+    try:
+        path.write_text(text, encoding="utf-8")
+    except OSError as exc:
+        raise ConfigError(f"cannot write the report ({exc.strerror})", str(path)) from None
