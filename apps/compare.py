@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from biped_adrc import metrics, replay
+from biped_adrc import metrics, registry, replay
+from biped_adrc.errors import ConfigError
 from biped_adrc.scenario import build
 
 from .common import Progress, add_scenario_args, format_table, load_scenario, write_json
@@ -20,13 +21,19 @@ def add_parser(sub) -> None:
                                    "[controllers.NAME] tables of the scenario.")
     add_scenario_args(p)
     p.add_argument("--plots", metavar="DIR", help="write PNG figures like the paper's Figs. 2-4 to DIR")
+    p.add_argument("--log", metavar="DIR", help="save each run to DIR as it runs, one file per run named after "
+                                                "it (DIR/gpi+adrc.mcap, ...); see docs/logs.md")
+    p.add_argument("--log-format", choices=["mcap", "npz"], default="mcap",
+                   help="format of the --log files: mcap (Foxglove, mcap; default) or npz (numpy)")
+    p.add_argument("--observer", action="append", default=[], metavar="NAME",
+                   help="also run observer NAME with ADRC (repeatable; params from [observers.NAME], else its defaults)")
     p.set_defaults(func=main)
 
 
-def shared_trajectory(scenario, log) -> dict:
+def shared_trajectory(scenario, log, runs=RUNS) -> dict:
     """Each observer of the comparison replayed on one closed-loop run (the paper's Fig. 2 view)."""
     out = {}
-    for obs in dict.fromkeys(o for o, _ in RUNS):
+    for obs in dict.fromkeys(o for o, _ in runs):
         exp = build(scenario, observer=obs)
         q_hat, v_hat = replay.replay(exp.observer, log, exp.context.input_gain)
         out[obs] = replay.estimation_bound(log, q_hat, v_hat)
@@ -36,12 +43,19 @@ def shared_trajectory(scenario, log) -> dict:
 def main(args) -> int:
     scenario = load_scenario(args)
     logs, results, note = {}, {}, ""
-    for obs, ctl in RUNS:
+    installed = registry.names("observer")
+    for name in args.observer:
+        if name not in installed:
+            raise ConfigError(f"--observer {name!r}: unknown observer; installed: {', '.join(installed)}")
+    runs = tuple(dict.fromkeys(RUNS + tuple((name, "adrc") for name in args.observer)))
+    for obs, ctl in runs:
         label = f"{obs}+{ctl}"
-        exp, log = run_one(scenario, observer=obs, controller=ctl, progress=Progress(label, not args.quiet))
+        log_path = f"{args.log}/{label}.{args.log_format}" if args.log else None
+        exp, log = run_one(scenario, observer=obs, controller=ctl, progress=Progress(label, not args.quiet),
+                           log_path=log_path)
         note = actuation_note(exp)
         logs[label], results[label] = log, metrics.summarize(log)
-    shared = shared_trajectory(scenario, logs["gpi+adrc"])
+    shared = shared_trajectory(scenario, logs["gpi+adrc"], runs)
     if args.plots:
         from biped_adrc import figures
         figures.run_figures(logs, args.plots)

@@ -1,0 +1,86 @@
+"""The plugin authoring API of biped-adrc: everything a third-party plugin needs, in one import.
+
+    from biped_adrc.api import Observer, Estimate, Context, ConfigError
+
+A plugin package imports ``biped_adrc.api`` and nothing else from ``biped_adrc``; the
+modules behind it may be reorganised, this surface stays. docs/plugins.md is the guide,
+docs/examples/biped-adrc-leso/ a complete out-of-tree observer.
+
+What is stable (changed only with a new major version of ``API_VERSION``, and then with a
+deprecation first; a minor version only adds):
+
+- The names in ``__all__`` below, their constructor signatures and the methods the loop
+  calls:
+    * ``Observer``: ``__init__(params, context)``, ``reset(t0, y0) -> Estimate``,
+      ``update(t, y, gu) -> Estimate`` (eq. 12's inputs: the measured positions and g(q)u
+      of the command applied over the period that just ended);
+    * ``Controller``: ``__init__(params, context)``, ``reset()``,
+      ``compute(t, estimate, ref, g_inv) -> u`` (eq. 13's inputs), ``saturated(u_applied)``;
+    * ``Reference``: ``__init__(params, context)``, ``at(t) -> ReferenceSample`` (eq. 14);
+    * ``Transport``: ``__init__(params, context)``, the lifecycle ``configure`` /
+      ``activate`` / ``deactivate`` / ``cleanup`` with the hooks ``on_configure``,
+      ``on_activate``, ``on_deactivate``, ``on_cleanup``, ``on_safe_stop``, the states of
+      ``TransportState``, ``read() -> Measurement``, ``write(u)``, ``counters``
+      (``Counters``), ``free_running``; ``LinkLost`` ends a run with a safe stop,
+      ``TransportError`` is a transport that cannot start;
+    * ``Tuner``: ``__init__(params, context)``, ``design() -> Design``.
+- A plugin class sets ``Params`` to a frozen dataclass; each field's ``metadata`` may carry
+  ``"help"`` and ``"unit"`` (shown by ``biped-adrc plugins --describe`` and in
+  docs/config-reference.md). An optional ``validate()`` raising ``ValueError`` is run after
+  the scenario table has filled the fields. ``build_params`` and ``describe_params`` are
+  the helpers the framework itself uses.
+- The data types ``Measurement``, ``Estimate``, ``ReferenceSample`` and ``Design``: their
+  fields (float64 arrays in the robot's declared coordinate order, SI units, radians).
+- ``Context``: its fields ``nominal``, ``actuated``, ``input_gain``, ``period``, ``seed``,
+  ``base_dir``, ``extras`` and the properties ``n`` and ``m``. Of ``context.nominal`` (the
+  controller's robot model) the attributes ``n``, ``names`` and ``tip_names`` and the
+  methods ``mass_matrix(q)``, ``bias(q, v)`` and ``gravity_forces(q)`` (declared order); of
+  ``context.input_gain`` the method ``at(q) -> (g, g_aa^-1)`` (g(q) of eq. 5, n x m) and the
+  attributes ``kind`` and ``b0``. ``context.nominal.model``/``.data`` (Pinocchio's, in its
+  own joint order) and ``context.plant`` (simulated backends only) are usable but not part
+  of the contract.
+- The errors ``UserError``, ``ConfigError(message, where)``, ``ModelError``,
+  ``DesignError``: raising one from a plugin gives the user one line and exit status 2.
+- ``ENTRY_POINT_GROUPS``: kind -> entry-point group (``biped_adrc.observers``,
+  ``biped_adrc.controllers``, ``biped_adrc.references``, ``biped_adrc.transports``,
+  ``biped_adrc.tuners``); a plugin is found by its entry-point name in its kind's group.
+
+Everything else under ``biped_adrc`` (the loop, the plant, the built-in plugins, the
+command line's internals) may change between minor versions.
+"""
+
+from __future__ import annotations
+
+from .context import Context
+from .controller import Controller
+from .errors import ConfigError, DesignError, ModelError, UserError
+from .observer import Observer
+from .params import build as build_params
+from .params import describe as describe_params
+from .reference import Reference
+from .registry import KINDS as ENTRY_POINT_GROUPS
+from .transport import Counters, LinkLost, Transport, TransportError
+from .transport import State as TransportState
+from .tuner import Design, Tuner
+from .types import Estimate, Measurement, ReferenceSample
+
+#: The version of this contract (semantic versioning): a plugin may require ``API_VERSION[0] == 1``.
+API_VERSION = (1, 0)
+
+__all__ = [
+    "API_VERSION",
+    # plugin base classes, one per kind
+    "Observer", "Controller", "Reference", "Transport", "Tuner",
+    # the transport's lifecycle and link
+    "TransportState", "Counters", "LinkLost", "TransportError",
+    # the values that flow around the loop
+    "Measurement", "Estimate", "ReferenceSample", "Design",
+    # what every plugin is built with
+    "Context",
+    # parameter dataclasses
+    "build_params", "describe_params",
+    # user-facing errors
+    "UserError", "ConfigError", "ModelError", "DesignError",
+    # where plugins are registered
+    "ENTRY_POINT_GROUPS",
+]

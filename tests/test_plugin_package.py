@@ -1,0 +1,166 @@
+"""The plugin authoring API, exercised by the out-of-tree example package
+docs/examples/biped-adrc-leso (installed by tests/run.sh): it registers through its own
+entry point, is listed and described by `biped-adrc plugins`, runs in `compare`, and
+imports nothing from biped_adrc but biped_adrc.api."""
+
+import ast
+import json
+import math
+import os
+import re
+from importlib import metadata
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import biped_adrc.api as api
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGE = ROOT / "docs" / "examples" / "biped-adrc-leso"
+INSTALL = "pip install ./docs/examples/biped-adrc-leso"
+
+
+@pytest.fixture(scope="module")
+def leso_installed():
+    try:
+        metadata.distribution("biped-adrc-leso")
+    except metadata.PackageNotFoundError:
+        message = f"the example plugin package is not installed; run `{INSTALL}` (tests/run.sh does)"
+        if os.environ.get("CI") == "true":
+            pytest.fail(message)
+        pytest.skip(message)
+
+
+def _json(res) -> dict:
+    assert res.returncode == 0, res.stderr
+    return json.loads(res.stdout)
+
+
+# --- the API module -------------------------------------------------------------------------
+
+def test_api_reexports_the_framework_objects_themselves():
+    from biped_adrc import context, controller, errors, observer, params, reference, registry, transport, tuner, types
+    assert api.Observer is observer.Observer and api.Controller is controller.Controller
+    assert api.Reference is reference.Reference and api.Tuner is tuner.Tuner and api.Design is tuner.Design
+    assert api.Transport is transport.Transport and api.TransportState is transport.State
+    assert api.LinkLost is transport.LinkLost and api.TransportError is transport.TransportError
+    assert api.Counters is transport.Counters and api.Context is context.Context
+    assert (api.Measurement, api.Estimate, api.ReferenceSample) == (types.Measurement, types.Estimate, types.ReferenceSample)
+    assert api.build_params is params.build and api.describe_params is params.describe
+    assert api.ConfigError is errors.ConfigError and api.DesignError is errors.DesignError
+    assert api.ENTRY_POINT_GROUPS == registry.KINDS
+
+
+def test_every_exported_name_exists_and_is_in_the_contract():
+    contract = api.__doc__
+    for name in api.__all__:
+        assert hasattr(api, name), name
+        assert re.search(rf"``{name}(``|\()", contract), f"{name} is exported but the docstring's contract does not mention it"
+
+
+# --- the example package -----------------------------------------------------------------
+
+def _biped_adrc_imports(tree: ast.AST) -> list[str]:
+    """Every module of biped_adrc that a source file imports (``from biped_adrc import x`` as biped_adrc.x)."""
+    found = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            found += [a.name for a in node.names if a.name.split(".")[0] == "biped_adrc"]
+        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module.split(".")[0] == "biped_adrc":
+            if node.module == "biped_adrc":
+                found += [f"biped_adrc.{a.name}" for a in node.names]
+            else:
+                found.append(node.module)
+    return found
+
+
+def test_the_package_imports_only_biped_adrc_api():
+    sources = sorted((PACKAGE / "biped_adrc_leso").rglob("*.py"))
+    assert sources, "no sources in the example package"
+    used = {}
+    for path in sources:
+        used[path.name] = _biped_adrc_imports(ast.parse(path.read_text(), str(path)))
+        bad = [m for m in used[path.name] if m != "biped_adrc.api"]
+        assert not bad, f"{path.relative_to(ROOT)} imports {bad}; a plugin package may import only biped_adrc.api"
+    assert "biped_adrc.api" in used["leso.py"]
+    # The check itself sees the imports it must refuse.
+    assert _biped_adrc_imports(ast.parse("from biped_adrc import gains\nimport biped_adrc.observer")) == \
+        ["biped_adrc.gains", "biped_adrc.observer"]
+
+
+def test_the_package_registers_leso_in_the_observers_group():
+    text = (PACKAGE / "pyproject.toml").read_text()
+    assert '[project.entry-points."biped_adrc.observers"]' in text
+    assert 'leso = "biped_adrc_leso.leso:LinearESO"' in text
+
+
+def test_plugins_lists_leso_but_not_among_the_builtin(cli, leso_installed):
+    listing = _json(cli("plugins", "--json", "-"))
+    assert listing["observer"]["leso"] == "biped_adrc_leso.leso:LinearESO"
+    assert "gpi" in listing["observer"]
+    builtin = _json(cli("plugins", "--builtin", "--json", "-"))
+    assert "leso" not in builtin["observer"] and "gpi" in builtin["observer"]
+
+
+def test_describe_shows_the_parameters_with_defaults_and_units(cli, leso_installed):
+    res = cli("plugins", "--describe", "leso")
+    assert res.returncode == 0, res.stderr
+    line = next(ln for ln in res.stdout.splitlines() if ln.strip().startswith("bandwidth"))
+    assert "default 150.0" in line and "[rad/s]" in line and "3w_o" in line
+    assert "discretisation" in res.stdout and "'zoh'" in res.stdout
+    described = _json(cli("plugins", "--describe", "leso", "--json", "-"))["leso"]["observer"]
+    assert described["group"] == "biped_adrc.observers"
+    assert {r["name"]: r["unit"] for r in described["params"]} == {"bandwidth": "rad/s", "discretisation": ""}
+    full = cli("plugins", "--reference")
+    assert full.returncode == 0 and "#### leso" in full.stdout
+
+
+def test_compare_runs_leso_with_adrc(cli, leso_installed):
+    out = _json(cli("compare", "--observer", "leso", "--duration", "1.0", "--json", "-", "--quiet"))
+    runs = out["runs"]
+    assert set(runs) == {"gpi+adrc", "st+adrc", "st+pid", "hosm+adrc", "leso+adrc"}
+    leso, gpi = runs["leso+adrc"], runs["gpi+adrc"]
+    assert leso["status"] == "completed"
+    for key in ("estimation_bound", "tracking_bound"):
+        assert leso[key] is not None and math.isfinite(leso[key]), key
+    # Three states per coordinate against the GPI observer's five, same bandwidth: worse, not broken.
+    assert leso["estimation_bound"] < 10.0 * gpi["estimation_bound"]
+    assert math.isfinite(out["shared_trajectory_estimation"]["leso"])
+
+
+def test_compare_rejects_an_unknown_observer_in_one_line(cli):
+    res = cli("compare", "--observer", "no_such_observer", "--duration", "0.1")
+    assert res.returncode == 2
+    assert res.stderr.strip().count("\n") == 0 and "installed:" in res.stderr and "Traceback" not in res.stderr
+
+
+def test_unstable_euler_leso_is_a_one_line_error(cli, leso_installed):
+    # 500 rad/s at T = 5 ms: w_o T = 2.5, the forward-Euler map's eigenvalue -1.5.
+    res = cli("simulate", "--duration", "0.1", "--set", "observer.name=leso",
+              "--set", 'observer.discretisation="euler"', "--set", "observer.bandwidth=500")
+    assert res.returncode == 2
+    assert "w_o T = 2.5" in res.stderr and "Traceback" not in res.stderr
+
+
+def test_zoh_leso_is_the_gpi_observer_of_order_zero(leso_installed):
+    """Gao's LESO is eq. (12) with p = 0: with the same poles both give the same estimates."""
+    from biped_adrc_leso import LinearESO, LinearESOParams
+
+    from biped_adrc.plugins.observers.gpi import GPIObserver, GPIParams
+    from biped_adrc.scenario import Scenario, build
+
+    ctx = build(Scenario.load(None, {"duration": 0.1})).context
+    w = np.array([60.0, 80.0, 100.0, 120.0, 140.0, 160.0, 180.0])[: ctx.n]
+    leso = LinearESO(LinearESOParams(bandwidth=tuple(w)), ctx)
+    np.testing.assert_allclose(leso.gains, [3 * w, 3 * w ** 2, w ** 3])
+    gpi = GPIObserver(GPIParams(order=0, bandwidth=tuple(w)), ctx)
+    rng = np.random.default_rng(3)
+    y = np.cumsum(rng.normal(0.0, 0.01, (200, ctx.n)), axis=0)
+    gu = rng.normal(0.0, 5.0, (200, ctx.n))
+    a, b = leso.reset(0.0, y[0]), gpi.reset(0.0, y[0])
+    for k in range(1, len(y)):
+        a, b = leso.update(k * ctx.period, y[k], gu[k]), gpi.update(k * ctx.period, y[k], gu[k])
+        for x, z in ((a.q, b.q), (a.v, b.v), (a.rho, b.rho)):
+            np.testing.assert_allclose(x, z, rtol=1e-7, atol=1e-9)
+    assert np.max(np.abs(a.rho)) > 1.0          # the comparison saw a disturbance estimate, not zeros
