@@ -24,11 +24,17 @@ def add_scenario_args(p: argparse.ArgumentParser) -> None:
 
 
 def load_scenario(args, extra: dict | None = None) -> Scenario:
-    overrides = {}
+    """The scenario with, in this order: the command's own choices (``extra``, e.g. the
+    plugin a flag names), the --gains file, the user's --set, then --duration and --seed.
+    Naming a plugin clears its table, so the choices come first and --set refines them."""
+    overrides = dict(extra or {})
+    if getattr(args, "gains", None):
+        overrides.update(_gains_overrides(args.gains))
     for item in args.overrides:
         if "=" not in item:
             raise ConfigError(f"--set {item!r}: expected KEY=VALUE, e.g. observer.bandwidth=60")
         key, value = item.split("=", 1)
+        overrides.pop(key.strip(), None)          # keep the user's key last
         overrides[key.strip()] = parse_value(value.strip())
     if args.duration is not None:
         if not (args.duration > 0 and math.isfinite(args.duration)):
@@ -36,9 +42,6 @@ def load_scenario(args, extra: dict | None = None) -> Scenario:
         overrides["duration"] = args.duration
     if args.seed is not None:
         overrides["seed"] = args.seed
-    if getattr(args, "gains", None):
-        overrides.update(_gains_overrides(args.gains))
-    overrides.update(extra or {})
     return Scenario.load(args.scenario, overrides)
 
 

@@ -20,7 +20,7 @@ def add_parser(sub) -> None:
                                    "Plugin parameters for the non-default runs come from [observers.NAME] and "
                                    "[controllers.NAME] tables of the scenario.")
     add_scenario_args(p)
-    p.add_argument("--plots", metavar="DIR", help="write PNG figures like the paper's Figs. 2-4 to DIR")
+    p.add_argument("--plots", metavar="DIR", help="write the paper's figure set (Figs. 2-5, PNG and SVG), report.md and report.html to DIR")
     p.add_argument("--log", metavar="DIR", help="save each run to DIR as it runs, one file per run named after "
                                                 "it (DIR/gpi+adrc.mcap, ...); see docs/logs.md")
     p.add_argument("--log-format", choices=["mcap", "npz"], default="mcap",
@@ -57,8 +57,8 @@ def main(args) -> int:
         logs[label], results[label] = log, metrics.summarize(log)
     shared = shared_trajectory(scenario, logs["gpi+adrc"], runs)
     if args.plots:
-        from biped_adrc import figures
-        figures.run_figures(logs, args.plots)
+        from biped_adrc import report
+        report.write_report(logs, args.plots)
     if not args.quiet:
         print(f"# {scenario.source}; {note}")
         print(format_table(results, COLUMNS))

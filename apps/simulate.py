@@ -18,7 +18,7 @@ def add_parser(sub) -> None:
     add_scenario_args(p)
     p.add_argument("--observer", help="observer plugin (see 'biped-adrc plugins')")
     p.add_argument("--controller", help="controller plugin")
-    p.add_argument("--plots", metavar="DIR", help="write PNG figures of the run to DIR")
+    p.add_argument("--plots", metavar="DIR", help="write the run's figures (Figs. 2-5, PNG and SVG), report.md and report.html to DIR")
     p.add_argument("--log", metavar="PATH", help="save the run to PATH as it runs: .mcap (Foxglove, mcap) or "
                                                  ".npz (numpy); see docs/logs.md")
     view.add_live_args(p)
@@ -53,8 +53,8 @@ def main(args) -> int:
         exp, log = run_one(scenario, progress=Progress(label, not args.quiet), log_path=args.log)
     result = metrics.summarize(log)
     if args.plots:
-        from biped_adrc import figures
-        figures.run_figures({label: log}, args.plots)
+        from biped_adrc import report
+        report.write_report({label: log}, args.plots)
     if not args.quiet:
         print(f"# {scenario.source}; {actuation_note(exp)}")
         print(format_table({label: result}, COLUMNS))
