@@ -15,7 +15,7 @@ import sys  # noqa: E402
 from biped_adrc import __version__  # noqa: E402
 from biped_adrc.errors import UserError  # noqa: E402
 
-from . import bench, compare, emulate, hil, plugins_cmd, simulate, tune
+from . import bench, compare, emulate, hil, plugins_cmd, report, simulate, tune, view
 
 EXIT_STATUSES = """exit statuses:
   0  success
@@ -33,7 +33,7 @@ def parser() -> argparse.ArgumentParser:
                                 epilog=EXIT_STATUSES)
     p.add_argument("--version", action="version", version=f"biped-adrc {__version__}")
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
-    for mod in (simulate, compare, hil, emulate, tune, plugins_cmd, bench):
+    for mod in (simulate, compare, hil, emulate, view, report, tune, plugins_cmd, bench):
         mod.add_parser(sub)
     return p
 
@@ -44,6 +44,8 @@ def main(argv: list[str] | None = None) -> int:
     if not getattr(args, "func", None):
         p.print_help()
         return 2
+    if getattr(args, "json", None) == "-":
+        args.quiet = True                  # stdout carries the JSON alone
     try:
         return args.func(args)
     except UserError as exc:
@@ -52,6 +54,9 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("biped-adrc: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:                # e.g. `biped-adrc plugins | head`
+        sys.stderr.close()                 # nothing more can be said on a closed pipe
+        return 0
 
 
 if __name__ == "__main__":

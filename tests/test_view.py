@@ -1,0 +1,334 @@
+"""`biped-adrc view` and `simulate --meshcat`: real meshcat servers, real headless Chromium.
+
+The page is looked at, not parsed: a screenshot must show the robots in their colours
+(reference blue, first run red, second run green) and two instants of the animation must
+differ. Chromium is Debian's `chromium`, driven through the playwright package.
+"""
+
+from __future__ import annotations
+
+import io
+import os
+import re
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from biped_adrc import loop
+from biped_adrc.apps import cli
+from biped_adrc.logs import open_log
+from biped_adrc.scenario import Scenario, build
+from biped_adrc.visual import animation, server
+from biped_adrc.visual.display_model import DisplayModel
+from biped_adrc.visual.geometry import visual_geometry
+
+CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking", "--disable-component-update",
+                 "--disable-sync", "--no-first-run", "--disable-quic"]
+VIEWPORT = {"width": 800, "height": 600}
+MIN_PIXELS = 300        # robot-coloured pixels a view of the robot has (thousands at 800 x 600)
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _missing(what: str):
+    if os.environ.get("CI") == "true":
+        pytest.fail(f"{what} is missing (CI must have it: tests/run.sh installs it)")
+    pytest.skip(f"{what} is missing")
+
+
+@pytest.fixture(scope="module")
+def browser():
+    try:
+        from playwright.sync_api import sync_playwright
+    except ImportError:
+        _missing("the playwright package")
+    exe = shutil.which("chromium") or ("/usr/bin/chromium" if Path("/usr/bin/chromium").exists() else None)
+    if exe is None:
+        _missing("Debian's chromium")
+    with sync_playwright() as p:
+        b = p.chromium.launch(executable_path=exe, args=CHROMIUM_ARGS)
+        yield b
+        b.close()
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    """A GPI+ADRC run and a super-twisting+PID run of 1 s, logged as NPZ (as simulate --log)."""
+    d = tmp_path_factory.mktemp("runs")
+    scenario = Scenario.load(None, {"duration": 1.0})
+    gpi, st = d / "gpi.npz", d / "st.npz"
+    loop.run(build(scenario), log_path=gpi)
+    loop.run(build(scenario, observer="st", controller="pid"), log_path=st)
+    return gpi, st
+
+
+@pytest.fixture
+def meshcat_server():
+    proc, zmq_url, web_url = server.start_server()
+    yield zmq_url, web_url
+    proc.kill()
+    proc.wait()
+
+
+class Page:
+    """A Chromium page that records console errors and page errors."""
+
+    def __init__(self, browser, url: str):
+        self.page = browser.new_page(viewport=VIEWPORT)
+        self.errors: list[str] = []
+        self.page.on("console", self._console)
+        self.page.on("pageerror", lambda e: self.errors.append(f"page error: {e}"))
+        self.page.goto(url)
+        self.page.wait_for_selector("canvas")
+
+    def _console(self, m) -> None:
+        # The browser asks every server for /favicon.ico; meshcat's has none (not the page's doing).
+        if m.type == "error" and not m.location.get("url", "").endswith("/favicon.ico"):
+            self.errors.append(f"console {m.type}: {m.text} at {m.location.get('url')}")
+
+    def at(self, t: float, save: Path | None = None) -> np.ndarray:
+        """Screenshot (RGB array; also a PNG at ``save``) with the animation paused at run time ``t``."""
+        self.page.evaluate(f"() => {{ viewer.animator.pause(); viewer.animator.seek({t}); }}")
+        self.page.wait_for_timeout(300)          # a few animation frames: the seek is drawn
+        png = self.page.screenshot()
+        if save is not None:
+            save.write_bytes(png)
+        return decode(png)
+
+    def playback_controls(self) -> list[str]:
+        """The controllers of meshcat's Animations > default folder (play, pause, ...)."""
+        return self.page.evaluate("""() => viewer.gui.__folders.Animations.__folders["default"]
+                                             .__controllers.map(c => c.property)""")
+
+    def close(self):
+        self.page.close()
+
+
+def decode(png: bytes) -> np.ndarray:
+    from PIL import Image
+    return np.asarray(Image.open(io.BytesIO(png)).convert("RGB")).astype(int)
+
+
+def red(img):       # the first run (scene.RUN_RGBA[0]) under meshcat's lights
+    r, g, b = img[..., 0], img[..., 1], img[..., 2]
+    return (r > 150) & (g < 80) & (b < 80)
+
+
+def green(img):     # the second run
+    r, g, b = img[..., 0], img[..., 1], img[..., 2]
+    return (g > 110) & (r < 90) & (b < 90)
+
+
+def blue(img):      # the translucent reference ghost over the pale background
+    r, g, b = img[..., 0], img[..., 1], img[..., 2]
+    return (b > 170) & (b - r > 80) & (b - g > 40)
+
+
+def _cli(argv, capsys):
+    code = cli.main(argv)
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+# --- the static page ------------------------------------------------------------------------
+def test_html_page_shows_the_reference_and_both_runs_walking(runs, browser, tmp_path, capsys):
+    gpi, st = runs
+    out = tmp_path / "view.html"
+    t0 = time.perf_counter()
+    code, stdout, err = _cli(["view", str(gpi), str(st), "--html", str(out)], capsys)
+    written = time.perf_counter() - t0
+    assert code == 0, err
+    assert "reference (blue), gpi (red), st (green)" in stdout
+    html = out.read_text()
+    assert re.search(r"<script[^>]*\bsrc=|<link[^>]*\bhref=", html) is None       # nothing fetched
+    page = Page(browser, out.as_uri())
+    page.page.wait_for_function("() => viewer.animator.duration > 0.9")
+    first, later = page.at(0.0, tmp_path / "t0.png"), page.at(0.5, tmp_path / "t05.png")
+    controls = page.playback_controls()
+    errors = page.errors
+    page.close()
+    assert errors == []
+    assert {"play", "pause", "reset", "time", "timeScale"} <= set(controls)
+    assert first.std() > 10, "blank canvas"
+    for name, mask in (("red run", red), ("green run", green), ("blue reference", blue)):
+        assert mask(first).sum() > MIN_PIXELS, f"no {name} on the page"
+    moved = (red(first) != red(later)).sum()
+    assert moved > MIN_PIXELS, f"the robot does not move between t=0 and t=0.5 s ({moved} pixels changed)"
+    assert written < 20
+
+
+def test_html_page_opens_without_any_server(runs, browser, tmp_path, capsys):
+    """The page is self-contained: the server that exported it is gone when it is opened."""
+    gpi, _ = runs
+    out = tmp_path / "alone.html"
+    assert _cli(["view", str(gpi), "--html", str(out), "--no-reference", "--quiet"], capsys)[0] == 0
+    page = Page(browser, out.as_uri())
+    page.page.wait_for_function("() => viewer.animator.duration > 0.9")
+    img = page.at(0.25)
+    errors = page.errors
+    page.close()
+    assert errors == []
+    assert red(img).sum() > MIN_PIXELS and blue(img).sum() < MIN_PIXELS      # the axes' z line is blue too
+
+
+# --- a running meshcat server ---------------------------------------------------------------
+def test_view_draws_into_a_running_server(runs, browser, meshcat_server, capsys):
+    zmq_url, web_url = meshcat_server
+    gpi, _ = runs
+    code, out, err = _cli(["view", str(gpi), "--zmq-url", zmq_url], capsys)
+    assert code == 0, err
+    assert web_url in out
+    page = Page(browser, web_url)
+    page.page.wait_for_function("() => viewer.animator.duration > 0.9")
+    img = page.at(0.3)
+    errors = page.errors
+    page.close()
+    assert errors == []
+    assert red(img).sum() > MIN_PIXELS and blue(img).sum() > MIN_PIXELS
+
+
+def test_simulate_meshcat_draws_live_in_real_time_and_changes_nothing(browser, meshcat_server, tmp_path):
+    zmq_url, web_url = meshcat_server
+    page = Page(browser, web_url)
+    arrivals: list[float] = []
+    page.page.on("websocket", lambda ws: ws.on("framereceived", lambda _: arrivals.append(time.perf_counter())))
+    page.page.reload()                 # the socket is opened after the listener is in place
+    page.page.wait_for_selector("canvas")
+    live, plain = tmp_path / "live.npz", tmp_path / "plain.npz"
+    duration = 1.0
+    t0 = time.perf_counter()
+    proc = subprocess.Popen([sys.executable, "-m", "biped_adrc.apps.cli", "simulate", "--meshcat", "--zmq-url", zmq_url,
+                             "--duration", str(duration), "--log", str(live), "--quiet"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    while proc.poll() is None and time.perf_counter() - t0 < 60:
+        page.page.wait_for_timeout(100)     # lets the page take the frames as they come
+    out, err = proc.communicate(timeout=10)
+    assert proc.returncode == 0, err
+    page.page.wait_for_function("() => viewer.animator.duration > 0.9")
+    img = page.at(0.5)
+    errors = page.errors
+    page.close()
+    assert errors == []
+    assert red(img).sum() > MIN_PIXELS and blue(img).sum() > MIN_PIXELS
+    # Live: the poses arrive spread over the run's real-time duration, not in one burst.
+    assert len(arrivals) > 200
+    spread = np.percentile(arrivals, 90) - np.percentile(arrivals, 10)
+    assert spread > 0.5 * duration, f"frames arrived within {spread:.2f} s"
+    # Waiting for the wall clock does not change what the simulator computes.
+    assert cli.main(["simulate", "--duration", str(duration), "--log", str(plain), "--quiet"]) == 0
+    a, b = open_log(live), open_log(plain)
+    for key in ("q_true", "q_hat", "u", "tip_forces"):
+        np.testing.assert_array_equal(a[key], b[key])
+
+
+def test_simulate_meshcat_with_its_own_server_waits_for_a_browser_and_stops_on_ctrl_c(browser):
+    proc = subprocess.Popen([sys.executable, "-m", "biped_adrc.apps.cli", "simulate", "--meshcat", "--duration", "0.3"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        line = proc.stdout.readline()
+        assert line.startswith("meshcat: http://"), line + proc.stderr.read()
+        url = line.split()[1]
+        time.sleep(0.5)
+        assert proc.poll() is None            # waiting for a browser, the run has not started
+        page = Page(browser, url)
+        table = proc.stdout.readline() + proc.stdout.readline()
+        assert "run" in table                 # it ran once the page connected
+        page.page.wait_for_function("() => viewer.animator.duration > 0.25")
+        img = page.at(0.1)
+        page.close()
+        assert red(img).sum() > MIN_PIXELS
+        time.sleep(0.5)
+        assert proc.poll() is None            # keeps serving the scene
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=10) == 0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    port = int(url.split(":")[2].split("/")[0])
+    with pytest.raises(OSError):
+        socket.create_connection(("127.0.0.1", port), timeout=1).close()   # its server is gone
+
+
+# --- bad input --------------------------------------------------------------------------------
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_no_server_at_the_zmq_url_is_one_line_saying_what_to_do(runs, capsys):
+    url = f"tcp://127.0.0.1:{_free_port()}"
+    code, out, err = _cli(["view", str(runs[0]), "--zmq-url", url], capsys)
+    assert code == 2
+    assert err.count("\n") == 1 and "Traceback" not in err
+    assert f"no meshcat server answers at {url}" in err and "meshcat-server" in err and "leave out --zmq-url" in err
+
+
+def test_a_busy_port_is_one_line_saying_what_to_do(runs, tmp_path, capsys):
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        s.listen()
+        port = s.getsockname()[1]
+        code, out, err = _cli(["view", str(runs[0]), "--port", str(port), "--html", str(tmp_path / "x.html")], capsys)
+    assert code == 2
+    assert err.count("\n") == 1 and "Traceback" not in err
+    assert f"--port {port}: the port is busy" in err and "pick another --port" in err
+    assert not (tmp_path / "x.html").exists()
+
+
+@pytest.mark.parametrize("argv, said", [
+    (["view", "missing.npz"], "missing.npz: run log not found"),
+    (["view", "RUN", "--zmq-url", "tcp://127.0.0.1:6000", "--port", "7000"], "exclude each other"),
+    (["view", "RUN", "--zmq-url", "nonsense"], "--zmq-url nonsense: not a ZeroMQ address"),
+    (["view", "RUN", "--fps", "0"], "--fps 0.0: must be a positive number"),
+])
+def test_bad_arguments_are_one_line(runs, argv, said, capsys):
+    argv = [str(runs[0]) if a == "RUN" else a for a in argv]
+    code, out, err = _cli(argv, capsys)
+    assert code == 2 and said in err and err.count("\n") == 1
+
+
+# --- the pieces -------------------------------------------------------------------------------
+def test_links_without_visuals_are_drawn_as_rods(tmp_path):
+    import coal
+    text = (ROOT / "urdf" / "planar_biped.urdf").read_text()
+    bare = tmp_path / "bare.urdf"
+    bare.write_text(re.sub(r"<visual>.*?</visual>", "", text, flags=re.S))
+    model = DisplayModel.from_meta({"scenario": {"robot": {"urdf": str(bare)}}}).model
+    geom = visual_geometry(model, bare, ("tip_L", "tip_R"))
+    by_joint = {}
+    for g in geom.geometryObjects:
+        by_joint.setdefault(model.names[g.parentJoint], []).append(g)
+    # thighs: hip to knee; shanks: knee to tip; torso: centre of mass to each hip.
+    for joint, length in (("beta_L", 0.5), ("gamma_R", 0.5)):
+        rods = [g for g in by_joint[joint] if isinstance(g.geometry, coal.Cylinder)]
+        assert len(rods) == 1 and rods[0].geometry.halfLength == pytest.approx(length / 2)
+    assert len([g for g in by_joint["alpha"] if isinstance(g.geometry, coal.Cylinder)]) == 2
+    assert sum(isinstance(g.geometry, coal.Sphere) for g in geom.geometryObjects) == 2
+    assert "x0" not in by_joint and "y0" not in by_joint     # the planar base joints have no length
+
+
+def test_a_supported_torso_holds_the_base_where_the_plant_locked_it():
+    from biped_adrc.plant import paper_initial_state
+    exp = build(Scenario.load(None, {"duration": 0.05, "robot.torso": "supported", "actuation.mode": "joints"}))
+    log = loop.run(exp)
+    model = DisplayModel.from_meta(log.meta)
+    q = model.pin_q(log["q_true"][-1])
+    robot = model.robot
+    q0, _ = paper_initial_state(robot)
+    declared = robot.from_pin(q)
+    np.testing.assert_allclose(declared[:3], q0[:3])                        # x0, y0, alpha: locked
+    np.testing.assert_allclose(declared[3:], log["q_true"][-1])              # the joints: logged
+
+
+def test_frames_sample_the_run_at_the_display_rate():
+    t = np.arange(0, 201) * 0.005                 # 1 s at 200 Hz
+    rows = animation.frame_ticks(t, 50.0)
+    assert rows[0] == 0 and rows[-1] == 200 and len(rows) == 51
+    np.testing.assert_allclose(t[rows], np.arange(51) / 50.0, atol=1e-9)
