@@ -19,6 +19,7 @@ objects -- work a compiled tick would fold into the products above.
 
 from __future__ import annotations
 
+import os
 import platform
 import time
 
@@ -29,17 +30,88 @@ from biped_adrc import loop
 from biped_adrc.input_gain import inverse
 from biped_adrc.scenario import build
 
-from .common import add_scenario_args, load_scenario, write_json
+from .common import add_scenario_args, format_table, load_scenario, write_json
 
 
 def add_parser(sub) -> None:
-    p = sub.add_parser("bench", help="measure tick cost, real-time factor and physics-step speed",
+    p = sub.add_parser("bench", help="measure tick cost, real-time factor and physics-step speed; or a "
+                                     "hardware backend's rate (--transport)",
                        description="Benchmarks of the control tick, the paper scenario and the physics step, "
-                                   "measured in one run on this machine (medians of repeats).")
+                                   "measured in one run on this machine (medians of repeats). With --transport: "
+                                   "the hil loop on an emulated backend instead, and its achieved rate, missed "
+                                   "deadlines, period jitter, timeouts and CRC errors.")
     add_scenario_args(p)
     p.add_argument("--repeat", type=int, default=5, help="repeats of each measurement (default 5)")
     p.add_argument("--no-mujoco", action="store_true", help="skip the MuJoCo comparison")
+    for _, add_args, _ in SECTIONS:
+        add_args(p)
     p.set_defaults(func=main)
+
+
+# --- the transport section: the hil loop on an emulated backend -------------------------------------
+TRANSPORT_COLUMNS = [("rate_hz", "rate[Hz]", ".0f"), ("achieved_rate_hz", "achieved", ".1f"),
+                     ("missed_deadlines", "missed", "d"), ("period_jitter_p99_ms", "p99.jit[ms]", ".3f"),
+                     ("timeouts", "timeouts", "d"), ("crc_errors", "crc.err", "d"), ("ticks", "ticks", "d")]
+
+
+def add_transport_args(p) -> None:
+    from .hil import add_realtime_arg
+    p.add_argument("--transport", choices=["serial", "can"],
+                   help="measure this backend's real-time rate, emulated: the hil loop (default scenario: the "
+                        "Brat on a stand) against the Python board or the firmware on simavr (serial), or "
+                        "emulated MIT actuators (can), each in a process of its own")
+    p.add_argument("--firmware", choices=["python", "simavr"], default="python",
+                   help="serial: the emulated board (default python)")
+    p.add_argument("--baud", type=int, choices=[115200, 1000000], help="serial baud rate")
+    p.add_argument("--rate", type=float, metavar="HZ", help="control rate (overrides transport.control_period)")
+    p.add_argument("--sample", choices=["poll", "reply"], help="can: sampling (docs/can.md)")
+    p.add_argument("--buses", type=int, metavar="N", help="can: spread the joints over N emulated buses")
+    add_realtime_arg(p)
+
+
+def transport_selected(args) -> bool:
+    return args.transport is not None
+
+
+def transport_bench(args) -> dict:
+    """The hil loop on the emulated backend; one row of the rate table."""
+    import importlib.resources as ir
+
+    from .hil import HIL_SCENARIO, apply_realtime, run_paced, transport_overrides
+    if args.scenario is None:
+        args.scenario = str(ir.files("biped_adrc") / "scenarios" / HIL_SCENARIO)
+    args.emulate = args.firmware if args.transport == "serial" else "default"
+    extra = transport_overrides(args)
+    if args.transport == "can":
+        if args.sample:
+            extra["transport.sample"] = args.sample
+        if args.buses:
+            if args.buses < 1:
+                from biped_adrc.errors import ConfigError
+                raise ConfigError(f"--buses {args.buses}: must be at least 1")
+            extra["transport.channel"] = [f"bench-{i}" for i in range(args.buses)]
+    apply_realtime(args)
+    exp, log, result = run_paced(load_scenario(args, extra))
+    label = args.transport + ("/" + args.firmware if args.transport == "serial" else "")
+    row = {"backend": label, "status": result["status"], "ended_at_s": result.get("ended_at_s", 0.0),
+           **{k: result[k] for k, _, _ in TRANSPORT_COLUMNS}, "safe_stop": result["safe_stop"],
+           "period_jitter_median_ms": result.get("period_jitter_median_ms"),
+           "period_jitter_max_ms": result.get("period_jitter_max_ms"), "overruns": result["overruns"],
+           "scenario": exp.scenario.source, "transport": exp.scenario.config.get("transport", {}),
+           "load_average": list(os.getloadavg()) if hasattr(os, "getloadavg") else None,
+           "realtime": bool(args.realtime)}
+    if not args.quiet:
+        print(format_table({label: row}, TRANSPORT_COLUMNS))
+        if result["safe_stop"]:
+            print(f"safe stop at t={result['safe_stop']['t']:.3f} s: {result['safe_stop']['why']}")
+    return row
+
+
+#: (name, add its arguments, (selected(args), run(args) -> dict)). With none selected the speed
+#: figures below run; one more section is one more line here.
+SECTIONS = [
+    ("transport", add_transport_args, (transport_selected, transport_bench)),
+]
 
 
 def _percentiles(samples_ns: np.ndarray) -> tuple[float, float]:
@@ -105,6 +177,16 @@ def bare_calls(exp, log, repeat: int) -> np.ndarray:
 
 
 def main(args) -> int:
+    chosen = [(name, run) for name, _, (selected, run) in SECTIONS if selected(args)]
+    if chosen:
+        results = {name: run(args) for name, run in chosen}
+        write_json(args.json, results)
+        return 0
+    return speed(args)
+
+
+def speed(args) -> int:
+    """Tick cost, paper scenario real-time factor, physics step (the module docstring)."""
     scenario = load_scenario(args)
     repeat = max(1, args.repeat)
     say = (lambda *a: None) if args.quiet else print

@@ -6,7 +6,7 @@ import importlib.resources as ir
 import sys
 
 from biped_adrc import loop, metrics
-from biped_adrc.realtime import Pacer
+from biped_adrc.realtime import Pacer, realtime_priority
 from biped_adrc.scenario import build
 
 from .common import Progress, add_scenario_args, format_table, load_scenario, write_json
@@ -32,18 +32,25 @@ def add_parser(sub) -> None:
     p.add_argument("--rate", type=float, metavar="HZ", help="control rate (overrides transport.control_period)")
     p.add_argument("--emulate", nargs="?", const="default", choices=["default", "python", "simavr"],
                    help="no robot: serial -> an emulated board ('python', the default, or 'simavr' running the "
-                        "real firmware); can -> emulated actuators on python-can's virtual bus")
-    p.add_argument("--log", metavar="PATH", help="save the run's arrays (NPZ)")
+                        "real firmware); can -> emulated actuators; each in a process of its own")
+    p.add_argument("--log", metavar="PATH", help="save the run to PATH as it runs (kept on a safe stop or a "
+                                                 "crash): .mcap (Foxglove, mcap) or .npz (numpy); see docs/logs.md")
+    add_realtime_arg(p)
     p.set_defaults(func=main)
 
 
-def main(args) -> int:
-    if args.scenario is None:
-        args.scenario = str(ir.files("biped_adrc") / "scenarios" / HIL_SCENARIO)
+def add_realtime_arg(p) -> None:
+    p.add_argument("--realtime", action="store_true",
+                   help="run the loop (and the emulators it starts) under the SCHED_FIFO real-time policy, so "
+                        "that other processes on the machine cannot delay a tick (needs root or CAP_SYS_NICE)")
+
+
+def transport_overrides(args) -> dict:
+    """Scenario overrides from the transport flags (shared with `bench --transport`)."""
     extra = {"transport.name": args.transport}
     for flag, key in (("port", "port"), ("baud", "baud"), ("interface", "interface"), ("channel", "channel"),
                       ("bitrate", "bitrate")):
-        if getattr(args, flag) is not None:
+        if getattr(args, flag, None) is not None:
             extra[f"transport.{key}"] = getattr(args, flag)
     if args.rate is not None:
         if not args.rate > 0:
@@ -56,16 +63,39 @@ def main(args) -> int:
             extra.setdefault("transport.interface", "virtual")
         else:
             extra["transport.emulate"] = "python" if args.emulate == "default" else args.emulate
-    scenario = load_scenario(args, extra)
+    return extra
+
+
+def apply_realtime(args) -> None:
+    """--realtime: SCHED_FIFO for this process before any emulator starts (they inherit it)."""
+    if getattr(args, "realtime", False):
+        why = realtime_priority()
+        if why is not None:
+            print(f"warning: --realtime: {why}; running at normal priority", file=sys.stderr)
+
+
+def run_paced(scenario, progress=None, log_path=None):
+    """Build ``scenario`` and run it paced to the wall clock: (experiment, log, result), the
+    result with the run's metrics, the pacer's report, the transport's counters and the
+    safe stop (if any)."""
     exp = build(scenario)
     pacer = Pacer(exp.context.period)
-    label = f"{exp.names['observer']}+{exp.names['controller']}"
-    log = loop.run(exp, pacer=pacer, progress=Progress(f"hil {args.transport}", not args.quiet))
-    if args.log:
-        log.save_npz(args.log)
+    log = loop.run(exp, pacer=pacer, progress=progress, log_path=log_path)
     result = {**metrics.summarize(log), **pacer.report(), **exp.transport.counters.as_dict()}
     stops = [e for e in log.events if e["kind"] == "safe_stop"]
     result["safe_stop"] = {"t": stops[0]["t"], "why": stops[0]["detail"]} if stops else None
+    result["rate_hz"] = 1.0 / exp.context.period
+    return exp, log, result
+
+
+def main(args) -> int:
+    if args.scenario is None:
+        args.scenario = str(ir.files("biped_adrc") / "scenarios" / HIL_SCENARIO)
+    scenario = load_scenario(args, transport_overrides(args))
+    apply_realtime(args)
+    exp, log, result = run_paced(scenario, Progress(f"hil {args.transport}", not args.quiet), args.log)
+    label = f"{exp.names['observer']}+{exp.names['controller']}"
+    stops = [e for e in log.events if e["kind"] == "safe_stop"]
     if not args.quiet:
         print(f"# {scenario.source}; transport {args.transport}, {1 / exp.context.period:.0f} Hz")
         print(format_table({label: result}, COLUMNS))

@@ -3,18 +3,50 @@ clock. The simulator never uses it (it is free-running and never reads the clock
 
 Waiting is a coarse ``time.sleep`` to ~0.5 ms before the deadline, then a short spin on
 ``time.perf_counter`` — sleep alone overshoots by up to a scheduler quantum, which would
-put the p99 period jitter far above 0.2 ms. A tick that starts more than ``late`` after its
-deadline is a missed deadline; the schedule is not shifted (no drift), so one late tick
-does not delay the others.
+put the p99 period jitter far above 0.2 ms. Each turn of the spin is a ``time.sleep(0)``,
+which releases the interpreter lock (and offers the core to the scheduler): a busy spin
+would hold the lock for the whole half millisecond, and any other thread of the process --
+a transport's reader, an in-process emulator -- would wait for it. A tick that starts more
+than ``late`` after its deadline is a missed deadline; the schedule is not shifted (no
+drift), so one late tick does not delay the others.
 """
 
 from __future__ import annotations
 
+import gc
+import os
 import time
 
 import numpy as np
 
-SPIN_S = 5e-4
+SPIN_S = 2e-4            # the sleep wakes within ~0.1 ms of its target once the timer slack is 1 us
+TIMER_SLACK_NS = 1000
+
+
+def fine_timer_slack() -> None:
+    """Linux rounds a sleeping thread's wake-up up by its timer slack (50 us by default); 1 us
+    for the calling thread. Elsewhere: nothing."""
+    try:
+        import ctypes
+        ctypes.CDLL(None, use_errno=True).prctl(29, TIMER_SLACK_NS, 0, 0, 0)    # PR_SET_TIMERSLACK
+    except (OSError, AttributeError):
+        pass
+
+
+def realtime_priority(priority: int = 1) -> str | None:
+    """Optional: run this process (and the processes it starts from now on, which inherit it)
+    under the SCHED_FIFO real-time policy at ``priority``, so that an ordinary process on the
+    same cores cannot preempt a tick. Harmless to the machine: the loop sleeps most of each
+    period, and Linux caps real-time tasks at 95 % of each second (sched_rt_runtime_us).
+    Returns None on success, else why not (e.g. no permission: CAP_SYS_NICE or an rtprio
+    limit is needed)."""
+    if not hasattr(os, "sched_setscheduler"):
+        return "this system has no SCHED_FIFO"
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    except (OSError, ValueError) as exc:
+        return f"SCHED_FIFO priority {priority} refused: {exc}"
+    return None
 
 
 class Pacer:
@@ -32,12 +64,18 @@ class Pacer:
         """Block until tick k's deadline; return the lateness (s, >= 0)."""
         now = self._clock()
         if self.t0 is None:
+            fine_timer_slack()
+            # Every object made so far (modules, models, the run's buffers) is left out of later
+            # collections: a full one would otherwise walk them all, tens of milliseconds.
+            gc.freeze()
+            now = self._clock()
             self.t0 = now
         deadline = self.t0 + k * self.period
         if deadline - now > SPIN_S:
             self._sleep(deadline - now - SPIN_S)
+        sleep = self._sleep
         while (now := self._clock()) < deadline:
-            pass
+            sleep(0)                       # releases the interpreter lock; returns within microseconds
         self.starts.append(now)
         lateness = now - deadline
         if lateness > self.late:

@@ -3,7 +3,10 @@ lifecycle and faults, and closed loops against emulated actuators driving the re
 
 import itertools
 import math
+import os
 import time
+import warnings
+from pathlib import Path
 
 import can
 import numpy as np
@@ -51,19 +54,15 @@ class Pacer:
 
 
 class Listener:
-    """A second node on the virtual channel: records every frame the others send."""
+    """What a node listening on the emulated buses would have seen: the frames the host's end
+    of each link sent and received (pipe_bus.py keeps them), in the order they were sent."""
 
-    def __init__(self, channel):
-        self.bus = can.Bus(interface="virtual", channel=channel)
+    def __init__(self, transport):
+        self.transport = transport
 
     def frames(self):
-        out = []
-        msg = self.bus.recv(0.0)
-        while msg is not None:
-            out.append(msg)
-            msg = self.bus.recv(0.0)
-        self.bus.shutdown()
-        return out
+        out = [msg for link in self.transport.links for msg in link.history]
+        return sorted(out, key=lambda msg: msg.timestamp)
 
 
 def _late_ticks(transport) -> list:
@@ -172,6 +171,11 @@ def test_bus_load_formula():
     assert bus_load(4, 0.001, 1e6, polled=False) == pytest.approx(1.0)
     assert bus_load(4, 0.005, 1e6, polled=True) == pytest.approx(0.4)
     assert bus_load(6, 0.002, 1e6, polled=True) == pytest.approx(1.5)
+    # six joints at 1 kHz: 3.0 / 1.5 on one bus, polled / reply; one leg a bus halves it
+    assert bus_load(6, 0.001, 1e6, polled=True) == pytest.approx(3.0)
+    assert bus_load(6, 0.001, 1e6, polled=False, buses=2) == pytest.approx(0.75)
+    assert bus_load(6, 0.001, 1e6, polled=True, buses=2) == pytest.approx(1.5)
+    assert bus_load(5, 0.001, 1e6, polled=False, buses=2) == pytest.approx(0.75)   # the busier bus
 
 
 # --- the transport: configuration and lifecycle -------------------------------------------
@@ -284,6 +288,7 @@ def test_closed_loop_on_emulated_actuators_tracks_like_the_simulator():
         late = _late_ticks(tr)
         log = loop.run(exp, pacer=Pacer(exp.context.period))
         assert tr.state is State.UNCONFIGURED and tr.bus is None and tr.emulator is None
+        assert not tr.finished_emulator.alive                  # its process has ended
         assert tr.counters.crc_errors == tr.wrong_ids == tr.clamps == 0
         # The measured positions are the true ones up to the 16-bit position quantisation, on
         # every tick not within 5 of a late reply (after which a reply later than two timeouts
@@ -353,7 +358,7 @@ def _zero_torque_then_exit(frames, limits, ids):
 def test_missing_replies_make_a_safe_stop():
     exp = _experiment(duration=0.5, transport={"max_missed": 3})
     tr = exp.transport
-    listener = Listener(exp.scenario.config["transport"]["channel"])
+    listener = Listener(tr)
     log = loop.run(exp, pacer=Pacer(exp.context.period, {40: lambda: tr.emulator.silence()}))
     frames = listener.frames()
     kinds = [e["kind"] for e in log.events]
@@ -366,7 +371,7 @@ def test_missing_replies_make_a_safe_stop():
 def test_an_error_frame_makes_a_safe_stop():
     exp = _experiment(duration=0.5, transport={"max_missed": 4})
     tr = exp.transport
-    listener = Listener(exp.scenario.config["transport"]["channel"])
+    listener = Listener(tr)
     log = loop.run(exp, pacer=Pacer(exp.context.period, {30: lambda: tr.emulator.send_error_frame()}))
     frames = listener.frames()
     assert log.events[-1]["kind"] == "safe_stop" and "error frame" in log.events[-1]["detail"]
@@ -377,7 +382,7 @@ def test_an_error_frame_makes_a_safe_stop():
 def test_a_reply_with_a_wrong_id_is_rejected_and_counted():
     exp = _experiment(transport={"reply_timeout": 0.05})
     tr = exp.transport
-    listener = Listener(exp.scenario.config["transport"]["channel"])
+    listener = Listener(tr)
     with tr:
         tr.read()
         tr.write(np.zeros(4))
@@ -397,7 +402,7 @@ def test_directions_and_offsets_map_motor_to_robot_coordinates():
     exp = _experiment(transport={"directions": [-1, 1, 1, 1], "offsets": [0.1, 0.0, 0.0, -0.2],
                                  "reply_timeout": 0.05})
     tr, L = exp.transport, mit.MODELS["ak10-9"]
-    listener = Listener(exp.scenario.config["transport"]["channel"])
+    listener = Listener(tr)
     with tr:
         m = tr.read()
         tr.write(np.array([5.0, 0.0, 0.0, 5.0]))
@@ -419,7 +424,7 @@ def test_directions_and_offsets_map_motor_to_robot_coordinates():
 def test_the_torque_limit_is_never_exceeded_on_the_wire():
     exp = _experiment(transport={"model": "ak80-6", "torque_limit": 10.0, "max_missed": 10**6})
     tr = exp.transport
-    listener = Listener(exp.scenario.config["transport"]["channel"])
+    listener = Listener(tr)
     rng = np.random.default_rng(3)
     asked = [np.array([1e9, -1e9, np.nan, np.inf]), np.array([-np.inf, 10.0, -10.0, 10.0001]),
              *rng.normal(0.0, 30.0, (20, 4))]
@@ -435,3 +440,80 @@ def test_the_torque_limit_is_never_exceeded_on_the_wire():
     assert max(abs(t) for t in torques) <= 10.0
     assert max(abs(t) for t in torques) > 9.99           # the limit itself is reachable
     assert tr.clamps == over
+
+
+# --- one bus a leg, and the emulator's process ------------------------------------------------
+BRAT_HIL = str(Path(__file__).resolve().parents[1] / "framework" / "scenarios" / "brat_hil.toml")
+
+
+def test_one_bus_a_leg_splits_the_joints_and_the_load():
+    def brat(**transport):
+        table = {"name": "can", "emulate": True, "control_period": 0.001, **transport}
+        return build(Scenario.load(BRAT_HIL, {"duration": 0.2, "transport": table}))
+
+    tr = brat(channel=_channel()).transport
+    with pytest.warns(BusLoadWarning, match="6 joints every 1 ms \\('poll' sampling\\) need 300% of 1 Mbit/s"):
+        tr.configure()
+    tr.close()
+    legs = [_channel(), _channel()]
+    tr = brat(channel=legs, sample="reply").transport
+    assert tr.bus_of == (0, 0, 0, 1, 1, 1) and tr.bus_load == pytest.approx(0.75)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", BusLoadWarning)        # 75 %: no warning
+        tr.open()
+    try:
+        tr.read()
+        tr.write(np.full(6, 0.1))
+        time.sleep(0.02)                                # the command's replies are in
+        m = tr.read()
+        assert np.all(np.isfinite(m.q))
+    finally:
+        tr.close()
+    frames = Listener(tr).frames()
+    # every motor's frames went over its leg's bus only
+    for msg in frames:
+        motor = msg.arbitration_id if not msg.is_rx else msg.data[0]
+        assert msg.channel == legs[(motor - 1) // 3], (motor, msg.channel)
+    with pytest.raises(TransportError, match="channel lists 4 buses for 6 joints"):
+        brat(channel=[_channel() for _ in range(4)]).transport.configure()
+    bad = brat(channel=legs, sample="poll").transport
+    with pytest.warns(BusLoadWarning, match="3 joints on each of 2 buses .* need 150%"):
+        bad.configure()
+    bad.close()
+
+
+def test_the_emulator_process_ends_with_the_run_whatever_ends_it():
+    # a lost link (every motor silenced)
+    exp = _experiment(duration=0.3, transport={})
+    tr = exp.transport
+    log = loop.run(exp, pacer=Pacer(exp.context.period, {10: lambda: tr.emulator.silence()}))
+    assert log.events[-1]["kind"] == "safe_stop" and not tr.finished_emulator.alive
+    # an exception inside the loop (a controller that fails)
+    exp = _experiment(duration=0.3, transport={})
+    tr = exp.transport
+    calls = []
+
+    def failing(*args):
+        calls.append(1)
+        if len(calls) > 5:
+            raise RuntimeError("controller failed")
+        return np.zeros(4)
+    exp.controller.compute = failing
+    with pytest.raises(RuntimeError, match="controller failed"):
+        loop.run(exp, pacer=Pacer(exp.context.period))
+    assert tr.finished_emulator is not None and not tr.finished_emulator.alive
+    # the emulated robot dies: its replies stop, the host makes a safe stop
+    exp = _experiment(duration=0.3, transport={"max_missed": 2})
+    tr = exp.transport
+    with tr:
+        pid = tr.emulator.process.pid
+        tr.read()
+        tr.emulator.process.kill()
+        tr.emulator.process.wait()
+        with pytest.raises(LinkLost, match="cannot send to motor|has not replied"):
+            for _ in range(3):
+                tr.write(np.zeros(4))
+                tr.read()
+    assert not tr.finished_emulator.alive
+    with pytest.raises(ProcessLookupError):
+        os.kill(pid, 0)

@@ -19,6 +19,10 @@ firmware's ADC sweep is at most 0.63 ms old). The UART's byte time (10 bits a by
 is kept in both directions: a COMMAND takes effect when its last byte would have arrived,
 and its STATE reaches the host when its own last byte would have left.
 
+``start_python_board`` (the ``serial`` transport's ``emulate = "python"``) runs it in a process
+of its own (board_process.py), stepping its plant every millisecond and publishing the true
+state after each step; the tests that inject faults hold one in their own process.
+
 Fault injection for tests: ``tamper_rx`` / ``tamper_tx`` (bytes -> bytes, e.g. a
 :class:`FrameTamper`) on what the board receives / sends, ``answering = False`` (the board
 keeps working but sends nothing), :meth:`vanish` (the pty is closed: the device is gone).
@@ -131,7 +135,8 @@ class PythonBoard:
     :attr:`slave_path` with pyserial."""
 
     def __init__(self, board: BoardPlant, baud: int = 1_000_000, *, version: int = VERSION,
-                 watchdog: float = WATCHDOG_S, history: int = 100_000, clock: Callable[[], float] = time.perf_counter):
+                 watchdog: float = WATCHDOG_S, history: int = 100_000, clock: Callable[[], float] = time.perf_counter,
+                 idle_tick: float = IDLE_TICK_S, on_state: Callable[[float, np.ndarray, np.ndarray], None] | None = None):
         if len(board.duty) != JOINTS:
             raise ValueError(f"the board drives {JOINTS} joints, the plant has {len(board.duty)}")
         self.board = board
@@ -139,6 +144,8 @@ class PythonBoard:
         self.byte_time = BITS_PER_BYTE / baud
         self.version = version
         self.watchdog = watchdog
+        self.idle_tick = idle_tick
+        self.on_state = on_state                # called with (wall time, q, v) after each physics step
         self._clock = clock
         self.master, self._slave = os.openpty()
         tty.setraw(self._slave)
@@ -269,7 +276,7 @@ class PythonBoard:
                     self._vanished.set()
                     return
                 now = self._clock()
-                due = now + IDLE_TICK_S
+                due = now + self.idle_tick
                 if self._tx:
                     due = min(due, self._tx[0][0])
                 if not self._idle:
@@ -321,10 +328,14 @@ class PythonBoard:
         dt = self.board.physics_dt
         if t - self._next_step > 1.0:     # the process was stopped for a second: do not replay it
             self._next_step = t
+        stepped = False
         while self._next_step <= t:
             self.board.step(self.outputs, dt)
             self.physics_steps += 1
             self._next_step += dt
+            stepped = True
+        if stepped and self.on_state is not None:
+            self.on_state(self._next_step - dt, self.board.plant.q, self.board.plant.v)
 
     def _check_watchdog(self, now: float) -> None:
         if not self._idle and now - self._last_command > self.watchdog:
@@ -398,10 +409,18 @@ class PythonBoard:
 
 
 def start_python_board(plant, calibration: Calibration, motor: DCMotor | DCMotorParams | None = None,
-                       baud: int = 1_000_000) -> tuple[PythonBoard, str]:
-    """A running PythonBoard driving ``plant`` (every coordinate a motor-driven joint) and
-    the pty path a host opens: ``(board, slave_path)``. Stop it with ``board.stop()``."""
-    if not isinstance(motor, DCMotor):
-        motor = DCMotor(motor or DCMotorParams())
-    board = PythonBoard(BoardPlant(plant, calibration, motor), baud).start()
+                       baud: int = 1_000_000):
+    """A PythonBoard driving ``plant`` (every coordinate a motor-driven joint), running in a
+    process of its own (board_process.py), and the pty path a host opens:
+    ``(board, slave_path)``. Stop it with ``board.stop()``."""
+    from .board_process import BoardProcess
+    board = BoardProcess("python", plant, calibration, motor, baud)
     return board, board.slave_path
+
+
+def serve(plant, truth, calibration: Calibration, motor: DCMotorParams, baud: int):
+    """In the emulator's process (emulator_process.py): a running board on ``plant``, which
+    it steps every physics step (1 ms) and publishes to ``truth``."""
+    board = BoardPlant(plant, calibration, DCMotor(motor))
+    board_ = PythonBoard(board, baud, idle_tick=board.physics_dt, on_state=truth.publish).start()
+    return board_, {"slave_path": board_.slave_path}

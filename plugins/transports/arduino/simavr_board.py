@@ -44,6 +44,7 @@ HARNESS_DIR = HERE / "simavr"
 FIRMWARE_PACKAGES = "gcc-avr avr-libc binutils-avr"
 HARNESS_PACKAGES = "simavr libsimavr-dev libelf-dev pkg-config gcc make"
 STEP_US = 1024                 # one PWM period: 16 MHz / 64 / 256
+PACE_US = 128                  # the harness's real-time chunk: the longest a pty byte waits
 BEHIND_RESET_S = 0.1           # further behind the wall clock than this: stop trying to catch up
 
 
@@ -119,7 +120,8 @@ class SimavrBoard:
     until the caller calls :meth:`step` (lockstep, independent of the machine's speed)."""
 
     def __init__(self, plant_board: BoardPlant, baud: int, firmware_elf: str | Path | None = None,
-                 step_us: int = STEP_US, history: int = 20_000, paced: bool = True):
+                 step_us: int = STEP_US, history: int = 20_000, paced: bool = True,
+                 harness: str | Path | None = None, pace_us: int = PACE_US, on_state=None):
         if len(plant_board.duty) != JOINTS:
             raise ValueError(f"the board drives {JOINTS} joints, the plant has {len(plant_board.duty)}")
         if step_us < 1:
@@ -130,7 +132,9 @@ class SimavrBoard:
         self.firmware = Path(firmware_elf) if firmware_elf else build_firmware(baud)
         if not self.firmware.is_file():
             raise UserError(f"{self.firmware}: firmware ELF not found")
-        harness = build_harness()
+        harness = Path(harness) if harness else build_harness()
+        self.pace_us = int(pace_us)
+        self.on_state = on_state                     # called with (wall time, q, v) after each step
         self.lock = threading.Lock()                 # guards the plant (the host may read its truth)
         self._io = threading.Lock()                  # one exchange with the harness at a time
         self.steps: deque[Step] = deque(maxlen=history)
@@ -152,6 +156,8 @@ class SimavrBoard:
         self._thread = threading.Thread(target=self._run, name="simavr-board", daemon=True)
         self._t0 = time.perf_counter()
         if paced:
+            if self.pace_us > 0:
+                self._exchange(f"pace {self.pace_us}")
             self._thread.start()
 
     # --- life -----------------------------------------------------------------------------
@@ -236,13 +242,20 @@ class SimavrBoard:
         dt = self.step_us * 1e-6
         with self.lock:
             self.board.step(duty, dt)
+            if self.on_state is not None:
+                self.on_state(time.perf_counter(), self.board.plant.q, self.board.plant.v)
         self.sim_s += dt
         record = Step(int(reply[-1]), duty, counts)
         self.steps.append(record)
         return record
 
     def _run(self) -> None:
+        """Step after step against the wall clock. With ``pace_us`` the harness paces the AVR
+        itself, in chunks of that many microseconds, moving the pty's bytes after each chunk
+        (so a byte waits at most a chunk, not a 1.024-ms step): this thread only couples
+        the plant. Otherwise it waits here between steps."""
         period = self.step_us * 1e-6
+        harness_paced = self.pace_us > 0
         deadline = time.perf_counter()
         try:
             while not self._stop.is_set():
@@ -250,7 +263,8 @@ class SimavrBoard:
                 deadline += period
                 ahead = deadline - time.perf_counter()
                 if ahead > 0:
-                    self._stop.wait(ahead)
+                    if not harness_paced:
+                        self._stop.wait(ahead)
                 elif -ahead > period:                  # a whole step behind the wall clock
                     self.late_steps += 1
                     if -ahead > BEHIND_RESET_S:        # stalled (or too slow): resume from now
@@ -260,10 +274,21 @@ class SimavrBoard:
 
 
 def start_simavr_board(plant, calibration: Calibration, motor: DCMotor | DCMotorParams | None = None,
-                       baud: int = 1_000_000) -> tuple[SimavrBoard, str]:
-    """A running SimavrBoard driving ``plant`` (every coordinate a motor-driven joint) and the
-    pty path a host opens: ``(board, slave_path)``. Stop it with ``board.stop()``."""
-    if not isinstance(motor, DCMotor):
-        motor = DCMotor(motor or DCMotorParams())
-    board = SimavrBoard(BoardPlant(plant, calibration, motor), baud)
+                       baud: int = 1_000_000):
+    """A SimavrBoard driving ``plant`` (every coordinate a motor-driven joint), stepped in a
+    process of its own (board_process.py), and the pty path a host opens:
+    ``(board, slave_path)``. Stop it with ``board.stop()``. The firmware and the harness are
+    built here first, so that a missing tool is the usual one-line error."""
+    from .board_process import BoardProcess
+    board = BoardProcess("simavr", plant, calibration, motor, baud,
+                         firmware_elf=str(build_firmware(baud)), harness=str(build_harness()))
     return board, board.slave_path
+
+
+def serve(plant, truth, calibration: Calibration, motor: DCMotorParams, baud: int,
+          firmware_elf: str | None = None, harness: str | None = None):
+    """In the emulator's process (emulator_process.py): a paced SimavrBoard on ``plant``,
+    publishing the plant's state to ``truth`` after every step."""
+    board = SimavrBoard(BoardPlant(plant, calibration, DCMotor(motor)), baud, firmware_elf=firmware_elf,
+                        harness=harness, on_state=truth.publish)
+    return board, {"slave_path": board.slave_path}

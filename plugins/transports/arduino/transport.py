@@ -24,9 +24,11 @@ was assembled when the previous COMMAND was applied, about one period earlier. T
 clock is kept, unwrapped, in ``board_status.time_s``.
 
 ``emulate = "python"`` starts a :class:`PythonBoard` on a pty (``"simavr"``: the real
-firmware on simavr, simavr_board.py), coupled to the scenario's plant, and opens that pty:
-the same bytes, termios and pyserial as a real board. Its measurements also carry the
-plant's true state at the read, for the run's metrics only.
+firmware on simavr, simavr_board.py), coupled to (a copy of) the scenario's plant, in a
+process of its own (board_process.py), and opens that pty: the same bytes, termios and
+pyserial as a real board, and this process holds its interpreter alone. Its measurements
+also carry the plant's true state at the read (shared memory: the newest physics step,
+carried forward to the read with its velocity), for the run's metrics only.
 """
 
 from __future__ import annotations

@@ -26,6 +26,11 @@ The plant stays at its initial state until the first motor enters motor mode (a 
 released from its stand at that instant). Motor j (``ids[j]``) drives the plant's actuated
 coordinate j; it reports ``direction_j * (q_j - offset_j) - zero_j`` (set-zero sets zero_j).
 
+Buses. By default the motors listen on ``channel`` of python-can's in-process virtual bus;
+``buses`` (with ``bus_of``, the bus index of each motor) gives them buses of the caller's --
+the ends of the socket pairs (pipe_bus.py) that reach the host from the emulator's own
+process (:func:`serve`), one bus per group of motors, each with its own wire time.
+
 Fault injection for tests: ``silence`` (no replies: timeouts), ``reply_with_id`` (replies
 carrying another id) and ``send_error_frame``.
 """
@@ -51,7 +56,8 @@ class ActuatorEmulator:
     def __init__(self, plant, ids: Sequence[int], limits: mit.Limits, channel: str = "biped-adrc",
                  dt: float = 0.001, host_id: int = 0, directions: Sequence[float] | None = None,
                  offsets: Sequence[float] | None = None, bitrate: float | None = 1_000_000,
-                 lag: float = 0.003, backlog: float = 0.002):
+                 lag: float = 0.003, backlog: float = 0.002, buses: Sequence[can.BusABC] | None = None,
+                 bus_of: Sequence[int] | None = None, on_sample=None):
         m = len(plant.actuated)
         if len(ids) != m:
             raise ValueError(f"{len(ids)} motor ids for the plant's {m} actuated coordinates")
@@ -72,11 +78,15 @@ class ActuatorEmulator:
         # Wire time of a command and of a reply (worst-case bit stuffing).
         self._t_cmd = mit.frame_bits(mit.COMMAND_LENGTH) / bitrate if bitrate else 0.0
         self._t_reply = mit.frame_bits(6) / bitrate if bitrate else 0.0
-        self._wire_free = 0.0
+        self._given = list(buses) if buses is not None else None
+        self.bus_of = tuple(bus_of) if bus_of is not None else (0,) * m
+        if len(self.bus_of) != m or (self._given is not None and max(self.bus_of) >= len(self._given)):
+            raise ValueError(f"bus_of {list(self.bus_of)} does not give each of the {m} motors one of the buses")
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self._threads: list[threading.Thread] = []
-        self._bus: can.BusABC | None = None
+        self._buses: list[can.BusABC] = []
+        self.on_sample = on_sample             # called (lock held) with (wall time, q, v) at each sample
         # Motor state (motor frame): mode, held command, zero offset, applied torque.
         self.enabled = np.zeros(m, dtype=bool)
         self._p_des = np.zeros(m)
@@ -112,11 +122,12 @@ class ActuatorEmulator:
     def start(self) -> "ActuatorEmulator":
         if self._threads:
             return self
-        self._bus = can.Bus(interface="virtual", channel=self.channel)
+        self._buses = self._given if self._given is not None else [can.Bus(interface="virtual", channel=self.channel)]
         self._clock_offset = time.perf_counter() - time.time()
         self._stop.clear()
-        self._threads = [threading.Thread(target=self._serve, name="can-emulator-bus", daemon=True),
-                         threading.Thread(target=self._physics, name="can-emulator-physics", daemon=True)]
+        self._threads = [threading.Thread(target=self._serve, args=(i,), name=f"can-emulator-bus-{i}", daemon=True)
+                         for i in range(len(self._buses))]
+        self._threads.append(threading.Thread(target=self._physics, name="can-emulator-physics", daemon=True))
         for th in self._threads:
             th.start()
         return self
@@ -126,9 +137,9 @@ class ActuatorEmulator:
         for th in self._threads:
             th.join(timeout=2.0)
         self._threads = []
-        if self._bus is not None:
-            self._bus.shutdown()
-            self._bus = None
+        for bus in self._buses:
+            bus.shutdown()
+        self._buses = []
 
     def __enter__(self) -> "ActuatorEmulator":
         return self.start()
@@ -153,9 +164,9 @@ class ActuatorEmulator:
         with self._lock:
             self._wrong_id[motor_id] = [int(reported), int(count)]
 
-    def send_error_frame(self) -> None:
-        """Put one CAN error frame on the bus (what a controller reports for a bus error)."""
-        self._bus.send(can.Message(is_error_frame=True, arbitration_id=0, is_extended_id=False, dlc=0))
+    def send_error_frame(self, bus: int = 0) -> None:
+        """Put one CAN error frame on a bus (what a controller reports for a bus error)."""
+        self._buses[bus].send(can.Message(is_error_frame=True, arbitration_id=0, is_extended_id=False, dlc=0))
 
     # --- observation ----------------------------------------------------------------------
     def snapshot(self) -> tuple[float, np.ndarray, np.ndarray]:
@@ -170,9 +181,10 @@ class ActuatorEmulator:
             return self._true_q.copy(), self._true_v.copy()
 
     # --- the motors' CAN side --------------------------------------------------------------
-    def _serve(self) -> None:
-        bus, stop, clock = self._bus, self._stop, time.perf_counter
+    def _serve(self, which: int) -> None:
+        bus, stop, clock = self._buses[which], self._stop, time.perf_counter
         index, L = self.index, self.limits
+        wire_free = 0.0                        # this bus's own wire
         while not stop.is_set():
             try:
                 msg = bus.recv(timeout=0.02)
@@ -181,15 +193,15 @@ class ActuatorEmulator:
             if msg is None or msg.is_error_frame or msg.is_remote_frame:
                 continue
             j = index.get(msg.arbitration_id)
-            if j is None or len(msg.data) != mit.COMMAND_LENGTH:
+            if j is None or len(msg.data) != mit.COMMAND_LENGTH or self.bus_of[j] != which:
                 continue                       # another node's frame
             data = bytes(msg.data)
             kind = mit.special_kind(data)
             cmd = None if kind else mit.decode_command(data, L)
             # The bus: this frame reaches the motor after those before it, then its reply
             # follows; the state is sampled and the command applied at the arrival.
-            arrival = max(msg.timestamp + self._clock_offset, self._wire_free) + self._t_cmd
-            self._wire_free = release = arrival + self._t_reply
+            arrival = max(msg.timestamp + self._clock_offset, wire_free) + self._t_cmd
+            wire_free = release = arrival + self._t_reply
             wait = release - clock()
             if wait > self.backlog:
                 time.sleep(wait)               # the bus is backed up: the reply comes that late
@@ -241,6 +253,8 @@ class ActuatorEmulator:
             self._true_q[:], self._true_v[:] = q, v
         else:
             self._true_q[c], self._true_v[c] = q[c], v[c]
+        if self.on_sample is not None:
+            self.on_sample(self._wall, self._true_q, self._true_v)
         self.replies += 1
         return mit.encode_reply(reported, p, self.direction[j] * v[c], self.applied[j], self.limits)
 
@@ -297,3 +311,14 @@ class ActuatorEmulator:
             with self._lock:
                 if not self._step_to(clock() - self.lag):
                     return
+
+
+def serve(plant, truth, ids, limits: mit.Limits, fds: Sequence[int], bus_of: Sequence[int], **kwargs):
+    """In the emulator's process (emulator_process.py): the motors on the socket-pair ends
+    ``fds`` (one bus each), coupled to ``plant``; each sample is published to ``truth`` (the
+    state each motor's latest reply sampled, as :meth:`ActuatorEmulator.sampled_truth`)."""
+    from .pipe_bus import PipeBus
+    buses = [PipeBus(fd, channel=f"bus {i}", history=0) for i, fd in enumerate(fds)]    # nobody listens here
+    emulator = ActuatorEmulator(plant, ids, limits, buses=buses, bus_of=bus_of, on_sample=truth.publish,
+                                **kwargs).start()
+    return emulator, {"buses": len(buses)}

@@ -19,8 +19,14 @@ reads NaN for that tick (the loop holds the last sample and the last command), a
 Only a fully actuated robot can be measured this way (e.g. ``robot.torso = "supported"``):
 the base coordinates of a free robot have no motor to report them.
 
-``emulate = true`` runs an :class:`ActuatorEmulator` on the same virtual channel, coupled to
-the scenario's plant, in this process (hardware-in-the-loop without hardware).
+``channel`` may list several channels: one bus per group of joints, the joints split in
+that many equal, consecutive groups in the actuated order (the Brat: ``["can0", "can1"]``,
+one leg a bus), as a real robot spreads its motors over buses to fit its rate.
+
+``emulate = true`` runs an :class:`ActuatorEmulator` coupled to (a copy of) the scenario's
+plant in a process of its own (actuator_process.py); the host reaches it over one socket
+pair per channel (pipe_bus.py) instead of a real interface (hardware-in-the-loop without
+hardware).
 """
 
 from __future__ import annotations
@@ -38,19 +44,23 @@ from biped_adrc.transport import LinkLost, State, Transport, TransportError
 from biped_adrc.types import Measurement
 
 from . import mit
-from .emulator import ActuatorEmulator
+from .actuator_process import ActuatorProcess
 from .mit import frame_bits
+from .pipe_bus import PipeBus, recv_any, socket_pair
 
 
 class BusLoadWarning(UserWarning):
     """The frames of one control period need more time than the bus has."""
 
 
-def bus_load(joints: int, period: float, bitrate: float, polled: bool = True, reply_bytes: int = 6) -> float:
-    """Fraction of the bus one control period needs: per joint one command (8 bytes) and one
-    reply, twice when polled. Above 1 the frames do not fit in the period."""
+def bus_load(joints: int, period: float, bitrate: float, polled: bool = True, reply_bytes: int = 6,
+             buses: int = 1) -> float:
+    """Fraction of the busiest bus one control period needs: per joint one command (8 bytes)
+    and one reply, twice when polled, the joints spread over ``buses`` buses (the busiest
+    carries ceil(joints / buses)). Above 1 the frames do not fit in the period."""
     pairs = 2 if polled else 1
-    bits = joints * pairs * (frame_bits(mit.COMMAND_LENGTH) + frame_bits(reply_bytes))
+    per_bus = -(-joints // buses)
+    bits = per_bus * pairs * (frame_bits(mit.COMMAND_LENGTH) + frame_bits(reply_bytes))
     return bits / (bitrate * period)
 
 
@@ -62,8 +72,9 @@ def _opt(help: str, unit: str = "") -> object:
 class CanParams:
     interface: str = field(default="virtual", metadata={
         "help": "python-can interface: virtual, socketcan, pcan, slcan, kvaser, ..."})
-    channel: str = field(default="biped-adrc", metadata={
-        "help": "python-can channel (can0 for socketcan; any name on the virtual bus)"})
+    channel: str | tuple[str, ...] = field(default="biped-adrc", metadata={
+        "help": "python-can channel (can0 for socketcan; any name on the virtual bus), or a list: one bus "
+                "per group of joints, the joints split in equal consecutive groups (e.g. one leg a bus)"})
     bitrate: int = field(default=1_000_000, metadata={"help": "CAN bit rate", "unit": "bit/s"})
     ids: tuple[int, ...] | None = field(default=None, metadata={
         "help": "CAN id of each actuated joint's motor, in the actuated order; none = 1, 2, ..., m"})
@@ -98,7 +109,8 @@ class CanParams:
     max_missed: int = field(default=2, metadata={
         "help": "this many consecutive periods without a reply from one joint is a lost link"})
     emulate: bool = field(default=False, metadata={
-        "help": "run emulated motors on the virtual bus, driving the scenario's simulated plant"})
+        "help": "run emulated motors in a process of their own, driving the scenario's simulated plant "
+                "(interface 'virtual': the host reaches them over a socket pair per channel)"})
     emulator_dt: float = field(default=0.001, metadata={
         "help": "the emulator's physics step (RK4, paced to the wall clock)", "unit": "s"})
 
@@ -144,9 +156,15 @@ class CanTransport(Transport):
         self.reply_timeout = params.reply_timeout if params.reply_timeout is not None else 0.5 * context.period
         self.direction = np.ones(self.m) if params.directions is None else np.asarray(params.directions, float)
         self.offset = np.zeros(self.m) if params.offsets is None else np.asarray(params.offsets, float)
-        self.bus = None
-        self.emulator: ActuatorEmulator | None = None
-        self.bus_load = bus_load(self.m, context.period, params.bitrate, polled=params.sample == "poll")
+        self.channels = (params.channel,) if isinstance(params.channel, str) else tuple(params.channel)
+        self.bus = None                       # the first bus (the only one, usually)
+        self.buses: list = []
+        self.links: list = []                 # the emulator's socket-pair buses (kept after the run: their history)
+        self.emulator = None                  # ActuatorProcess when emulating
+        self.finished_emulator = None         # the last one, after cleanup (its process has ended)
+        k = max(len(self.channels), 1)
+        self.bus_of = tuple(j * k // self.m for j in range(self.m)) if self.m else ()
+        self.bus_load = bus_load(self.m, context.period, params.bitrate, polled=params.sample == "poll", buses=k)
         # Counted here as well as in ``counters``: torque commands clamped to the limit, and
         # received frames rejected for a wrong id (also counted in counters.crc_errors, which
         # on CAN -- where the controller checks the CRC -- counts every rejected frame).
@@ -197,20 +215,56 @@ class CanTransport(Transport):
         if p.emulate and p.emulator_dt > ctx.plant.max_stable_step():
             raise TransportError(f"emulator_dt = {p.emulator_dt:g} s exceeds the stable RK4 step "
                                  f"{ctx.plant.max_stable_step():.3g} s of the ground model; lower it")
+        k = len(self.channels)
+        if not self.channels or self.m % k or len(set(self.channels)) != k:
+            raise TransportError(f"[transport] channel lists {k} buses for {self.m} joints: give distinct channels, "
+                                 f"as many as divide the joints in equal groups (e.g. one per leg)")
         if self.bus_load > 1.0:
-            warnings.warn(f"CAN bus overloaded: {self.m} joints every {ctx.period * 1e3:g} ms "
+            per_bus = f"{self.m // k} joints on each of {k} buses" if k > 1 else f"{self.m} joints"
+            warnings.warn(f"CAN bus overloaded: {per_bus} every {ctx.period * 1e3:g} ms "
                           f"('{p.sample}' sampling) need {self.bus_load:.0%} of {p.bitrate / 1e6:g} Mbit/s "
-                          "(worst-case bit stuffing); lengthen the period or raise the bit rate",
+                          "(worst-case bit stuffing); lengthen the period, raise the bit rate, use "
+                          "sample = \"reply\" or spread the joints over more buses (channel = [...])",
                           BusLoadWarning, stacklevel=2)
-        try:
-            self.bus = can.Bus(interface=p.interface, channel=p.channel, bitrate=p.bitrate)
-        except (can.CanError, OSError, ValueError, ImportError, NotImplementedError) as exc:
-            detail = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-            raise TransportError(f"cannot open CAN interface '{p.interface}' channel '{p.channel}': {detail}") from None
         if p.emulate:
-            self.emulator = ActuatorEmulator(ctx.plant, self.ids, self.limits, channel=p.channel,
-                                             dt=p.emulator_dt, host_id=p.host_id, bitrate=p.bitrate,
-                                             directions=self.direction, offsets=self.offset).start()
+            self._start_emulator()
+        else:
+            for channel in self.channels:
+                try:
+                    self.buses.append(can.Bus(interface=p.interface, channel=channel, bitrate=p.bitrate))
+                except (can.CanError, OSError, ValueError, ImportError, NotImplementedError) as exc:
+                    detail = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+                    self._shutdown_buses()
+                    raise TransportError(f"cannot open CAN interface '{p.interface}' channel '{channel}': "
+                                         f"{detail}") from None
+        self.bus = self.buses[0]
+
+    def _start_emulator(self) -> None:
+        """The motors in their own process, one socket pair per channel."""
+        ctx, p = self.context, self.params
+        pairs = [socket_pair() for _ in self.channels]
+        try:
+            self.emulator = ActuatorProcess(ctx.plant, self.ids, self.limits, [b.fileno() for _, b in pairs],
+                                            self.bus_of, dt=p.emulator_dt, host_id=p.host_id, bitrate=p.bitrate,
+                                            directions=self.direction.tolist(), offsets=self.offset.tolist())
+        except BaseException:
+            for a, b in pairs:
+                a.close()
+                b.close()
+            raise
+        for _, b in pairs:
+            b.close()
+        self.links = [PipeBus(a.detach(), channel=channel) for (a, _), channel in zip(pairs, self.channels)]
+        self.buses = list(self.links)
+
+    def _shutdown_buses(self) -> None:
+        for bus in self.buses:
+            try:
+                bus.shutdown()
+            except Exception:
+                pass
+        self.buses = []
+        self.bus = None
 
     def on_activate(self) -> None:
         self._drain()
@@ -229,7 +283,7 @@ class CanTransport(Transport):
         self._pending_first = self.params.sample == "reply"
 
     def on_safe_stop(self) -> None:
-        if self.bus is None:
+        if not self.buses:
             return
         zero = self._torque_frame(0.0)
         self._held = [zero] * self.m
@@ -250,12 +304,11 @@ class CanTransport(Transport):
     def on_cleanup(self) -> None:
         try:
             if self.emulator is not None:
+                self.finished_emulator = self.emulator
                 self.emulator.stop()
         finally:
             self.emulator = None
-            if self.bus is not None:
-                self.bus.shutdown()
-                self.bus = None
+            self._shutdown_buses()
 
     # --- data -------------------------------------------------------------------------
     def read(self) -> Measurement:
@@ -296,7 +349,7 @@ class CanTransport(Transport):
                     why = f" (emulator: {self.emulator.fault})" if self.emulator and self.emulator.fault else ""
                     raise LinkLost(f"motor {self.ids[worst]} ({self.context.nominal.names[self._coords[worst]]}) "
                                    f"has not replied for {self._missed[worst]} period(s) on "
-                                   f"'{self.params.channel}'{why}")
+                                   f"'{self.channels[self.bus_of[worst]]}'{why}")
             self._missed[list(got)] = 0
         t = time.perf_counter() - self._t0
         if self.emulator is None:
@@ -324,12 +377,13 @@ class CanTransport(Transport):
 
     # --- frames -----------------------------------------------------------------------
     def _send(self, cid: int, data: bytes) -> None:
+        j = self._slot[cid]
         try:
-            self.bus.send(can.Message(arbitration_id=cid, data=data, is_extended_id=False))
+            self.buses[self.bus_of[j]].send(can.Message(arbitration_id=cid, data=data, is_extended_id=False))
         except can.CanError as exc:
-            raise LinkLost(f"cannot send to motor {cid} on '{self.params.channel}': {exc}") from None
+            raise LinkLost(f"cannot send to motor {cid} on '{self.channels[self.bus_of[j]]}': {exc}") from None
         self.counters.frames_sent += 1
-        self._pending[self._slot[cid]] += 1
+        self._pending[j] += 1
 
     def _send_all(self, frames) -> None:
         for cid, data in zip(self.ids, frames):
@@ -340,7 +394,7 @@ class CanTransport(Transport):
         """(joint, reported position) of one of our motors' replies; None for anything else
         (counted when it was meant for the host but is malformed or from an unknown id)."""
         if msg.is_error_frame:
-            raise LinkLost(f"CAN error frame on '{self.params.channel}' (bus error: wiring, "
+            raise LinkLost(f"CAN error frame on '{msg.channel or self.channels[0]}' (bus error: wiring, "
                            "termination or bit rate)")
         if msg.arbitration_id != self.params.host_id or msg.is_remote_frame:
             return None                            # not addressed to the host (another node's traffic)
@@ -364,10 +418,10 @@ class CanTransport(Transport):
         older requests (counted in ``overruns``, never used)."""
         want = set(range(self.m)) if joints is None else set(joints)
         got: set = set()
-        recv, pending = self.bus.recv, self._pending
+        buses, pending = self.buses, self._pending
         while want - got:
             left = deadline - time.perf_counter()
-            msg = recv(left if left > 0 else 0.0)    # past the deadline: only what is already here
+            msg = recv_any(buses, left if left > 0 else 0.0)    # past the deadline: only what is already here
             if msg is None:
                 if left <= 0:
                     break
@@ -387,17 +441,18 @@ class CanTransport(Transport):
     def _drain(self) -> None:
         """Consume what has arrived (the answers to earlier requests) without waiting."""
         pending = self._pending
-        msg = self.bus.recv(0.0)
-        while msg is not None:
-            hit = self._accept(msg)
-            if hit is not None:
-                pending[hit[0]] = max(pending[hit[0]] - 1, 0)
-            msg = self.bus.recv(0.0)
+        for bus in self.buses:
+            msg = bus.recv(0.0)
+            while msg is not None:
+                hit = self._accept(msg)
+                if hit is not None:
+                    pending[hit[0]] = max(pending[hit[0]] - 1, 0)
+                msg = bus.recv(0.0)
 
     def _await_all(self, timeout: float, what: str) -> None:
         got = self._collect(time.perf_counter() + timeout)
         if len(got) < self.m:
             silent = [self.ids[j] for j in range(self.m) if j not in got]
             raise TransportError(f"motors {silent} did not answer {what} within {timeout:g} s on "
-                                 f"'{self.params.interface}' channel '{self.params.channel}' "
+                                 f"'{self.params.interface}' channel '{', '.join(self.channels)}' "
                                  "(powered? ids? bit rate?)")

@@ -14,6 +14,12 @@
  *                                  over that step, in [-1, 1], and the board time at its end
  *   stats                          -> stats <sim_us> <run_us>: simulated time so far and the
  *                                  host time spent running the AVR (for speed measurements)
+ *   pace <chunk_us>                -> pace <chunk_us>: from now on every step follows the wall
+ *                                  clock (CLOCK_MONOTONIC), in chunks of <chunk_us>: a chunk
+ *                                  starts no earlier than its simulated time, the pty's bytes
+ *                                  are moved before and after each chunk (so a byte waits at
+ *                                  most a chunk), and a harness more than 0.1 s behind resumes
+ *                                  from the present; "pace 0" returns to lockstep
  *   quit                           (or end of input) exit
  *
  * A duty is the fraction of the step during which the PWM pin was high, counted negative
@@ -30,6 +36,9 @@
 #include <termios.h>
 #include <time.h>
 #include <unistd.h>
+#ifdef __linux__
+#include <sys/prctl.h>
+#endif
 
 #include "avr_adc.h"
 #include "avr_extint.h"
@@ -91,7 +100,10 @@ static size_t rx_len, rx_pos;
 static uint8_t tx_buf[4096];           /* bytes from the USART not yet written to the pty */
 static size_t tx_len;
 static unsigned long tx_dropped;
-static double run_seconds;             /* host time spent in run_step */
+static double run_seconds;             /* host time spent running the AVR */
+static avr_cycle_count_t pace_cycles;  /* real-time chunk, cycles; 0 = lockstep */
+static double pace_anchor = -1.0;      /* host time at simulated time 0, when pacing */
+#define PACE_BEHIND_RESET_S 0.1
 
 static void die(const char *what, int err)
 {
@@ -306,18 +318,12 @@ static double host_seconds(void)
     return ts.tv_sec + ts.tv_nsec * 1e-9;
 }
 
-static void run_step(avr_cycle_count_t target)
+/* Run the AVR up to cycle `until` (a cycle timer wakes a sleeping core there). */
+static void run_until(avr_cycle_count_t until)
 {
-    double t0 = host_seconds();
-    avr_cycle_count_t start = avr->cycle;
-    for (int i = 0; i < JOINTS; i++) {
-        joints[i].signed_high = 0;
-        joints[i].since = start;
-    }
-    read_pty();
-    if (target > avr->cycle)
-        avr_cycle_timer_register(avr, target - avr->cycle, step_end, NULL);
-    while (avr->cycle < target) {
+    if (until > avr->cycle)
+        avr_cycle_timer_register(avr, until - avr->cycle, step_end, NULL);
+    while (avr->cycle < until) {
         feed_uart();
         int state = avr_run(avr);
         if (state == cpu_Done || state == cpu_Crashed) {
@@ -328,8 +334,49 @@ static void run_step(avr_cycle_count_t target)
         }
         check_compare_modes();
     }
-    write_pty();
-    run_seconds += host_seconds() - t0;
+}
+
+/* Paced: wait until the wall clock reaches the chunk's simulated start. */
+static void wait_for_wall(void)
+{
+    double sim = (double)avr->cycle / F_CPU;
+    double now = host_seconds();
+    if (pace_anchor < 0 || now - (pace_anchor + sim) > PACE_BEHIND_RESET_S)
+        pace_anchor = now - sim;
+    double wake = pace_anchor + sim;
+    if (wake > now) {
+        struct timespec ts;
+        ts.tv_sec = (time_t)wake;
+        ts.tv_nsec = (long)((wake - (double)ts.tv_sec) * 1e9);
+        while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, NULL) == EINTR)
+            ;
+    }
+}
+
+static void run_step(avr_cycle_count_t target)
+{
+    avr_cycle_count_t start = avr->cycle;
+    for (int i = 0; i < JOINTS; i++) {
+        joints[i].signed_high = 0;
+        joints[i].since = start;
+    }
+    if (pace_cycles == 0) {
+        double t0 = host_seconds();
+        read_pty();
+        run_until(target);
+        write_pty();
+        run_seconds += host_seconds() - t0;
+    } else {
+        while (avr->cycle < target) {
+            wait_for_wall();
+            double t0 = host_seconds();
+            read_pty();
+            avr_cycle_count_t chunk = avr->cycle + pace_cycles;
+            run_until(chunk < target ? chunk : target);
+            write_pty();
+            run_seconds += host_seconds() - t0;
+        }
+    }
 
     avr_cycle_count_t end = avr->cycle;
     double span = (double)(end - start);
@@ -389,6 +436,14 @@ int main(int argc, char **argv)
             run_step(target);
         } else if (strncmp(line, "stats", 5) == 0) {
             fprintf(proto, "stats %llu %.0f\n", (unsigned long long)(avr->cycle / CYCLES_PER_US), run_seconds * 1e6);
+            fflush(proto);
+        } else if (sscanf(line, "pace %lu", &us) == 1) {
+            pace_cycles = (avr_cycle_count_t)us * CYCLES_PER_US;
+            pace_anchor = -1.0;
+#ifdef __linux__
+            prctl(PR_SET_TIMERSLACK, 1000UL, 0, 0, 0);   /* wake-ups within 1 us, not 50 */
+#endif
+            fprintf(proto, "pace %lu\n", us);
             fflush(proto);
         } else if (strncmp(line, "quit", 4) == 0) {
             break;

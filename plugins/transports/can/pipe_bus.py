@@ -1,0 +1,111 @@
+"""A python-can bus between two processes: one end of a Unix SOCK_SEQPACKET socket pair, one
+datagram per CAN frame. The emulated actuators run in a process of their own
+(emulator_process.py) and python-can's ``virtual`` bus only reaches within one process; this
+carries the same ``can.Message`` objects, with the sender's timestamp (``time.time()`` at
+``send``, as the virtual bus stamps them), across.
+
+Like the virtual bus it has no bit timing: a frame arrives as soon as the other process
+reads it. The emulator models the wire time itself (emulator.py). Each end keeps a bounded
+``history`` of the frames it sent and received (``is_rx``), which is what a listener on the
+bus would see.
+"""
+
+from __future__ import annotations
+
+import select
+import socket
+import struct
+import time
+from collections import deque
+
+import can
+
+_FRAME = struct.Struct("<dIBB8s")        # timestamp, arbitration id, flags, dlc, data
+_ERROR, _REMOTE, _EXTENDED = 1, 2, 4
+HISTORY = 50_000
+
+
+def socket_pair() -> tuple[socket.socket, socket.socket]:
+    """Two connected ends (the host's, the emulator's)."""
+    return socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
+
+
+class PipeBus(can.BusABC):
+    """One end of a :func:`socket_pair`, as a python-can bus (``fd``: the socket's descriptor,
+    which the bus then owns)."""
+
+    def __init__(self, fd: int, channel: str = "pipe", history: int = HISTORY, **kwargs):
+        self.sock = socket.socket(fileno=fd)
+        self.sock.setblocking(False)
+        self.channel_info = f"pipe {channel}"
+        self.channel = channel
+        self.history: deque = deque(maxlen=history)
+        super().__init__(channel=channel, **kwargs)
+
+    def fileno(self) -> int:
+        return self.sock.fileno()
+
+    def send(self, msg: can.Message, timeout: float | None = None) -> None:
+        flags = (_ERROR if msg.is_error_frame else 0) | (_REMOTE if msg.is_remote_frame else 0) | \
+                (_EXTENDED if msg.is_extended_id else 0)
+        stamp = time.time()
+        data = bytes(msg.data)
+        try:
+            self.sock.send(_FRAME.pack(stamp, msg.arbitration_id, flags, len(data), data))
+        except (BlockingIOError, InterruptedError):
+            raise can.CanOperationError(f"{self.channel}: transmit buffer full") from None
+        except OSError as exc:
+            raise can.CanOperationError(f"{self.channel}: {exc}") from None
+        self.history.append(can.Message(timestamp=stamp, arbitration_id=msg.arbitration_id, data=data,
+                                        is_extended_id=msg.is_extended_id, is_error_frame=msg.is_error_frame,
+                                        is_remote_frame=msg.is_remote_frame, is_rx=False, channel=self.channel))
+
+    def _recv_internal(self, timeout: float | None):
+        try:
+            raw = self.sock.recv(_FRAME.size)
+        except (BlockingIOError, InterruptedError):
+            if timeout is not None and timeout <= 0:
+                return None, False
+            ready, _, _ = select.select([self.sock], [], [], timeout)
+            if not ready:
+                return None, False
+            try:
+                raw = self.sock.recv(_FRAME.size)
+            except (BlockingIOError, InterruptedError):
+                return None, False
+        except OSError as exc:
+            raise can.CanOperationError(f"{self.channel}: {exc}") from None
+        if not raw:                                  # the other end closed
+            raise can.CanOperationError(f"{self.channel}: the other end of the link closed")
+        stamp, arbitration_id, flags, dlc, data = _FRAME.unpack(raw)
+        msg = can.Message(timestamp=stamp, arbitration_id=arbitration_id, data=data[:dlc], dlc=dlc,
+                          is_extended_id=bool(flags & _EXTENDED), is_error_frame=bool(flags & _ERROR),
+                          is_remote_frame=bool(flags & _REMOTE), is_rx=True, channel=self.channel)
+        self.history.append(msg)
+        return msg, False
+
+    def shutdown(self) -> None:
+        super().shutdown()
+        try:
+            self.sock.close()
+        except OSError:
+            pass
+
+
+def recv_any(buses, timeout: float):
+    """The next frame on any of ``buses`` within ``timeout`` (s; 0 = only what is there)."""
+    if len(buses) == 1:
+        return buses[0].recv(timeout)
+    end = time.perf_counter() + timeout
+    while True:
+        for bus in buses:
+            msg = bus.recv(0.0)
+            if msg is not None:
+                return msg
+        left = end - time.perf_counter()
+        if left <= 0:
+            return None
+        try:
+            select.select([b.fileno() for b in buses], [], [], left)
+        except (NotImplementedError, ValueError, OSError):
+            time.sleep(min(left, 1e-4))             # a bus without a descriptor (python-can virtual)
