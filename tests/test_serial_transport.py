@@ -276,7 +276,7 @@ def test_a_board_that_stops_answering_is_a_lost_link_after_two_periods():
         board.stop()
     tr = exp.transport
     kinds = [e["kind"] for e in log.events]
-    assert kinds[-2:] == ["nan_measurement", "safe_stop"] and "two periods" in log.events[-1]["detail"]
+    assert kinds[-2:] == ["nan_measurement", "safe_stop"] and "for 2 periods" in log.events[-1]["detail"]
     # the last COMMAND before the silence may still be answered; then two periods without a STATE
     assert 2 * PERIOD - 0.001 <= tr.lost_at - silent_at[0] <= 3 * PERIOD + 0.005
     assert tr.counters.timeouts >= 2

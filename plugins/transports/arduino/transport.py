@@ -12,9 +12,9 @@ output y = q).
 Timing of ``read``: it waits for that STATE at most until one period has passed since the
 COMMAND was sent (it has usually arrived long before: 0.44 ms a round trip at 1 Mbaud,
 3.8 ms at 115200). If it is missing, that is a timeout (counted); a STATE that arrives late
-is used by the next read; when two reads in a row get no valid STATE at all (two periods of
-silence) the link is lost (LinkLost: the loop makes a safe stop and keeps its log). The
-device vanishing (an error on read or write) is a lost link at once. A read that gets no
+is used by the next read; when ``max_missed`` (default two) reads in a row get no valid
+STATE at all (that many periods of silence) the link is lost (LinkLost: the loop makes a
+safe stop and keeps its log). The device vanishing (an error on read or write) is a lost link at once. A read that gets no
 STATE returns NaN positions, so the loop holds the last sample and the last command.
 
 Measurement time: ``t = k T`` for the k-th read since activation -- the loop's own
@@ -72,6 +72,9 @@ class SerialParams:
                 "duty = u / stall torque; also the emulated board's motors"})
     hello_timeout: float = field(default=2.0, metadata={
         "help": "how long the handshake may take (opening the port resets an UNO)", "unit": "s"})
+    max_missed: int = field(default=2, metadata={
+        "help": "this many consecutive reads without a valid STATE is a lost link (the firmware's own "
+                "watchdog stops the motors 50 ms after the last COMMAND)"})
     emulate: str = field(default="", metadata={
         "help": "'' = a real board on 'port'; 'python' = the Python board emulator, 'simavr' = the "
                 "real firmware on an emulated ATmega328P, each on a pty driving the scenario's plant"})
@@ -87,6 +90,8 @@ class SerialParams:
             raise ValueError(f"key 'hello_timeout' must be a positive number of seconds, got {self.hello_timeout!r}")
         if not isinstance(self.motor, dict):
             raise ValueError(f"key 'motor' must be a table of DC-motor parameters, got {self.motor!r}")
+        if isinstance(self.max_missed, bool) or not isinstance(self.max_missed, int) or self.max_missed < 1:
+            raise ValueError(f"key 'max_missed' must be a positive integer, got {self.max_missed!r}")
 
 
 @dataclass
@@ -296,10 +301,10 @@ class SerialTransport(Transport):
         else:
             self.counters.timeouts += 1
             self._misses += 1
-            if self._misses >= 2:
+            if self._misses >= self.params.max_missed:
                 self.lost_at = self._clock()
-                raise LinkLost(f"no STATE from the board on {self.port_name} for two periods "
-                               f"({2 * self.period * 1e3:g} ms)")
+                raise LinkLost(f"no STATE from the board on {self.port_name} for {self._misses} periods "
+                               f"({self._misses * self.period * 1e3:g} ms)")
             q = self._nan.copy()
         self._fresh = False
         if self.board is not None:
