@@ -30,6 +30,7 @@ from biped_adrc import loop
 from biped_adrc.input_gain import inverse
 from biped_adrc.scenario import build
 
+from . import bench_tuners
 from .common import add_scenario_args, format_table, load_scenario, write_json
 
 
@@ -111,6 +112,7 @@ def transport_bench(args) -> dict:
 #: figures below run; one more section is one more line here.
 SECTIONS = [
     ("transport", add_transport_args, (transport_selected, transport_bench)),
+    ("tuners", bench_tuners.add_args, (bench_tuners.selected, bench_tuners.run)),
 ]
 
 

@@ -67,3 +67,18 @@ def measure(scenario, repeat: int, say) -> dict:
     say(f"ellipsoid SDP (Lemma 3), coupled N={N} with its alpha search: {out['ellipsoid_coupled_s']:.2f} s "
         f"({out['ellipsoid_coupled_solves']} block solves; target <= 20 s)")
     return out
+
+
+def add_args(p) -> None:
+    p.add_argument("--tuners", action="store_true",
+                   help="measure the tuners instead: Riccati (18) for the coupled system, the decoupled and "
+                        "the coupled invariant-ellipsoid SDPs with their line searches")
+
+
+def selected(args) -> bool:
+    return bool(args.tuners)
+
+
+def run(args) -> dict:
+    from .common import load_scenario
+    return measure(load_scenario(args), max(1, args.repeat), (lambda *a: None) if args.quiet else print)

@@ -62,3 +62,16 @@ def test_tune_check_and_synthesised_gains_on_the_paper_scenario(cli, tmp_path):
     assert json.loads((tmp_path / "s.json").read_text())["run"]["tracking_bound"] == default["check"]["measured_tracking_bound"]
     res = cli("tune", "--method", "ackermann", "--check", "--quiet")
     assert res.returncode == 2 and "no certificate" in res.stderr and "Traceback" not in res.stderr
+
+
+def test_bench_tuners_reports_the_three_solve_times(cli, tmp_path):
+    out = tmp_path / "b.json"
+    res = cli("bench", "--tuners", "--repeat", "1", "--json", out, "--quiet")
+    assert res.returncode == 0, res.stderr
+    d = json.loads(out.read_text())["tuners"]
+    assert d["N"] == 49 and d["order"] == 2
+    for key in ("riccati_coupled_ms", "ellipsoid_decoupled_s", "ellipsoid_coupled_s"):
+        assert d[key] > 0 and key in d["targets"]
+    # the coupled certificate bounds the whole tracking error with one disturbance budget:
+    # it is the decoupled per-coordinate bound, not their root sum of squares
+    assert d["ellipsoid_coupled_bound"] < d["ellipsoid_decoupled_bound"]
