@@ -54,11 +54,22 @@ def controller_gains(poles) -> np.ndarray:
     return ackermann(A, b, poles)
 
 
+def observer_ackermann(A: np.ndarray, c: np.ndarray, poles) -> np.ndarray:
+    """Column gain l with eig(A - l c) = poles: Ackermann on the dual pair (A^T, c^T)."""
+    A = np.asarray(A, float)
+    c = np.asarray(c, float).ravel()
+    n = A.shape[0]
+    O = np.vstack([c @ np.linalg.matrix_power(A, i) for i in range(n)])
+    if len(poles) == n and np.linalg.matrix_rank(O) < n:
+        raise DesignError(f"the pair (A, c) is not observable (rank of [c; cA; ...] is {np.linalg.matrix_rank(O)} < {n})")
+    return ackermann(A.T, c, poles)
+
+
 def observer_gains(poles) -> np.ndarray:
     """Injection gains [h1, h2, l0, ..., lp] for one coordinate of the GPI observer (eq. 12)
     of order len(poles) = p + 3: eig(A_o - l c) = poles, by Ackermann on the dual pair."""
     A, _, c = chain(len(poles))
-    return ackermann(A.T, c, poles)
+    return observer_ackermann(A, c, poles)
 
 
 def bandwidth_poles(omega: float, count: int) -> list[float]:

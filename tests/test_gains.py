@@ -3,7 +3,7 @@ import pytest
 from scipy.signal import place_poles
 
 from biped_adrc.errors import DesignError
-from biped_adrc.gains import ackermann, chain, check_hurwitz, controller_gains, observer_gains
+from biped_adrc.gains import ackermann, chain, check_hurwitz, controller_gains, observer_ackermann, observer_gains
 
 
 @pytest.mark.parametrize("poles", [[-3.0, -5.0], [-2.0, -4.0, -6.0], [-1 + 2j, -1 - 2j, -7.0, -8.0]])
@@ -41,6 +41,14 @@ def test_observer_gains_place_dual_poles():
 def test_uncontrollable_pair_is_a_design_error():
     with pytest.raises(DesignError, match="not controllable"):
         ackermann(np.eye(2), np.array([1.0, 1.0]), [-1.0, -2.0])
+
+
+def test_unobservable_pair_is_a_design_error():
+    A = np.array([[0.0, 1.0], [0.0, 0.0]])
+    with pytest.raises(DesignError, match="not observable"):
+        observer_ackermann(A, np.array([0.0, 1.0]), [-1.0, -2.0])     # velocity only: q unseen
+    l = observer_ackermann(A, np.array([1.0, 0.0]), [-1.0, -2.0])
+    assert np.allclose(np.sort(np.linalg.eigvals(A - np.outer(l, [1.0, 0.0])).real), [-2.0, -1.0])
 
 
 def test_check_hurwitz_names_the_eigenvalues():

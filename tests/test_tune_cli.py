@@ -35,6 +35,16 @@ def test_tune_bad_input(cli, tmp_path):
     bad.write_text("[observer]\ngains = 3\n[extra]\n")
     res = cli("simulate", "--gains", bad, "--quiet")
     assert res.returncode == 2 and "bad.toml" in res.stderr and len(res.stderr.strip().splitlines()) == 1
+    # no stabilising Riccati solution: says why (the Hamiltonian's eigenvalues on the axis)
+    res = cli("tune", "--method", "riccati", "--set", "tuning.f1=1e9", "--quiet")
+    assert res.returncode == 2 and "imaginary axis" in res.stderr and len(res.stderr.strip().splitlines()) == 1
+    # an infeasible LMI: the solver's status and the multipliers tried
+    res = cli("tune", "--method", "ellipsoid", "--set", "tuning.f1=1e9", "--set", "tuning.x_star_max=0.0", "--quiet")
+    assert res.returncode == 2 and "infeasible" in res.stderr and "alpha" in res.stderr
+    assert len(res.stderr.strip().splitlines()) == 1 and "Traceback" not in res.stderr
+    # Pi not Hurwitz: an unstable controller pair, the eigenvalues shown
+    res = cli("tune", "--method", "ellipsoid", "--set", "controller.poles=[1.0, -2.0]", "--quiet")
+    assert res.returncode == 2 and "Hurwitz" in res.stderr and "Traceback" not in res.stderr
 
 
 def _check(cli, tmp_path, name, *extra):
