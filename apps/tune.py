@@ -8,7 +8,7 @@ from biped_adrc import params, registry
 from biped_adrc.errors import ConfigError
 from biped_adrc.scenario import build
 
-from .common import add_scenario_args, load_scenario, write_json
+from .common import Progress, add_scenario_args, load_scenario, write_json
 
 
 def add_parser(sub) -> None:
@@ -64,6 +64,7 @@ def main(args) -> int:
     where = f"{scenario.source}: [tuning]"
     exp = build(scenario)
     tuner = cls(params.build(cls.Params, table, where), exp.context)
+    tuner.progress = Progress(method, not args.quiet)
     design = tuner.design()
     cert = design.certificate
     result = {
@@ -118,7 +119,6 @@ def _check(args, tuner, design, method: str) -> dict:
     from biped_adrc import loop, metrics
     from biped_adrc.disturbance import assumption_bounds, lumped_disturbance
 
-    from .common import Progress
     scenario = load_scenario(args, _gains_table(design))
     exp = build(scenario)
     log = loop.run(exp, progress=Progress("check", not args.quiet))

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
+from typing import Callable
 
 import numpy as np
 
@@ -22,12 +23,17 @@ class Design:
     certificate: dict = field(default_factory=dict)
 
 
+def _silent(fraction: float) -> None:
+    pass
+
+
 class Tuner(ABC):
     Params: type
 
     def __init__(self, params, context: Context):
         self.params = params
         self.context = context
+        self.progress: Callable[[float], None] = _silent   # the app sets a progress bar here
 
     @abstractmethod
     def design(self) -> Design:

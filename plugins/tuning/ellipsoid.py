@@ -215,20 +215,24 @@ def disturbance_bound(f0: float, f1: float, x_star_max: float, split: float) -> 
     return f0 + f1 * (1.0 + split) * x_star_max ** 2, f1 * (1.0 + 1.0 / split)
 
 
-def certify(H, L, K, params: EllipsoidParams, names=None) -> dict:
+def certify(H, L, K, params: EllipsoidParams, names=None, progress=None) -> dict:
     """Lemma 3 certificates for given per-coordinate gains."""
     c0, c1 = disturbance_bound(params.f0, params.f1, params.x_star_max, params.split)
     blocks = error_systems(H, L, K, "decoupled", names)
     if params.form == "coupled":
         certs = [coupled_invariant_ellipsoid(blocks, error_systems(H, L, K, "coupled", names)[0], c0, c1, params.solver)]
     else:
-        certs = [invariant_ellipsoid(s, c0, c1, params.solver) for s in blocks]
+        certs = []
+        for i, s in enumerate(blocks):
+            certs.append(invariant_ellipsoid(s, c0, c1, params.solver))
+            if progress is not None:
+                progress((i + 1) / len(blocks))
     return {"form": params.form, "systems": certs,
             "tracking_bound": float(np.sqrt(sum(c["tracking_bound"] ** 2 for c in certs))),
             "solve_time": float(sum(c["solve_time"] for c in certs))}
 
 
-def synthesized_gains(H, L, K, params: EllipsoidParams, names=None) -> tuple[np.ndarray, list[dict]]:
+def synthesized_gains(H, L, K, params: EllipsoidParams, names=None, progress=None) -> tuple[np.ndarray, list[dict]]:
     """K of every coordinate synthesised in the LMI (_synthesis.py) and refined on the full
     certificate, the observer gains kept. Coordinates with the same error system share one
     design (identical problems)."""
@@ -252,6 +256,8 @@ def synthesized_gains(H, L, K, params: EllipsoidParams, names=None) -> tuple[np.
                          "lmi": lmi, "lmi_bound": lmi_bound, "refined": refined,
                          "solve_time": time.perf_counter() - start}
         found.append({"name": system.name, **done[key]})
+        if progress is not None:
+            progress((i + 1) / H.shape[0])
     return np.array([f["K"] for f in found]), found
 
 
@@ -267,8 +273,9 @@ class EllipsoidTuner(Tuner):
         H, L, K = ackermann_gains(p.order, p.observer_bandwidth, p.controller_bandwidth, self.context.n)
         synthesis = None
         if p.synthesize:
-            K, synthesis = synthesized_gains(H, L, K, p, names)
-        cert = certify(H, L, K, p, names)
+            K, synthesis = synthesized_gains(H, L, K, p, names, lambda f: self.progress(0.8 * f))
+        start = 0.8 if p.synthesize else 0.0
+        cert = certify(H, L, K, p, names, lambda f: self.progress(start + (1.0 - start) * f))
         if synthesis is not None:
             cert["synthesis"] = synthesis
             cert["solve_time"] += float(sum({id(s["lmi"]): s["solve_time"] for s in synthesis}.values()))

@@ -183,7 +183,7 @@ def ackermann_gains(order: int, observer_bandwidth: float, controller_bandwidth:
     return np.tile(lo[:2], (n, 1)), np.tile(lo[2:], (n, 1)), np.tile(k, (n, 1))
 
 
-def certify(H, L, K, params: RiccatiParams, names=None) -> dict:
+def certify(H, L, K, params: RiccatiParams, names=None, progress=None) -> dict:
     """Theorem 1 certificates for given per-coordinate gains: {'form', 'systems': [...],
     'tracking_bound'} (decoupled: the root sum of squares of the coordinates' bounds)."""
     systems = error_systems(H, L, K, params.form, names)
@@ -199,6 +199,8 @@ def certify(H, L, K, params: RiccatiParams, names=None) -> dict:
             certs.append(riccati_certificate(*args, params.lambda_scale, params.split))
         else:
             certs.append(best_lambda_certificate(*args, params.split))
+        if progress is not None:
+            progress(len(certs) / len(systems))
     total = float(np.sqrt(sum(c["tracking_bound"] ** 2 for c in certs)))
     return {"form": params.form, "systems": certs, "tracking_bound": total,
             "alpha_Q": [c["alpha_Q"] for c in certs], "beta": [c["beta"] for c in certs]}
@@ -213,7 +215,7 @@ class RiccatiTuner(Tuner):
         p = self.params
         n = self.context.n
         H, L, K = ackermann_gains(p.order, p.observer_bandwidth, p.controller_bandwidth, n)
-        return Design("riccati", H, L, K, certify(H, L, K, p, self.context.nominal.names))
+        return Design("riccati", H, L, K, certify(H, L, K, p, self.context.nominal.names, self.progress))
 
     def certify(self, H, L, K, f0) -> dict:
         return certify_each(certify, H, L, K, f0, self.params, self.context.nominal.names)
