@@ -172,6 +172,29 @@ def certify_each(certify, H, L, K, f0, params, names) -> dict:
             "tracking_bound": float(np.sqrt(sum(c["tracking_bound"] ** 2 for c in certs)))}
 
 
+SDP_OK = ("optimal", "optimal_inaccurate")
+
+
+def solve_at_multiplier(sdp, alpha: float) -> str:
+    """Set the multiplier parameters of a Lemma 3 SDP (ellipsoid.py, _synthesis.py: attributes
+    alpha, alpha_c0, inv_alpha_c1 when c1 > 0, problem, solver) and solve it. The solver's
+    status, or 'solver error (...)'; a solution counts when the status is in SDP_OK."""
+    import warnings
+
+    import cvxpy as cp
+    sdp.alpha.value = alpha
+    sdp.alpha_c0.value = alpha / sdp.c0
+    if sdp.c1 > 0:
+        sdp.inv_alpha_c1.value = sdp.c0 / (alpha * sdp.c1)
+    try:
+        with warnings.catch_warnings():    # 'optimal_inaccurate' is reported in the status
+            warnings.filterwarnings("ignore", message="Solution may be inaccurate")
+            sdp.problem.solve(solver=sdp.solver)
+    except cp.error.SolverError as exc:
+        return f"solver error ({exc})".splitlines()[0]
+    return sdp.problem.status
+
+
 def golden_section(cost, lo: float, hi: float, iterations: int) -> None:
     """Golden-section search for the minimum of ``cost`` on [lo, hi]. Both tuners use it
     for their scalar multiplier (on a log scale, after a coarse grid) and keep every value

@@ -28,7 +28,6 @@ it keeps its starting point unless it finds a smaller certified bound.
 from __future__ import annotations
 
 import time
-import warnings
 
 import numpy as np
 import scipy.linalg
@@ -36,10 +35,7 @@ import scipy.optimize
 
 from biped_adrc.errors import DesignError
 
-from ._error_system import ErrorSystem
-
-_OK = ("optimal", "optimal_inaccurate")
-
+from ._error_system import SDP_OK, ErrorSystem, solve_at_multiplier
 
 class ControllerSynthesisSDP:
     """The LMI above for one coordinate's error system, alpha a cvxpy Parameter."""
@@ -47,7 +43,7 @@ class ControllerSynthesisSDP:
     def __init__(self, system: ErrorSystem, c0: float, c1: float, radius: float, solver: str):
         import cvxpy as cp
 
-        self.cp, self.c0, self.c1, self.solver = cp, c0, c1, solver
+        self.c0, self.c1, self.solver = c0, c1, solver
         Pi, D, E = system.Pi, system.D, system.E
         N = system.N
         o, s = slice(0, N - 2), slice(N - 2, N)
@@ -85,18 +81,9 @@ class ControllerSynthesisSDP:
             Xo >> eps * np.eye(No), Xs >> eps * np.eye(2)])
 
     def solve(self, alpha: float):
-        self.alpha.value = alpha
-        self.alpha_c0.value = alpha / self.c0
-        if self.c1 > 0:
-            self.inv_alpha_c1.value = self.c0 / (alpha * self.c1)
-        try:
-            with warnings.catch_warnings():    # 'optimal_inaccurate' is reported in the status
-                warnings.filterwarnings("ignore", message="Solution may be inaccurate")
-                self.problem.solve(solver=self.solver)
-        except self.cp.error.SolverError as exc:
-            return np.inf, f"solver error ({exc})".splitlines()[0], None
-        if self.problem.status not in _OK or self.Y.value is None:
-            return np.inf, self.problem.status, None
+        status = solve_at_multiplier(self, alpha)
+        if status not in SDP_OK or self.Y.value is None:
+            return np.inf, status, None
         K_b = self.Y.value @ np.linalg.inv(self.Xs.value)
         return float(self.problem.value), self.problem.status, (K_b / self.t_s[None, :]).ravel()
 

@@ -24,7 +24,6 @@ not linear in the projection.) alpha is searched in (0, 2 |max Re eig Pi|).
 from __future__ import annotations
 
 import time
-import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -34,12 +33,12 @@ from biped_adrc.errors import DesignError
 from biped_adrc.gains import check_hurwitz
 from biped_adrc.tuner import Design, Tuner
 
-from ._error_system import BoundParams, ErrorSystem, certify_each, error_systems, golden_section, state_major
+from ._error_system import (SDP_OK, BoundParams, ErrorSystem, certify_each, error_systems, golden_section,
+                            solve_at_multiplier, state_major)
 from ._synthesis import refine_controller, synthesize_controller
 from .riccati import ackermann_gains
 
 SOLVERS = ("CLARABEL", "SCS")
-_OK = ("optimal", "optimal_inaccurate")
 
 
 class _EllipsoidSDP:
@@ -48,7 +47,7 @@ class _EllipsoidSDP:
     def __init__(self, system: ErrorSystem, c0: float, c1: float, solver: str):
         import cvxpy as cp
 
-        self.cp, self.system, self.c0, self.c1, self.solver = cp, system, c0, c1, solver
+        self.system, self.c0, self.c1, self.solver = system, c0, c1, solver
         N, m, Pi, D, E = system.N, system.D.shape[1], system.Pi, system.D, system.E
         # Work in balanced coordinates z = T z_b (states span orders of magnitude).
         _, (t, _) = scipy.linalg.matrix_balance(Pi, permute=False, separate=True)
@@ -74,18 +73,8 @@ class _EllipsoidSDP:
                                   [lmi << -eps * np.eye(size), X >> eps * np.eye(N)])
 
     def solve(self, alpha: float):
-        self.alpha.value = alpha
-        self.alpha_c0.value = alpha / self.c0
-        if self.c1 > 0:
-            self.inv_alpha_c1.value = self.c0 / (alpha * self.c1)
-        try:
-            with warnings.catch_warnings():    # 'optimal_inaccurate' is reported in the status
-                warnings.filterwarnings("ignore", message="Solution may be inaccurate")
-                self.problem.solve(solver=self.solver)
-        except self.cp.error.SolverError as exc:
-            return np.inf, f"solver error ({exc})".splitlines()[0], None
-        status = self.problem.status
-        if status not in _OK or self.X.value is None:
+        status = solve_at_multiplier(self, alpha)
+        if status not in SDP_OK or self.X.value is None:
             return np.inf, status, None
         X = self.X.value * np.outer(self.t, self.t)          # back to physical coordinates
         return float(np.trace(self.system.E @ X @ self.system.E.T)), status, 0.5 * (X + X.T)
