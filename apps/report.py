@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from biped_adrc import metrics
 
-from .common import format_table
+from .common import format_table, write_json
 
 
 def add_parser(sub) -> None:
@@ -17,6 +17,7 @@ def add_parser(sub) -> None:
     p.add_argument("runs", nargs="+", metavar="RUN", help="a recorded run (.mcap or .npz)")
     p.add_argument("--out", required=True, metavar="DIR", help="folder for the figures and the report")
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    p.add_argument("--json", metavar="PATH", help="write the table and the files written as JSON ('-' for stdout)")
     p.set_defaults(func=main)
 
 
@@ -27,8 +28,10 @@ def main(args) -> int:
     logs = report.labelled(log for _, log in loaded)
     sources = {label: path for label, (path, _) in zip(logs, loaded)}
     written = report.write_report(logs, args.out, sources)
+    results = {label: report.summary(log) for label, log in logs.items()}
     if not args.quiet:
-        print(format_table({label: report.summary(log) for label, log in logs.items()}, metrics.COLUMNS))
+        print(format_table(results, metrics.COLUMNS))
         print(f"wrote {len(written)} files to {args.out}: report.md, report.html and "
               f"{len(written) - 2} figures (PNG and SVG)")
+    write_json(args.json, {"runs": results, "sources": sources, "files": [str(p) for p in written]})
     return 0

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import re
 import xml.etree.ElementTree as ET
 
@@ -154,6 +155,11 @@ def test_report_command_reads_mcap_and_npz_runs(tmp_path, capsys):
         assert format(summary["tracking_bound"], ".4f") in printed
     assert {p.name for p in out.iterdir()} == {f"{n}.{f}" for n in figures.NAMES for f in ("png", "svg")} | {
         "report.md", "report.html"}
+    summary_json = tmp_path / "report.json"
+    assert cli.main(["report", *files, "--out", str(out), "--json", str(summary_json), "--quiet"]) == 0
+    got = json.loads(summary_json.read_text())
+    assert got["runs"]["gpi+adrc"]["tracking_bound"] == summaries["gpi+adrc"]["tracking_bound"]
+    assert sorted(got["sources"].values()) == sorted(files)
 
 
 def test_a_file_that_is_not_a_run_is_one_line_and_exit_2(tmp_path, capsys):
