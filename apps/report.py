@@ -28,7 +28,7 @@ def main(args) -> int:
     logs = report.labelled(log for _, log in loaded)
     sources = {label: path for label, (path, _) in zip(logs, loaded)}
     written = report.write_report(logs, args.out, sources)
-    results = {label: report.summary(log) for label, log in logs.items()}
+    results = {label: metrics.summarize(log) for label, log in logs.items()}
     if not args.quiet:
         print(format_table(results, metrics.COLUMNS))
         print(f"wrote {len(written)} files to {args.out}: report.md, report.html and "

@@ -51,11 +51,8 @@ def convergence_time(t: np.ndarray, norm: np.ndarray, bound: float) -> float:
 
 
 def status(log: RunLog) -> str:
-    """'completed', or the kind of the event that ended the run early ('diverged', 'safe_stop')."""
-    for ev in log.events:
-        if ev["kind"] in ("diverged", "safe_stop"):
-            return ev["kind"]
-    return "completed"
+    """'completed', or the kind of the event that ended the run early (RunLog.status)."""
+    return log.status()
 
 
 def summarize(log: RunLog) -> dict:

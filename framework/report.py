@@ -63,20 +63,12 @@ def write_report(logs: dict, out_dir, sources: dict | None = None) -> list[Path]
     ``out_dir``; ``sources`` (label -> file) names where each run was read from. The paths."""
     out = Path(out_dir)
     paths = figures.run_figures(logs, out)
-    results = {label: summary(log) for label, log in logs.items()}
+    results = {label: metrics.summarize(log) for label, log in logs.items()}
     sources = sources or {}
     md, page = out / "report.md", out / "report.html"
     _write(md, _markdown(logs, results, sources))
     _write(page, _html(logs, results, sources, out))
     return [*paths, md, page]
-
-
-def summary(log) -> dict:
-    """metrics.summarize, with the status of a log cut short by a stopped process ('incomplete')."""
-    r = metrics.summarize(log)
-    if r["status"] == "completed" and log.meta.get("status") == "incomplete":
-        r["status"] = "incomplete"
-    return r
 
 
 def _cells(r: dict) -> list[str]:

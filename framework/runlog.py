@@ -16,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 FLAG_NAN_MEASUREMENT = 1
+ENDINGS = ("safe_stop", "diverged", "aborted", "incomplete")   # event kinds that end a run
 
 
 class RunLog:
@@ -119,9 +120,10 @@ class RunLog:
         sink.close(self.status())
 
     def status(self) -> str:
-        """'completed', or the kind of the event that ended the run ('safe_stop', 'diverged', 'aborted')."""
+        """'completed', or the kind of the event that ended the run: 'safe_stop', 'diverged',
+        'aborted' (an exception), 'incomplete' (read back from a log its process never closed)."""
         for ev in reversed(self.events):
-            if ev["kind"] in ("safe_stop", "diverged", "aborted"):
+            if ev["kind"] in ENDINGS:
                 return ev["kind"]
         return "completed"
 
