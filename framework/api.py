@@ -23,7 +23,11 @@ deprecation first; a minor version only adds):
       ``TransportState``, ``read() -> Measurement``, ``write(u)``, ``counters``
       (``Counters``), ``free_running``; ``LinkLost`` ends a run with a safe stop,
       ``TransportError`` is a transport that cannot start;
-    * ``Tuner``: ``__init__(params, context)``, ``design() -> Design``.
+    * ``Tuner``: ``__init__(params, context)``, ``design() -> Design``; optionally
+      ``certify(H, L, K, f0) -> dict | None`` (the method's certificate of given gains for
+      per-coordinate disturbance bounds: what ``tune --check`` compares with the simulated
+      closed loop); ``progress`` is a callable the command line sets, to be called with the
+      fraction done during long searches.
 - A plugin class sets ``Params`` to a frozen dataclass; each field's ``metadata`` may carry
   ``"help"`` and ``"unit"`` (shown by ``biped-adrc plugins --describe`` and in
   docs/config-reference.md). An optional ``validate()`` raising ``ValueError`` is run after
