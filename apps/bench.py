@@ -65,7 +65,8 @@ def add_transport_args(p) -> None:
                    help="serial: the emulated board (default python)")
     p.add_argument("--baud", type=int, choices=[115200, 1000000], help="serial baud rate")
     p.add_argument("--rate", type=float, metavar="HZ", help="control rate (overrides transport.control_period)")
-    p.add_argument("--sample", choices=["poll", "reply"], help="can: sampling (docs/can.md)")
+    p.add_argument("--sample", choices=["poll", "reply"],
+                   help="sampling: transport.sample of can (docs/can.md) or serial (docs/protocol.md)")
     p.add_argument("--buses", type=int, metavar="N", help="can: spread the joints over N emulated buses")
     add_realtime_arg(p)
 
@@ -83,9 +84,9 @@ def transport_bench(args) -> dict:
         args.scenario = str(ir.files("biped_adrc") / "scenarios" / HIL_SCENARIO)
     args.emulate = args.firmware if args.transport == "serial" else "default"
     extra = transport_overrides(args)
+    if args.sample:
+        extra["transport.sample"] = args.sample
     if args.transport == "can":
-        if args.sample:
-            extra["transport.sample"] = args.sample
         if args.buses:
             if args.buses < 1:
                 from biped_adrc.errors import ConfigError

@@ -172,7 +172,7 @@ def test_outputs_are_zero_from_reset_and_hello_is_answered(link):
     link.send(P.HELLO, P.VERSION)
     ack, _ = link.step_until(P.HELLO_ACK)
     version, major, minor, joints, time_us = ack.fields
-    assert (version, major, minor, joints) == (P.VERSION, 1, 0, P.JOINTS)
+    assert (version, major, minor, joints) == (P.VERSION, 1, 1, P.JOINTS)
     assert ack.seq == 0
     # Sent after three steps; the firmware's clock starts after the C runtime's start-up, which
     # clears and copies RAM for ~0.1 ms after reset.
@@ -277,8 +277,8 @@ def test_watchdog_zeroes_every_output_50_ms_after_the_last_command(link):
     assert all(np.all(s.duty == 0.0) for s in steps[zero:])
 
     # Not before 50 ms after the COMMAND arrived, and soon after: the firmware checks at least
-    # once per ADC conversion (~110 us). It applies and zeroes the six channels one after the
-    # other (~20 us each), so each channel's delay is the same.
+    # once per ADC conversion (~110 us). It counts from the end of the COMMAND's write and
+    # writes and zeroes the six channels back to back (outputs.c), so no channel is early.
     assert np.all(tripped - applied >= 50_000) and np.all(tripped - applied <= 50_150), tripped - applied
     assert times[zero - 1] - applied.min() <= 50_000 + STEP_US    # the first all-zero step's start
 
@@ -289,6 +289,38 @@ def test_watchdog_zeroes_every_output_50_ms_after_the_last_command(link):
     link.send(P.COMMAND, *(0,) * 6)
     state, _ = link.step_until(P.STATE)
     assert state.fields[-3] == 0
+
+
+def test_poll_is_answered_at_once_and_a_quiet_command_is_applied_unanswered(link, calibration):
+    board = link.board
+    seq = link.send(P.POLL)                          # before any COMMAND: outputs zero, IDLE
+    state, _ = link.step_until(P.STATE)
+    *adc, _, flags, crc_errors, ack = state.fields
+    assert (ack, flags, crc_errors) == (seq, P.FLAG_IDLE, 0)
+    assert np.all(np.abs(calibration.to_radians(adc) - board.board.plant.q) <= 2 * calibration.scale)
+
+    duties = (500, -500, 250, -250, 1000, -1000)
+    link.send(P.COMMAND_QUIET, *duties)
+    for _ in range(8):
+        board.step()
+        assert link.receive() == [], "a quiet COMMAND is not answered"
+    assert np.allclose(steady_duty(board), expected_pwm(duties), atol=5e-4)
+
+    # It feeds the watchdog as a COMMAND does: a second one 40 ms after the first keeps the
+    # outputs on 70 ms after the first; 50 ms after the second they are zero.
+    for _ in range(40 - 12):
+        board.step()
+    link.send(P.COMMAND_QUIET, *duties)
+    for _ in range(30):
+        board.step()
+    assert np.allclose(steady_duty(board), expected_pwm(duties), atol=5e-4)
+    for _ in range(25):
+        board.step()
+    assert np.all(board.step().duty == 0.0)
+    seq = link.send(P.POLL)
+    state, _ = link.step_until(P.STATE)
+    assert state.fields[-1] == seq and state.fields[-3] == P.FLAG_WATCHDOG | P.FLAG_IDLE
+    assert link.decoder.rejected == 0 and state.fields[-2] == 0
 
 
 # --- real time -------------------------------------------------------------------------------------

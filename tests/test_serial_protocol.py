@@ -13,6 +13,8 @@ FIELDS = {
     P.HELLO: st.tuples(st.integers(0, 255)),
     P.HELLO_ACK: st.tuples(*[st.integers(0, 255)] * 4, st.integers(0, 2**32 - 1)),
     P.COMMAND: st.tuples(*[st.integers(-2**15, 2**15 - 1)] * 6),
+    P.COMMAND_QUIET: st.tuples(*[st.integers(-2**15, 2**15 - 1)] * 6),
+    P.POLL: st.tuples(),
     P.STATE: st.tuples(*[st.integers(0, 2**16 - 1)] * 6, st.integers(0, 2**32 - 1), st.integers(0, 255),
                        st.integers(0, 2**16 - 1), st.integers(0, 255)),
 }
@@ -93,7 +95,7 @@ def test_decode_rejects_what_docs_protocol_says():
     good = P.encode(7, P.COMMAND, 1, -2, 3, -4, 5, -6)
     body = P.cobs_decode(good[:-1])
     bad_crc = body[:-1] + bytes([body[-1] ^ 1])
-    unknown = bytes([7, 0x03]) + body[2:-2]
+    unknown = bytes([7, 0x03]) + body[2:-2]          # 0x03 is no type of version 2 either
     unknown += P.crc16(unknown).to_bytes(2, "big")
     short = bytes([7, P.COMMAND]) + body[2:-4]
     short += P.crc16(short).to_bytes(2, "big")

@@ -83,9 +83,14 @@ def test_python_board_speaks_the_protocol():
     try:
         port = serial.Serial(board.slave_path, 1_000_000, timeout=0.05)
         dec = P.StreamDecoder()
-        port.write(P.encode(0, P.HELLO, 1))
+        port.write(P.encode(0, P.HELLO, 2))
         ack = read_frame(port, dec)
-        assert ack.type == P.HELLO_ACK and ack.fields[:4] == (1, 1, 0, 6)
+        assert ack.type == P.HELLO_ACK and ack.fields[:4] == (2, 1, 1, 6)
+
+        # version 2: a POLL before any COMMAND is answered at once, IDLE (outputs zero since reset)
+        port.write(P.encode(9, P.POLL))
+        st = read_frame(port, dec)
+        assert st.type == P.STATE and st.fields[-1] == 9 and flags(st) == P.FLAG_IDLE
 
         # the counts of the plant's angles (at rest: zero outputs since reset)
         port.write(P.encode(1, P.COMMAND, *(0,) * 6))
@@ -131,6 +136,22 @@ def test_python_board_speaks_the_protocol():
         assert board.watchdog_trips == trips + 1 and np.all(board.outputs == 0)
         port.write(P.encode(8, P.COMMAND, *(0,) * 6))
         assert read_frame(port, dec).fields[7] == P.FLAG_WATCHDOG
+
+        # COMMAND_QUIET: applied, not answered; it feeds the watchdog as a COMMAND does; a POLL
+        # is answered with the counts of the plant and the POLL's seq
+        trips = board.watchdog_trips
+        port.write(P.encode(10, P.COMMAND_QUIET, 400, -400, 0, 0, 0, 0))
+        time.sleep(0.03)
+        assert port.in_waiting == 0 and board.ocr[:2].tolist() == [102, 102]
+        assert board.direction[:2].tolist() == [False, True] and board.received[-1][1] == 10
+        port.write(P.encode(11, P.COMMAND_QUIET, 400, -400, 0, 0, 0, 0))
+        time.sleep(0.03)                                         # 60 ms after the first quiet one
+        port.write(P.encode(12, P.POLL))
+        st = read_frame(port, dec)
+        assert st.type == P.STATE and st.fields[-1] == 12 and st.fields[7] == 0
+        assert board.watchdog_trips == trips and board.ocr[0] == 102
+        q, _ = board.truth()
+        assert np.all(np.abs(np.array(st.fields[:6]) - cal.to_counts(q)) <= 2)
         port.close()
     finally:
         board.stop()
@@ -145,7 +166,7 @@ def test_handshake_and_first_state():
     tr.open()
     try:
         assert tr.state is State.ACTIVE
-        assert (tr.board_status.version, tr.board_status.firmware) == (1, "1.0")
+        assert (tr.board_status.version, tr.board_status.firmware) == (2, "1.1")
         assert tr.counters.frames_sent == 2 and tr.counters.frames_received == 2   # HELLO, zero COMMAND
         assert tr.board.received[0][2] == (0,) * 6
         m = tr.read()
@@ -188,16 +209,33 @@ def test_open_errors_name_the_port_and_what_to_do():
         os.close(slave)
 
     exp = brat(emulate="", port="unused")
-    board = own_board(exp, version=2)
+    board = own_board(exp, version=3)
     try:
-        with pytest.raises(TransportError, match="protocol version 2"):
+        with pytest.raises(TransportError, match="protocol version 3, this host versions 1 to 2"):
             brat(emulate="", port=board.slave_path).transport.open()
+    finally:
+        board.stop()
+    board = own_board(exp, version=1)                           # a version-1 board: no POLL
+    try:
+        with pytest.raises(TransportError, match="protocol version 1, which has no POLL") as err:
+            brat(emulate="", port=board.slave_path, sample="poll").transport.open()
+        assert "\n" not in str(err.value)
+        old = brat(emulate="", port=board.slave_path).transport    # 'reply' sampling needs none
+        old.open()
+        try:
+            assert old.board_status.version == 1 and np.all(np.isfinite(old.read().q))
+        finally:
+            old.close()
     finally:
         board.stop()
 
     slow = build(Scenario.load(BRAT, {"transport": {"name": "serial", "emulate": "python", "baud": 115200,
                                                     "control_period": 0.001}}))
     with pytest.raises(TransportError, match="exchange takes 3.82 ms at 115200 baud"):
+        slow.transport.open()
+    slow = build(Scenario.load(BRAT, {"transport": {"name": "serial", "emulate": "python", "baud": 115200,
+                                                    "sample": "poll", "control_period": 0.004}}))
+    with pytest.raises(TransportError, match="POLL/STATE/COMMAND_QUIET exchange takes 4.34 ms"):
         slow.transport.open()
 
 
@@ -209,9 +247,9 @@ def position_rms(log, t0):
     return float(np.sqrt(np.mean(np.sum(e ** 2, axis=1))))
 
 
-@pytest.mark.parametrize("baud", [1_000_000, 115_200])
-def test_brat_tracks_at_200_hz_like_the_simulation(baud):
-    exp = brat(2.0, baud=baud)
+@pytest.mark.parametrize("baud, sample", [(1_000_000, "reply"), (115_200, "reply"), (1_000_000, "poll")])
+def test_brat_tracks_at_200_hz_like_the_simulation(baud, sample):
+    exp = brat(2.0, baud=baud, sample=sample)
     log, pacer = run_paced(exp)
     s = metrics.summarize(log)
     tr = exp.transport
@@ -219,6 +257,9 @@ def test_brat_tracks_at_200_hz_like_the_simulation(baud):
     assert abs(pacer.report()["achieved_rate_hz"] - 200.0) < 1.0
     # At 115200 the exchange takes 3.8 of the 5 ms: a reply held up > 1 ms is late (a timeout).
     assert tr.counters.timeouts <= 0.05 * log.size and tr.counters.crc_errors == 0
+    if sample == "poll":                     # one POLL a read, every COMMAND of the run quiet
+        assert len(tr.board.polls) == log.size and tr.stale_states <= tr.counters.timeouts
+        assert [ftype for _, ftype, _ in tr.board.sent].count(P.STATE) == log.size + 2   # + activation, stop
     assert np.isfinite(s["tracking_bound"]) and np.isfinite(s["estimation_bound"])
     # The same scenario simulated, without and with the ADC's quantisation (4.6 mrad a count).
     sim = loop.run(build(Scenario.load(BRAT, {"duration": 2.0, "transport": {"name": "sim"}})))
@@ -230,7 +271,7 @@ def test_brat_tracks_at_200_hz_like_the_simulation(baud):
     # Measured, position error over the second second: sim 0.0003 rad, sim with ADC steps 0.0067,
     # this 0.014 (1 Mbaud) / 0.021 (115200) -- the extra is the one-period-old measurement --
     # against a reference of 0.81 rad RMS; RMS tracking error (positions and velocities, the
-    # start-up included) 1.1 against the sim's 0.88.
+    # start-up included) 1.1 against the sim's 0.88. 'poll' (a fresh sample): 0.0066 and 0.95.
     why = f"position RMS {hil:.4f} (sim with ADC steps {simq:.4f}), tracking RMS {rms:.3f} (sim {rms_sim:.3f})"
     assert hil < 0.1 * ref_rms and hil < 15 * simq, why
     assert rms < 1.5 * rms_sim, why

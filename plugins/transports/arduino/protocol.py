@@ -1,4 +1,4 @@
-"""The host-board serial protocol, version 1 (docs/protocol.md): COBS-framed bodies
+"""The host-board serial protocol, version 2 (docs/protocol.md): COBS-framed bodies
 ``seq type payload crc16`` with CRC-16/XMODEM (binascii.crc_hqx = avr-libc's
 _crc_xmodem_update), big-endian fields."""
 
@@ -10,17 +10,20 @@ from dataclasses import dataclass
 
 import numpy as np
 
-VERSION = 1
+VERSION = 2
+OLDEST_VERSION = 1            # a version-1 board has no POLL or COMMAND_QUIET: "reply" sampling only
 JOINTS = 6
 MAX_BODY = 32                 # bytes before COBS
 MAX_FRAME = MAX_BODY + 2      # COBS overhead for <= 254 bytes is one byte, plus one spare
 
 HELLO, HELLO_ACK, COMMAND, STATE = 0x01, 0x81, 0x02, 0x82
+POLL, COMMAND_QUIET = 0x04, 0x05          # version 2: a STATE on demand; a COMMAND not answered
 FLAG_WATCHDOG, FLAG_CRC_ERROR, FLAG_OVERFLOW, FLAG_IDLE = 1, 2, 4, 8
 DUTY_FULL = 1000
 
 _PAYLOAD = {HELLO: struct.Struct(">B"), HELLO_ACK: struct.Struct(">BBBBI"),
-            COMMAND: struct.Struct(">6h"), STATE: struct.Struct(">6HIBHB")}
+            COMMAND: struct.Struct(">6h"), STATE: struct.Struct(">6HIBHB"),
+            POLL: struct.Struct(">"), COMMAND_QUIET: struct.Struct(">6h")}
 
 
 class FrameError(ValueError):

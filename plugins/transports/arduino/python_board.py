@@ -2,12 +2,13 @@
 
 It behaves as the firmware does (firmware/main.c): HELLO -> HELLO_ACK; COMMAND -> clamp
 each duty to +-1000, write the outputs (8-bit PWM, OCR = |d| * 255 / 1000, direction =
-d < 0), answer STATE with the latest potentiometer counts; frames that fail COBS, type,
+d < 0), answer STATE with the latest potentiometer counts; COMMAND_QUIET -> the same, not
+answered; POLL -> a STATE at once (protocol version 2); frames that fail COBS, type,
 length or CRC are counted (``crc_errors``, flag CRC_ERROR); a frame longer than any valid
 one is dropped up to the next delimiter (flag OVERFLOW, bounded memory); 50 ms without a
-valid COMMAND zero the outputs (flag WATCHDOG; IDLE while the outputs are zero for want of
-a COMMAND — as in the firmware, a STATE is assembled after its COMMAND is applied, so IDLE
-is clear in every STATE).
+valid COMMAND of either kind zero the outputs (flag WATCHDOG; IDLE while the outputs are
+zero for want of a COMMAND -- a STATE answering a COMMAND is assembled after the COMMAND is
+applied, so only a STATE answering a POLL can carry IDLE).
 
 Behind it is the simulated Brat (BoardPlant: plant + calibration + DC motor), advanced in
 1-ms physics steps up to the wall clock with the duty that is applied at the time. It is
@@ -46,11 +47,11 @@ from biped_adrc.motor import DCMotor, DCMotorParams
 
 from .board_model import BoardPlant
 from .calibration import Calibration
-from .protocol import (COMMAND, DUTY_FULL, FLAG_CRC_ERROR, FLAG_IDLE, FLAG_OVERFLOW, FLAG_WATCHDOG, HELLO,
-                       HELLO_ACK, JOINTS, STATE, VERSION, StreamDecoder, encode)
+from .protocol import (COMMAND, COMMAND_QUIET, DUTY_FULL, FLAG_CRC_ERROR, FLAG_IDLE, FLAG_OVERFLOW, FLAG_WATCHDOG,
+                       HELLO, HELLO_ACK, JOINTS, POLL, STATE, VERSION, StreamDecoder, encode)
 
 BITS_PER_BYTE = 10          # 8N1: start, 8 data, stop
-FW_MAJOR, FW_MINOR = 1, 0   # the firmware release this emulates
+FW_MAJOR, FW_MINOR = 1, 1   # the firmware release this emulates
 WATCHDOG_S = 0.05
 IDLE_TICK_S = 0.02          # the plant is stepped on demand; at least this often when nothing happens
 # The board thread shares the interpreter with the control loop: a thread that wants the GIL
@@ -168,7 +169,8 @@ class PythonBoard:
         self.tamper_tx: Callable[[bytes], bytes] | None = None
         self.answering = True
         # what happened
-        self.received: deque = deque(maxlen=history)   # (time, seq, duties as received) per valid COMMAND
+        self.received: deque = deque(maxlen=history)   # (time, seq, duties as received) per valid COMMAND (either kind)
+        self.polls: deque = deque(maxlen=history)      # (time, seq) per valid POLL
         self.sent: deque = deque(maxlen=history)       # (time, type, fields) per frame sent, before tampering
         self.frames_sent = 0
         self.watchdog_trips = 0
@@ -367,9 +369,13 @@ class PythonBoard:
             i = end
 
     def _handle(self, frame, t: float) -> None:
-        if frame.type == HELLO:
+        known = (HELLO, COMMAND) if self.version < 2 else (HELLO, COMMAND, COMMAND_QUIET, POLL)
+        if frame.type not in known:         # a valid frame the host never sends: rejected
+            self._foreign += 1
+            self._flags |= FLAG_CRC_ERROR
+        elif frame.type == HELLO:
             self._send(t, HELLO_ACK, self.version, FW_MAJOR, FW_MINOR, JOINTS, self.time_us(t))
-        elif frame.type == COMMAND:
+        elif frame.type in (COMMAND, COMMAND_QUIET):
             self.received.append((t, frame.seq, frame.fields))
             with self.lock:
                 self._advance(t)
@@ -377,10 +383,14 @@ class PythonBoard:
                 counts = self.board.adc_counts()
             self._last_command = t
             self._idle = False
+            if frame.type == COMMAND:
+                self._send_state(t, frame.seq, counts)
+        elif frame.type == POLL:
+            self.polls.append((t, frame.seq))
+            with self.lock:
+                self._advance(t)
+                counts = self.board.adc_counts()
             self._send_state(t, frame.seq, counts)
-        else:                               # a valid frame the host never sends: rejected
-            self._foreign += 1
-            self._flags |= FLAG_CRC_ERROR
 
     def _set_outputs(self, duties) -> None:
         d = np.clip(np.asarray(duties, dtype=int), -DUTY_FULL, DUTY_FULL)

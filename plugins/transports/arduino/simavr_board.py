@@ -286,9 +286,9 @@ def start_simavr_board(plant, calibration: Calibration, motor: DCMotor | DCMotor
 
 
 def serve(plant, truth, calibration: Calibration, motor: DCMotorParams, baud: int,
-          firmware_elf: str | None = None, harness: str | None = None):
+          firmware_elf: str | None = None, harness: str | None = None, pace_us: int = PACE_US):
     """In the emulator's process (emulator_process.py): a paced SimavrBoard on ``plant``,
     publishing the plant's state to ``truth`` after every step."""
     board = SimavrBoard(BoardPlant(plant, calibration, DCMotor(motor)), baud, firmware_elf=firmware_elf,
-                        harness=harness, on_state=truth.publish)
+                        harness=harness, pace_us=pace_us, on_state=truth.publish)
     return board, {"slave_path": board.slave_path}

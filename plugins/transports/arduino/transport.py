@@ -5,23 +5,31 @@ docs/protocol.md.
 Every period ``write(u)`` sends one COMMAND: the controller's torques (eq. 13) become
 duties ``u / tau_full`` (the stall torque at the supply voltage, framework/motor.py),
 saturated at +-1 -- the paper's controller output "normalized to 5.0 V" plus the
-direction pin. The board applies it and answers one STATE; ``read()`` returns the STATE
-that answered the previous COMMAND, converted to radians by the calibration (eq. 12's
-output y = q).
+direction pin. Two ways of sampling the potentiometers (``sample``, as the CAN backend's):
 
-Timing of ``read``: it waits for that STATE at most until one period has passed since the
-COMMAND was sent (it has usually arrived long before: 0.44 ms a round trip at 1 Mbaud,
-3.8 ms at 115200). If it is missing, that is a timeout (counted); a STATE that arrives late
-is used by the next read; when ``max_missed`` (default two) reads in a row get no valid
-STATE at all (that many periods of silence) the link is lost (LinkLost: the loop makes a
-safe stop and keeps its log). The device vanishing (an error on read or write) is a lost link at once. A read that gets no
-STATE returns NaN positions, so the loop holds the last sample and the last command.
+- ``reply`` (default): the board answers each COMMAND with one STATE; ``read()`` returns
+  the STATE that answered the previous COMMAND, converted to radians by the calibration
+  (eq. 12's output y = q), so y_k is about one period old. ``read`` waits for it at most
+  until one period has passed since the COMMAND was sent (0.44 ms a round trip at 1 Mbaud,
+  3.8 ms at 115200); a STATE that arrives late is used by the next read.
+- ``poll`` (protocol version 2): ``read()`` sends POLL and waits for the STATE answering it
+  (its ``ack`` = the POLL's seq) until ``POLL_WAIT`` periods after the read began, so y_k is
+  a fraction of a period old; ``write`` sends COMMAND_QUIET, which the board applies without
+  answering. A STATE answering an earlier POLL arrives too late to be this tick's sample: it
+  is discarded (``stale_states``).
+
+A read without its STATE is a timeout (counted); when ``max_missed`` (default two) reads in
+a row get no valid STATE at all (that many periods of silence) the link is lost (LinkLost:
+the loop makes a safe stop and keeps its log). The device vanishing (an error on read or
+write) is a lost link at once. A read that gets no STATE returns NaN positions, so the loop
+holds the last sample and the last command.
 
 Measurement time: ``t = k T`` for the k-th read since activation -- the loop's own
 schedule (the Pacer starts tick k at t0 + k T and the reference is sampled at k T), so it
-is monotonic whatever the board's clock does. The positions are older than that: the STATE
-was assembled when the previous COMMAND was applied, about one period earlier. The board's
-clock is kept, unwrapped, in ``board_status.time_s``.
+is monotonic whatever the board's clock does. The positions are older than that: in
+``reply`` sampling the STATE was assembled when the previous COMMAND was applied, about one
+period earlier; in ``poll`` sampling when the POLL arrived, a fraction of a millisecond
+after the read began. The board's clock is kept, unwrapped, in ``board_status.time_s``.
 
 ``emulate = "python"`` starts a :class:`PythonBoard` on a pty (``"simavr"``: the real
 firmware on simavr, simavr_board.py), coupled to (a copy of) the scenario's plant, in a
@@ -39,6 +47,7 @@ import select
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 import serial
@@ -50,12 +59,14 @@ from biped_adrc.types import Measurement
 
 from . import protocol
 from .calibration import ADC_MAX, Calibration
-from .protocol import COMMAND, HELLO, HELLO_ACK, JOINTS, STATE, VERSION, FLAG_WATCHDOG, StreamDecoder, encode
+from .protocol import (COMMAND, COMMAND_QUIET, FLAG_WATCHDOG, HELLO, HELLO_ACK, JOINTS, OLDEST_VERSION, POLL, STATE,
+                       VERSION, StreamDecoder, encode)
 
 BAUDS = (115_200, 1_000_000)
 HELLO_EVERY = 0.1           # s between HELLOs during the handshake (docs/protocol.md)
 EMULATORS = ("", "python", "simavr")
 KNOWN_FLAGS = 0x0F
+POLL_WAIT = 0.8             # 'poll': a read waits this many periods for the STATE answering its POLL
 
 
 @dataclass(frozen=True)
@@ -75,6 +86,10 @@ class SerialParams:
     max_missed: int = field(default=2, metadata={
         "help": "this many consecutive reads without a valid STATE is a lost link (the firmware's own "
                 "watchdog stops the motors 50 ms after the last COMMAND)"})
+    sample: Literal["reply", "poll"] = field(default="reply", metadata={
+        "help": "'reply': each COMMAND is answered by a STATE, read() returns the answer to the previous "
+                "write (positions one period old); 'poll': read() polls a fresh STATE and write() sends "
+                "an unanswered COMMAND (protocol version 2, docs/protocol.md)"})
     emulate: str = field(default="", metadata={
         "help": "'' = a real board on 'port'; 'python' = the Python board emulator, 'simavr' = the "
                 "real firmware on an emulated ATmega328P, each on a pty driving the scenario's plant"})
@@ -157,8 +172,8 @@ class SerialTransport(Transport):
         self._rejected0 = self._overflows0 = 0
         self._semantic_rejects = 0
         self._seq = 0
-        self._cmd_seq = -1
-        self._cmd_time = 0.0
+        self._await_seq = -1                   # the STATE awaited answers this COMMAND or POLL
+        self._await_time = 0.0
         self._answered = False
         self._fresh = False
         self._state = None
@@ -168,12 +183,15 @@ class SerialTransport(Transport):
         self._dead = False
         self._stopped = False
         self._nan = np.full(JOINTS, np.nan)
+        self.stale_states = 0                  # 'poll': STATEs answering an earlier POLL, discarded
 
     # --- lifecycle --------------------------------------------------------------------------
     def on_configure(self) -> None:
-        exchange = (protocol.wire_length(COMMAND) + protocol.wire_length(STATE)) * 10 / self.params.baud
+        frames = (POLL, STATE, COMMAND_QUIET) if self.params.sample == "poll" else (COMMAND, STATE)
+        exchange = sum(protocol.wire_length(f) for f in frames) * 10 / self.params.baud
         if exchange >= self.period:
-            raise TransportError(f"a COMMAND/STATE exchange takes {exchange * 1e3:.2f} ms at {self.params.baud} baud, "
+            what = "POLL/STATE/COMMAND_QUIET" if self.params.sample == "poll" else "COMMAND/STATE"
+            raise TransportError(f"a {what} exchange takes {exchange * 1e3:.2f} ms at {self.params.baud} baud, "
                                  f"more than the control period of {self.period * 1e3:g} ms; use baud = 1000000 "
                                  "or a longer control_period")
         try:
@@ -242,9 +260,13 @@ class SerialTransport(Transport):
             if ack is None:
                 continue
             version, major, minor, joints, time_us = ack.fields
-            if version != VERSION:
+            if not OLDEST_VERSION <= version <= VERSION:
                 raise TransportError(f"the board on {self.port_name} speaks protocol version {version}, this host "
-                                     f"version {VERSION}; flash the firmware of this release "
+                                     f"versions {OLDEST_VERSION} to {VERSION}; flash the firmware of this release "
+                                     "(plugins/transports/arduino/firmware)")
+            if version < 2 and self.params.sample == "poll":
+                raise TransportError(f"the board on {self.port_name} speaks protocol version {version}, which has no "
+                                     "POLL: use sample = \"reply\" or flash the firmware of this release "
                                      "(plugins/transports/arduino/firmware)")
             if joints != JOINTS:
                 raise TransportError(f"the board on {self.port_name} reports {joints} joints, the protocol has {JOINTS}")
@@ -290,7 +312,14 @@ class SerialTransport(Transport):
         if self.state is not State.ACTIVE:
             raise RuntimeError(f"transport is {self.state.value}; read/write need it active (call open())")
         now = self._clock()
-        self._pump(max(now, self._cmd_time + self.period))
+        if self.params.sample == "poll":
+            self._take(self._read_now())             # what arrived since: late answers, discarded
+            seq = self._next_seq()
+            self._write(encode(seq, POLL))
+            self._expect(seq)
+            self._pump(now + POLL_WAIT * self.period)
+        else:
+            self._pump(max(now, self._await_time + self.period))
         t = self._k * self.period
         self._k += 1
         if self._answered or self._fresh:
@@ -318,7 +347,8 @@ class SerialTransport(Transport):
         u = np.asarray(u, dtype=float)
         if u.shape != (JOINTS,):
             raise ValueError(f"write needs {JOINTS} torques, got shape {u.shape}")
-        self._send_command(protocol.duties(u / self.full_scale))     # NaN -> 0, saturated at +-1
+        self._send_command(protocol.duties(u / self.full_scale),     # NaN -> 0, saturated at +-1
+                           answered=self.params.sample == "reply")
 
     # --- bytes ----------------------------------------------------------------------------------
     def _next_seq(self) -> int:
@@ -326,13 +356,18 @@ class SerialTransport(Transport):
         self._seq = (seq + 1) & 0xFF
         return seq
 
-    def _send_command(self, duty: tuple[int, ...]) -> None:
+    def _send_command(self, duty: tuple[int, ...], answered: bool = True) -> None:
+        """COMMAND (answered by a STATE, then awaited) or COMMAND_QUIET (not answered)."""
         seq = self._next_seq()
-        self._write(encode(seq, COMMAND, *duty))
-        self._cmd_seq, self._cmd_time = seq, self._clock()
-        self._answered = False
+        self._write(encode(seq, COMMAND if answered else COMMAND_QUIET, *duty))
+        if answered:
+            self._expect(seq)
         self._stopped = False
         self.last_duty = duty
+
+    def _expect(self, seq: int) -> None:
+        self._await_seq, self._await_time = seq, self._clock()
+        self._answered = False
 
     def _lost(self, exc: Exception) -> LinkLost:
         self._dead = True
@@ -357,7 +392,8 @@ class SerialTransport(Transport):
             raise self._lost(exc) from None
 
     def _pump(self, deadline: float) -> None:
-        """Take what arrives until the STATE answering the last COMMAND is in, or ``deadline``."""
+        """Take what arrives until the STATE awaited (answering the last COMMAND or POLL) is
+        in, or ``deadline``."""
         fd = self._port.fileno()
         while True:
             data = self._read_now()
@@ -395,7 +431,10 @@ class SerialTransport(Transport):
         s.flags_seen |= flags
         if flags & FLAG_WATCHDOG:
             s.watchdog_trips += 1
+        if ack != self._await_seq and self.params.sample == "poll":
+            self.stale_states += 1                # answers an earlier POLL: not this tick's sample
+            return
         self._state = frame
         self._fresh = True
-        if ack == self._cmd_seq:
+        if ack == self._await_seq:
             self._answered = True

@@ -2,8 +2,9 @@
  * The Brat board: an Arduino UNO (ATmega328P, 16 MHz) between the host and six L293D
  * channels and six potentiometers, speaking the serial protocol of docs/protocol.md.
  *
- * The main loop assembles frames from the receive ring, answers HELLO with HELLO_ACK and
- * COMMAND with STATE, and trips the 50-ms watchdog. Everything time-critical runs in
+ * The main loop assembles frames from the receive ring, answers HELLO with HELLO_ACK,
+ * COMMAND and POLL with STATE (COMMAND_QUIET is applied and not answered), and trips the
+ * 50-ms watchdog. Everything time-critical runs in
  * interrupts (USART receive/transmit, ADC sweep, Timer0 clock), so the loop never waits
  * longer than one outgoing frame and sleeps (idle mode) whenever there is nothing to do.
  */
@@ -18,21 +19,22 @@
 #include "outputs.h"
 #include "uart.h"
 
-#define VERSION 1
+#define VERSION 2
 #define FW_MAJOR 1
-#define FW_MINOR 0
+#define FW_MINOR 1
 
-enum { HELLO = 0x01, HELLO_ACK = 0x81, COMMAND = 0x02, STATE = 0x82 };
+enum { HELLO = 0x01, HELLO_ACK = 0x81, COMMAND = 0x02, STATE = 0x82, POLL = 0x04, COMMAND_QUIET = 0x05 };
 enum { FLAG_WATCHDOG = 1, FLAG_CRC_ERROR = 2, FLAG_OVERFLOW = 4, FLAG_IDLE = 8 };
 
 #define HELLO_LEN 1
+#define POLL_LEN 0
 #define COMMAND_LEN (2 * OUTPUTS)
 #define WATCHDOG_US 50000UL
 
 static uint8_t tx_seq;             /* seq of the next frame this board sends */
 static uint8_t flags;              /* WATCHDOG, CRC_ERROR, OVERFLOW since the last STATE */
 static uint16_t crc_errors;        /* rejected frames since reset */
-static bool idle = true;           /* outputs zero: no COMMAND since reset or the watchdog */
+static bool idle = true;           /* outputs zero: no COMMAND (of either kind) since reset or the watchdog */
 static uint32_t last_command_us;
 
 static uint8_t rx_frame[FRAME_MAX_WIRE];
@@ -88,9 +90,13 @@ static void send_state(uint8_t ack)
 
 static void apply_command(const uint8_t *payload)
 {
-    last_command_us = clock_us();   /* the watchdog counts from the COMMAND's arrival */
+    int16_t duty[OUTPUTS];
     for (uint8_t j = 0; j < OUTPUTS; j++)
-        outputs_set(j, (int16_t)((uint16_t)payload[2 * j] << 8 | payload[2 * j + 1]));
+        duty[j] = (int16_t)((uint16_t)payload[2 * j] << 8 | payload[2 * j + 1]);
+    outputs_set(duty);
+    /* The watchdog counts from the COMMAND (either kind) taking effect: every output is then
+     * zeroed no earlier than 50 ms after it got the COMMAND's duty. */
+    last_command_us = clock_us();
     idle = false;
 }
 
@@ -111,7 +117,8 @@ static void handle_frame(const uint8_t *wire, uint8_t len)
         return;
     }
     uint8_t type = body[1], payload_len = n - 4;
-    bool known = (type == HELLO && payload_len == HELLO_LEN) || (type == COMMAND && payload_len == COMMAND_LEN);
+    bool known = (type == HELLO && payload_len == HELLO_LEN) || (type == POLL && payload_len == POLL_LEN) ||
+                 ((type == COMMAND || type == COMMAND_QUIET) && payload_len == COMMAND_LEN);
     uint16_t crc = (uint16_t)body[n - 2] << 8 | body[n - 1];
     if (!known || crc != frame_crc(body, n - 2)) {
         reject();
@@ -119,9 +126,12 @@ static void handle_frame(const uint8_t *wire, uint8_t len)
     }
     if (type == HELLO) {
         send_hello_ack();
+    } else if (type == POLL) {
+        send_state(body[0]);
     } else {
         apply_command(body + 2);
-        send_state(body[0]);
+        if (type == COMMAND)
+            send_state(body[0]);
     }
 }
 

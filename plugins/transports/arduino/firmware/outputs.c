@@ -1,4 +1,6 @@
+#include <avr/interrupt.h>
 #include <avr/io.h>
+#include <stdbool.h>
 
 #include "outputs.h"
 
@@ -42,18 +44,10 @@ void outputs_init(void)
     TCCR2B = _BV(CS22);                             /* clk/64 (Timer2's own prescaler code) */
 }
 
-void outputs_set(uint8_t joint, int16_t duty)
+/* One channel: OCR (0..255) on the PWM pin, direction pin high if reverse. */
+static void write_channel(const struct channel *c, uint8_t ocr, bool reverse)
 {
-    const struct channel *c = &channels[joint];
-    int32_t d = duty;
-    if (d > DUTY_FULL)
-        d = DUTY_FULL;
-    if (d < -DUTY_FULL)
-        d = -DUTY_FULL;
-    /* OCR = |d| * 255 / 1000 = |d| * 51 / 200: 16-bit arithmetic (51 000 at most) */
-    uint8_t ocr = (uint8_t)((uint16_t)(d < 0 ? -d : d) * 51 / 200);
-
-    if (d < 0)
+    if (reverse)
         *c->dir_port |= c->dir;
     else
         *c->dir_port &= ~c->dir;
@@ -74,8 +68,37 @@ void outputs_set(uint8_t joint, int16_t duty)
     }
 }
 
+/* All six, interrupts held off (a few us: less than a byte time at 1 Mbaud, which the
+ * USART's receive buffer covers). */
+static void write_all(const uint8_t ocr[OUTPUTS], uint8_t reverse)
+{
+    uint8_t sreg = SREG;
+    cli();
+    for (uint8_t j = 0; j < OUTPUTS; j++)
+        write_channel(&channels[j], ocr[j], reverse & (1 << j));
+    SREG = sreg;
+}
+
+void outputs_set(const int16_t duty[OUTPUTS])
+{
+    uint8_t ocr[OUTPUTS], reverse = 0;
+    for (uint8_t j = 0; j < OUTPUTS; j++) {
+        int16_t d = duty[j];
+        if (d > DUTY_FULL)
+            d = DUTY_FULL;
+        if (d < -DUTY_FULL)
+            d = -DUTY_FULL;
+        /* OCR = |d| * 255 / 1000, as (|d| * 16712) >> 16: equal for every |d| <= 1000, and a
+         * multiplication instead of a division (~200 cycles a joint) */
+        ocr[j] = (uint8_t)(((uint32_t)(uint16_t)(d < 0 ? -d : d) * 16712U) >> 16);
+        if (d < 0)
+            reverse |= 1 << j;
+    }
+    write_all(ocr, reverse);
+}
+
 void outputs_zero(void)
 {
-    for (uint8_t j = 0; j < OUTPUTS; j++)
-        outputs_set(j, 0);
+    static const uint8_t zero[OUTPUTS];
+    write_all(zero, 0);
 }

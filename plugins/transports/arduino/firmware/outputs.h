@@ -11,9 +11,12 @@
 /* Starts the three timers (8-bit fast PWM, clk/64 = 977 Hz) with every output low. */
 void outputs_init(void);
 
-/* duty in 1/1000 of full scale, clamped to -1000..1000; the sign is the direction. */
-void outputs_set(uint8_t joint, int16_t duty);
+/* Duties in 1/1000 of full scale, each clamped to -1000..1000; the sign is the direction.
+ * The six levels are worked out first and then written back to back with interrupts held
+ * off, so the six outputs change within a few microseconds of each other. */
+void outputs_set(const int16_t duty[OUTPUTS]);
 
+/* Every output zero (the same back-to-back write, without the arithmetic). */
 void outputs_zero(void);
 
 #endif

@@ -82,14 +82,19 @@ ISR(USART_UDRE_vect)
 
 void uart_write(const uint8_t *data, uint8_t len)
 {
+    uint8_t head = tx_head;   /* only this function moves tx_head */
     while (len--) {
-        uint8_t next = (tx_head + 1) & (TX_SIZE - 1);
+        uint8_t next = (head + 1) & (TX_SIZE - 1);
         while (next == tx_tail)
             ;   /* full: the UDRE interrupt frees a byte every 10 bit times */
-        tx_buf[tx_head] = *data++;
-        tx_head = next;
-        cli();
-        UCSR0B |= _BV(UDRIE0);
-        sei();
+        tx_buf[head] = *data++;
+        tx_head = head = next;
+        /* The interrupt stops itself when it finds the ring empty; once a byte is published
+         * while it is on, it will send that byte, so it is only switched on when off. */
+        if (!(UCSR0B & _BV(UDRIE0))) {
+            cli();
+            UCSR0B |= _BV(UDRIE0);
+            sei();
+        }
     }
 }
