@@ -13,7 +13,6 @@ import time
 
 import numpy as np
 
-from biped_adrc import params, registry
 from biped_adrc.scenario import build
 
 TARGETS = {"riccati_coupled_ms": 50.0, "ellipsoid_decoupled_s": 2.0, "ellipsoid_coupled_s": 20.0}
@@ -29,16 +28,10 @@ def _median_time(fn, repeat: int) -> tuple[float, object]:
 
 
 def measure(scenario, repeat: int, say) -> dict:
-    from .tune import _defaults_from_scenario
+    from .tune import make_tuner
 
-    exp = build(scenario)
-    ctx = exp.context
-
-    def tuner(method: str, **extra):
-        cls = registry.load("tuner", method)
-        fields = {row["name"] for row in params.describe(cls.Params)}
-        table = {**_defaults_from_scenario(scenario.config, fields), **extra}
-        return cls(params.build(cls.Params, table, f"{scenario.source}: bench"), ctx)
+    ctx = build(scenario).context
+    tuner = lambda method, **extra: make_tuner(scenario, ctx, method, extra)[0]
 
     riccati_one = tuner("riccati", form="coupled", lambda_scale=1.0)
     riccati_search = tuner("riccati", form="coupled")

@@ -51,19 +51,25 @@ def _first(value):
     return None if value is None else float(value)
 
 
-def main(args) -> int:
-    scenario = load_scenario(args)
+def make_tuner(scenario, context, method: str | None = None, extra: dict | None = None):
+    """(tuner, its name): ``method`` (default: [tuning] name, else ackermann) with the
+    scenario's [tuning] table when it names that method, over the defaults the scenario's
+    own gains give, and ``extra`` keys on top."""
     table = dict(scenario.config.get("tuning", {}))
-    method = args.method or table.get("name") or "ackermann"
+    method = method or table.get("name") or "ackermann"
     if table.get("name", method) != method:
         table = {}
     table.pop("name", None)
     cls = registry.load("tuner", method, "--method")
     fields = {row["name"] for row in params.describe(cls.Params)}
-    table = {**_defaults_from_scenario(scenario.config, fields), **table}
-    where = f"{scenario.source}: [tuning]"
+    table = {**_defaults_from_scenario(scenario.config, fields), **table, **(extra or {})}
+    return cls(params.build(cls.Params, table, f"{scenario.source}: [tuning]"), context), method
+
+
+def main(args) -> int:
+    scenario = load_scenario(args)
     exp = build(scenario)
-    tuner = cls(params.build(cls.Params, table, where), exp.context)
+    tuner, method = make_tuner(scenario, exp.context, args.method)
     tuner.progress = Progress(method, not args.quiet)
     design = tuner.design()
     cert = design.certificate
@@ -102,11 +108,11 @@ def main(args) -> int:
     return 0
 
 
-def _gains_table(design) -> dict:
-    """The designed gains as scenario overrides (the keys --gains-out writes)."""
+def _gains_table(design, where: str | None = None) -> dict:
+    """The designed gains as scenario overrides: the keys --gains-out writes."""
     H, L, K = (np.asarray(x, dtype=float) for x in (design.H, design.L, design.K))
     if not np.allclose(K, K[0]):
-        raise ConfigError("the controller gains differ between coordinates; the adrc plugin takes one [k_p, k_d]")
+        raise ConfigError("the controller gains differ between coordinates; the adrc plugin takes one [k_p, k_d]", where)
     return {"observer.name": "gpi", "observer.order": L.shape[1] - 1,
             "observer.gains": [np.r_[h, l].tolist() for h, l in zip(H, L)],
             "controller.name": "adrc", "controller.gains": K[0].tolist()}
@@ -148,13 +154,12 @@ def _status(cert: dict, method: str) -> str:
 
 
 def _write_gains(path: str, design) -> None:
-    H, L, K = (np.asarray(x, dtype=float) for x in (design.H, design.L, design.K))
-    if not np.allclose(K, K[0]):
-        raise ConfigError("the controller gains differ between coordinates; the adrc plugin takes one [k_p, k_d]", path)
-    rows = ",\n    ".join("[" + ", ".join(f"{v:.17g}" for v in np.r_[h, l]) + "]" for h, l in zip(H, L))
+    g = _gains_table(design, path)
+    numbers = lambda row: "[" + ", ".join(f"{v:.17g}" for v in row) + "]"
+    rows = ",\n    ".join(numbers(row) for row in g["observer.gains"])
     text = (f"# Gains designed by `biped-adrc tune --method {design.method}`; use with --gains {path}\n"
-            f"[observer]\nname = \"gpi\"\norder = {L.shape[1] - 1}\ngains = [\n    {rows},\n]\n\n"
-            f"[controller]\nname = \"adrc\"\ngains = [{K[0, 0]:.17g}, {K[0, 1]:.17g}]\n")
+            f"[observer]\nname = \"gpi\"\norder = {g['observer.order']}\ngains = [\n    {rows},\n]\n\n"
+            f"[controller]\nname = \"adrc\"\ngains = {numbers(g['controller.gains'])}\n")
     try:
         with open(path, "w") as f:
             f.write(text)

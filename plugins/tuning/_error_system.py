@@ -25,6 +25,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 
 import numpy as np
+import scipy.linalg
 
 from biped_adrc.errors import DesignError
 
@@ -85,17 +86,6 @@ def state_major(n: int, order: int) -> np.ndarray:
     return np.array([i * Nc + s for s in range(Nc) for i in range(n)])
 
 
-def _block_diag(blocks) -> np.ndarray:
-    rows = sum(b.shape[0] for b in blocks)
-    cols = sum(b.shape[1] for b in blocks)
-    M = np.zeros((rows, cols))
-    r = c = 0
-    for b in blocks:
-        M[r:r + b.shape[0], c:c + b.shape[1]] = b
-        r, c = r + b.shape[0], c + b.shape[1]
-    return M
-
-
 def _checked(H, L, K) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     H, L, K = (np.atleast_2d(np.asarray(a, dtype=float)) for a in (H, L, K))
     n = H.shape[0]
@@ -117,13 +107,20 @@ def error_systems(H, L, K, form: str = "decoupled", names=None) -> list[ErrorSys
     if form == "decoupled":
         return [ErrorSystem(names[i], Pis[i], D1.copy(), E1.copy(), lab1) for i in range(n)]
     perm = state_major(n, order)
-    Pi = _block_diag(Pis)[perm][:, perm]
-    D = _block_diag([D1] * n)[perm]                    # column i: row (1 * n + i), Delta_v of coordinate i
-    E_blocks = _block_diag([E1] * n)                   # rows (i, q), (i, v) -> reorder to [q (n); v (n)]
+    Pi = scipy.linalg.block_diag(*Pis)[perm][:, perm]
+    D = scipy.linalg.block_diag(*[D1] * n)[perm]                    # column i: row (1 * n + i), Delta_v of coordinate i
+    E_blocks = scipy.linalg.block_diag(*[E1] * n)                   # rows (i, q), (i, v) -> reorder to [q (n); v (n)]
     rows = np.array([2 * i + j for j in range(2) for i in range(n)])
     E = E_blocks[rows][:, perm]
     labels = tuple(f"{lab1[s]}[{names[i]}]" for s in range(order + 5) for i in range(n))
     return [ErrorSystem("coupled", Pi, D, E, labels)]
+
+
+def balancing(Pi: np.ndarray) -> np.ndarray:
+    """Diagonal scaling t of z = diag(t) z_b that balances Pi (the error states span many
+    orders of magnitude: delta_p ~ w_o^(p+2) Delta_q); both certificates work in z_b."""
+    _, (t, _) = scipy.linalg.matrix_balance(Pi, permute=False, separate=True)
+    return t
 
 
 @dataclass(frozen=True)

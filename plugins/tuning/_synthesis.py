@@ -30,12 +30,11 @@ from __future__ import annotations
 import time
 
 import numpy as np
-import scipy.linalg
 import scipy.optimize
 
 from biped_adrc.errors import DesignError
 
-from ._error_system import SDP_OK, ErrorSystem, solve_at_multiplier
+from ._error_system import SDP_OK, ErrorSystem, balancing, solve_at_multiplier
 
 class ControllerSynthesisSDP:
     """The LMI above for one coordinate's error system, alpha a cvxpy Parameter."""
@@ -48,7 +47,7 @@ class ControllerSynthesisSDP:
         N = system.N
         o, s = slice(0, N - 2), slice(N - 2, N)
         # Balance with the given design's Pi (its K is only a starting scale, not kept).
-        _, (t, _) = scipy.linalg.matrix_balance(Pi, permute=False, separate=True)
+        t = balancing(Pi)
         self.t_s = t[s]
         Pi_b, D_b, E_b = Pi * np.outer(1.0 / t, t), D / t[:, None], E * t[None, :]
         A = np.array([[0.0, 1.0], [0.0, 0.0]]) * np.outer(1.0 / t[s], t[s])

@@ -33,7 +33,7 @@ from biped_adrc.errors import DesignError
 from biped_adrc.gains import check_hurwitz
 from biped_adrc.tuner import Design, Tuner
 
-from ._error_system import (SDP_OK, BoundParams, ErrorSystem, certify_each, error_systems, golden_section,
+from ._error_system import (SDP_OK, BoundParams, ErrorSystem, balancing, certify_each, error_systems, golden_section,
                             solve_at_multiplier, state_major)
 from ._synthesis import refine_controller, synthesize_controller
 from .riccati import ackermann_gains
@@ -50,7 +50,7 @@ class _EllipsoidSDP:
         self.system, self.c0, self.c1, self.solver = system, c0, c1, solver
         N, m, Pi, D, E = system.N, system.D.shape[1], system.Pi, system.D, system.E
         # Work in balanced coordinates z = T z_b (states span orders of magnitude).
-        _, (t, _) = scipy.linalg.matrix_balance(Pi, permute=False, separate=True)
+        t = balancing(Pi)
         self.t = t
         Pi_b, D_b, E_b = Pi * np.outer(1.0 / t, t), D / t[:, None], E * t[None, :]
         self.X = cp.Variable((N, N), symmetric=True)

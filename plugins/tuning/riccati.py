@@ -27,7 +27,7 @@ from biped_adrc.errors import DesignError
 from biped_adrc.gains import bandwidth_poles, check_hurwitz, controller_gains, observer_gains
 from biped_adrc.tuner import Design, Tuner
 
-from ._error_system import BoundParams, ErrorSystem, certify_each, error_systems, golden_section
+from ._error_system import BoundParams, ErrorSystem, balancing, certify_each, error_systems, golden_section
 
 RESIDUAL_TOLERANCE = 1e-8     # relative to ||Q|| + ||P|| (||Pi|| + ||R|| ||P||)
 
@@ -37,13 +37,13 @@ def _shown(values, count: int = 4) -> str:
     return ", ".join(f"{e.real:.4g}{e.imag:+.4g}j" for e in vals)
 
 
-def solve_riccati(Pi: np.ndarray, R: np.ndarray, Q: np.ndarray, what: str = "the error system") -> np.ndarray:
+def solve_riccati(Pi: np.ndarray, R: np.ndarray, Q: np.ndarray, what: str = "the error system",
+                  t: np.ndarray | None = None) -> np.ndarray:
     """The stabilising solution of P Pi + Pi^T P + P R P + Q = 0 (eq. 18), from the stable
     invariant subspace of the Hamiltonian [[Pi, R], [-Q, -Pi^T]] (ordered real Schur form):
-    P = U21 U11^-1, symmetrised; the residual is checked."""
-    # Diagonal balancing z = T z_b first: the error states span many orders of magnitude
-    # (delta_p ~ w_o^(p+2) Delta_q). In z_b: Pi_b = T^-1 Pi T, R_b = T^-1 R T^-T, Q_b = T Q T.
-    _, (t, _) = scipy.linalg.matrix_balance(Pi, permute=False, separate=True)
+    P = U21 U11^-1, symmetrised; the residual is checked. ``t``: balancing(Pi), if known."""
+    # Diagonal balancing z = T z_b first. In z_b: Pi_b = T^-1 Pi T, R_b = T^-1 R T^-T, Q_b = T Q T.
+    t = balancing(Pi) if t is None else t
     Pi_b, R_b, Q_b = Pi * np.outer(1.0 / t, t), R / np.outer(t, t), Q * np.outer(t, t)
     P_b = _solve_balanced(Pi_b, R_b, Q_b, what)
     P = P_b / np.outer(t, t)
@@ -124,11 +124,11 @@ def riccati_certificate(system: ErrorSystem, f0: float, f1: float, x_star_max: f
     N, D, E = system.N, system.D, system.E
     R = lam * D @ D.T
     Q = Q0 + (f1 / lam) * (1.0 + 1.0 / split) * E.T @ E
-    P = solve_riccati(system.Pi, R, Q, what)
+    t = balancing(system.Pi)
+    P = solve_riccati(system.Pi, R, Q, what, t)
     # Definiteness and the spectra below in the balanced coordinates of solve_riccati: a
     # diagonal congruence keeps the inertia (Sylvester), and there P is well conditioned
     # while in z its entries span as many decades as the error states do.
-    _, (t, _) = scipy.linalg.matrix_balance(system.Pi, permute=False, separate=True)
     P_b, Q0_b, E_b = P * np.outer(t, t), Q0 * np.outer(t, t), E * t[None, :]
     p_eig = np.linalg.eigvalsh(P_b)
     if p_eig[0] <= 0:
