@@ -88,10 +88,10 @@ class Plant:
         """Largest stable RK4 step of the ground model at the current configuration."""
         return self.contact.max_stable_step(self._rows[0])
 
-
     def stable_at(self, dt: float) -> bool:
         """Whether an RK4 step of dt keeps the contact modes at the current state stable."""
         return self.contact.stable_at(self._rows[0], dt)
+
     def energy(self) -> float:
         return self.robot.energy(self.q, self.v)
 

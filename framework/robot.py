@@ -144,8 +144,7 @@ class Robot:
         self.tip_names = tuple(description.tips)
         self.tip_frames = [model.getFrameId(t) for t in self.tip_names]
         self.gravity = np.array(model.gravity.linear)
-        self._q = np.zeros(self.n)
-        self._v = np.zeros(self.n)
+        self._v = np.zeros(self.n)           # tip_kinematics' default velocity
 
     # --- construction -----------------------------------------------------------------
     @classmethod
@@ -205,6 +204,7 @@ class Robot:
     # --- dynamics (eq. 1-4) -------------------------------------------------------------
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """M(q) by CRBA (Pinocchio fills the upper triangle; symmetrised here)."""
+        # to_pin(q) written out: this runs every control tick, where the call costs.
         qp = q if self._identity else np.asarray(q)[self._inv_perm]
         return pin.crba(self.model, self.data, qp).ravel()[self._sym_index]
 

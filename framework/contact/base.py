@@ -25,6 +25,15 @@ from ..robot import Robot
 WORLD = pin.Convention.WORLD
 
 
+def check_nonnegative(params, keys) -> None:
+    """ValueError naming the first of ``keys`` whose value in ``params`` is not a finite
+    number >= 0 (None, an unset optional key, passes)."""
+    for key in keys:
+        value = getattr(params, key)
+        if value is not None and not (value >= 0 and math.isfinite(value)):
+            raise ValueError(f"key '{key}' must be a finite number >= 0, got {value!r}")
+
+
 class ContactModel(ABC):
     """Base class: the hooks a ground model overrides.
 

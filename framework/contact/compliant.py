@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
-from .base import WORLD, ContactModel
+from .base import WORLD, ContactModel, check_nonnegative
 
 LWA = pin.LOCAL_WORLD_ALIGNED
 _joint_jacobians = pin.computeJointJacobians
@@ -52,10 +52,7 @@ class CompliantParams:
     ground_height: float = field(default=0.0, metadata={"help": "height h of the ground plane", "unit": "m"})
 
     def validate(self) -> None:
-        for key in ("stiffness", "damping", "tangential_stiffness", "tangential_damping", "friction"):
-            value = getattr(self, key)
-            if value is not None and not (value >= 0 and math.isfinite(value)):
-                raise ValueError(f"key '{key}' must be a finite number >= 0, got {value!r}")
+        check_nonnegative(self, ("stiffness", "damping", "tangential_stiffness", "tangential_damping", "friction"))
         if not self.stiffness > 0:
             raise ValueError(f"key 'stiffness' must be > 0, got {self.stiffness!r}")
         if not math.isfinite(self.ground_height):
@@ -74,11 +71,16 @@ def _ground_modes(a_max: float, k: float, c: float) -> np.ndarray:
     return np.concatenate(((-a * c + disc) / 2, (-a * c - disc) / 2))
 
 
+def _modes_stable(s: np.ndarray, dt: float) -> bool:
+    """Whether every mode s is RK4-stable at step dt (|R(s dt)| <= 1)."""
+    return bool((rk4_amplification(s * dt) <= 1.0 + 1e-12).all())
+
+
 def rk4_stable(a_max: float, k: float, c: float, dt: float) -> bool:
     """Whether s^2 + a c s + a k = 0 is RK4-stable at step dt for every a in (0, a_max]."""
     if not a_max > 0:
         return True
-    return bool((rk4_amplification(_ground_modes(a_max, k, c) * dt) <= 1.0 + 1e-12).all())
+    return _modes_stable(_ground_modes(a_max, k, c), dt)
 
 
 def rk4_stable_step(a_max: float, k: float, c: float) -> float:
@@ -90,8 +92,7 @@ def rk4_stable_step(a_max: float, k: float, c: float) -> float:
     lo, hi = 0.0, 1.0
     for _ in range(60):
         mid = 0.5 * (lo + hi)
-        stable = bool((rk4_amplification(s * mid) <= 1.0 + 1e-12).all())
-        lo, hi = (mid, hi) if stable else (lo, mid)
+        lo, hi = (mid, hi) if _modes_stable(s, mid) else (lo, mid)
     return lo
 
 
@@ -115,8 +116,7 @@ class CompliantContact(ContactModel):
 
     def _clear(self) -> None:
         self._anchor: list[tuple[float, float] | None] = [None] * self.k
-        self._rows: list[tuple[float, float, float] | None] = [None] * self.k
-        self._forces = [0.0] * (3 * self.k)     # the rows' forces, flat (zero when free)
+        self._forces = [0.0] * (3 * self.k)     # (fx, fy, fn) per tip, flat; exactly zero when free
         self._z = [math.inf] * self.k           # tip heights at the end of the last step
         self._dz = [0.0] * self.k               # their change over the last step
         self._watch = self._tips                # tips that may touch during the coming step
@@ -223,7 +223,6 @@ class CompliantContact(ContactModel):
         m, d, F6 = self.model, self.data, self._F6
         h, kn, cn, kt, ct, mu = self._law
         anchors, z, dz = self._anchor, self._z, self._dz
-        rows = [None] * self.k
         forces = [0.0] * (3 * self.k)
         watch = []                                      # _update_watch(), done in this pass
         reach = self._reach()
@@ -272,10 +271,8 @@ class CompliantContact(ContactModel):
             F6[2] = fn
             g = F6.dot(J)
             tc = g if tc is None else tc + g
-            rows[i] = (fx, fy, fn)
-            forces[3 * i:3 * i + 3] = rows[i]
+            forces[3 * i:3 * i + 3] = (fx, fy, fn)
         self._tc0 = tc
-        self._rows = rows
         self._forces = forces
         self._watch = watch
 
@@ -285,7 +282,7 @@ class CompliantContact(ContactModel):
 
     @property
     def in_contact(self) -> np.ndarray:
-        return np.array([r is not None for r in self._rows])
+        return np.array(self._forces[2::3]) != 0.0     # a loaded tip has fn > 0
 
     @property
     def anchors(self) -> list[tuple[float, float] | None]:

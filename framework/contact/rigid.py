@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
-from .base import WORLD, ContactModel
+from .base import WORLD, ContactModel, check_nonnegative
 
 LWA = pin.LOCAL_WORLD_ALIGNED
 
@@ -38,10 +38,7 @@ class RigidParams:
     ground_height: float = field(default=0.0, metadata={"help": "height h of the ground plane", "unit": "m"})
 
     def validate(self) -> None:
-        for key in ("friction", "baumgarte_kp", "baumgarte_kd"):
-            value = getattr(self, key)
-            if not (value >= 0 and math.isfinite(value)):
-                raise ValueError(f"key '{key}' must be a finite number >= 0, got {value!r}")
+        check_nonnegative(self, ("friction", "baumgarte_kp", "baumgarte_kd"))
         if not 0.0 <= self.restitution <= 1.0:
             raise ValueError(f"key 'restitution' must be in [0, 1], got {self.restitution!r}")
         if not math.isfinite(self.ground_height):

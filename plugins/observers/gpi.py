@@ -241,7 +241,6 @@ class GPIObserver(Observer):
                 M[r * n + idx, Nn + j * n + idx] = [blk[1 + j][r] for blk in blocks]
         self._M = M
         self._w = np.zeros(Nn + 3 * n)       # [x-hat; y_{k-1}; y_k; gu]
-        self._Nn = Nn
         # The pieces of w and of x-hat, as slices made once (the update runs every tick).
         self._x_part, self._yp_part = slice(0, Nn), slice(Nn, Nn + n)
         self._y_part, self._gu_part = slice(Nn + n, Nn + 2 * n), slice(Nn + 2 * n, Nn + 3 * n)

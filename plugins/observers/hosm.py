@@ -105,11 +105,9 @@ class LevantObserver(Observer):
         lam = params.gains
         # row i: lambda_{k-i} L^(1/(k-i+1)), exponent (k-i)/(k-i+1); row k is the sign term.
         self._coef = np.array([lam[k - i] * L ** (1.0 / (k - i + 1)) for i in range(k + 1)])
-        self._expo = [(k - i) / (k - i + 1) for i in range(k)]
         self.substeps = params.substeps
         tau = float(context.period) / params.substeps
-        self._tau = tau
-        self._signed_power = [_signed_power(a) for a in self._expo]
+        self._signed_power = [_signed_power((k - i) / (k - i + 1)) for i in range(k)]
         self._fractions = np.arange(1, params.substeps + 1) / params.substeps
         if params.discretisation == "taylor":
             step = chain_exponential(k, tau)              # exp(tau S): z_i + tau z_{i+1} + Taylor terms
