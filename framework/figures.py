@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import metrics, stick_figure
+from . import stick_figure
 from .errors import ConfigError
 from .metrics import error_norms, ultimate_bound
 
@@ -150,7 +150,7 @@ def fig3_tracking(plt, logs, colors, units):
             a.plot(log["t"], log["q_true"][:, j], "--", color=colors[label], lw=1.1, label=label)
         a.set_ylabel(f"{names[j]} ({units[j]})")
         a.set_xlabel("time (s)")
-    diverged = [metrics.status(log) == "diverged" for log in logs.values()]
+    diverged = _diverged(logs)
     _keep_readable(ax[0], first["q_ref"][:, j], [log["q_true"][:, j] for log in logs.values()], diverged)
     ax[0].set_title(f"left knee ({names[j]}): reference and closed loop")
     ax[0].legend(loc="upper right", ncol=len(logs) + 1)
@@ -167,7 +167,7 @@ def fig4_coordinates(plt, logs, colors, units):
     first = next(iter(logs.values()))
     names = first.meta["coordinates"]
     n = len(names)
-    diverged = [metrics.status(log) == "diverged" for log in logs.values()]
+    diverged = _diverged(logs)
     fig, ax = plt.subplots(n, 2, figsize=(10, 1.55 * n + 1.2), sharex=True, squeeze=False)
     for i, name in enumerate(names):
         for c, (key_ref, key, symbol, unit, what) in enumerate((("q_ref", "q_true", name, units[i], "position"),
@@ -281,7 +281,7 @@ def _norm_panel(a, logs, colors, which, title):
     for label, log in logs.items():
         t = log["t"]
         norm = error_norms(log)[which]
-        if metrics.status(log) == "diverged":
+        if log.status() == "diverged":
             note = f"diverged at {t[-1]:.2f} s" if len(t) else "diverged"
         else:
             note = f"bound {ultimate_bound(t, norm):.3g}"
@@ -299,12 +299,7 @@ def _zoom(a, series, kept=None):
     from the ``kept`` ones (default: all)."""
     a.set_xlim(0.0, ZOOM_S)
     kept = [True] * len(series) if kept is None else kept
-    values = np.concatenate([np.asarray(y)[np.asarray(t) <= ZOOM_S] for (t, y), k in zip(series, kept) if k])
-    values = values[np.isfinite(values)]
-    if len(values):
-        lo, hi = float(values.min()), float(values.max())
-        pad = 0.06 * (hi - lo) + 1e-9
-        a.set_ylim(lo - pad, hi + pad)
+    _fit_y(a, np.concatenate([np.asarray(y)[np.asarray(t) <= ZOOM_S] for (t, y), k in zip(series, kept) if k]), 0.06)
     a.set_xlabel("time (s)")
 
 
@@ -313,9 +308,18 @@ def _keep_readable(a, ref, series, diverged):
     its trace leaves the panel."""
     if not any(diverged):
         return
-    kept = [s[np.isfinite(s)] for s, gone in zip(series, diverged) if not gone] + [ref[np.isfinite(ref)]]
-    values = np.concatenate(kept)
+    _fit_y(a, np.concatenate([s for s, gone in zip(series, diverged) if not gone] + [ref]), 0.05)
+
+
+def _fit_y(a, values: np.ndarray, pad: float) -> None:
+    """y limits around the finite ``values``, widened by ``pad`` of their range each side."""
+    values = values[np.isfinite(values)]
     if len(values):
         lo, hi = float(values.min()), float(values.max())
-        pad = 0.05 * (hi - lo) + 1e-9
-        a.set_ylim(lo - pad, hi + pad)
+        margin = pad * (hi - lo) + 1e-9
+        a.set_ylim(lo - margin, hi + margin)
+
+
+def _diverged(logs) -> list[bool]:
+    """For each run: whether it ended as 'diverged' (its blow-up is kept out of the y limits)."""
+    return [log.status() == "diverged" for log in logs.values()]

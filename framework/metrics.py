@@ -50,33 +50,26 @@ def convergence_time(t: np.ndarray, norm: np.ndarray, bound: float) -> float:
     return float(t[last + 1]) if last + 1 < len(t) else float("nan")
 
 
-def status(log: RunLog) -> str:
-    """'completed', or the kind of the event that ended the run early (RunLog.status)."""
-    return log.status()
-
-
 def summarize(log: RunLog) -> dict:
     t = log["t"]
-    est, trk = error_norms(log)
     u = log["u"]
-    bound = ultimate_bound(t, trk)
-    ended = status(log)
+    ended = log.status()
     if ended == "diverged":
         # No ultimate bound exists for a run that blew up: report it as unbounded.
-        return {"status": ended, "ended_at_s": float(t[-1]) if len(t) else 0.0,
-                "estimation_bound": float("inf"), "tracking_bound": float("inf"),
-                "convergence_time_s": float("nan"), "rms_tracking": float("inf"),
-                "max_abs_u": float(np.max(np.abs(u))) if len(u) else 0.0,
-                "u_total_variation": float(np.sum(np.abs(np.diff(u, axis=0)))) if len(u) > 1 else 0.0,
-                "duration_s": float(t[-1] - t[0]) if len(t) else 0.0, "ticks": int(log.size),
-                "nan_measurements": int(np.count_nonzero(log["flags"] & 1))}
+        est_bound = trk_bound = rms = float("inf")
+        conv = float("nan")
+    else:
+        est, trk = error_norms(log)
+        est_bound, trk_bound = ultimate_bound(t, est), ultimate_bound(t, trk)
+        conv = convergence_time(t, trk, trk_bound)
+        rms = float(np.sqrt(np.mean(trk ** 2))) if len(trk) else float("nan")
     return {
         "status": ended,
         "ended_at_s": float(t[-1]) if len(t) else 0.0,
-        "estimation_bound": ultimate_bound(t, est),
-        "tracking_bound": bound,
-        "convergence_time_s": convergence_time(t, trk, bound),
-        "rms_tracking": float(np.sqrt(np.mean(trk ** 2))) if len(trk) else float("nan"),
+        "estimation_bound": est_bound,
+        "tracking_bound": trk_bound,
+        "convergence_time_s": conv,
+        "rms_tracking": rms,
         "max_abs_u": float(np.max(np.abs(u))) if len(u) else 0.0,
         "u_total_variation": float(np.sum(np.abs(np.diff(u, axis=0)))) if len(u) > 1 else 0.0,
         "duration_s": float(t[-1] - t[0]) if len(t) else 0.0,

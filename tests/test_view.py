@@ -110,6 +110,16 @@ class Page:
         self.page.close()
 
 
+def loaded_frame(page: Page, t: float) -> tuple[np.ndarray, list[str]]:
+    """Once the page holds the whole animation (over 0.9 s): its frame at run time ``t`` and
+    the page's errors; the page is closed."""
+    page.page.wait_for_function("() => viewer.animator.duration > 0.9")
+    img = page.at(t)
+    errors = page.errors
+    page.close()
+    return img, errors
+
+
 def decode(png: bytes) -> np.ndarray:
     from PIL import Image
     return np.asarray(Image.open(io.BytesIO(png)).convert("RGB")).astype(int)
@@ -169,10 +179,7 @@ def test_html_page_opens_without_any_server(runs, browser, tmp_path, capsys):
     out = tmp_path / "alone.html"
     assert _cli(["view", str(gpi), "--html", str(out), "--no-reference", "--quiet"], capsys)[0] == 0
     page = Page(browser, out.as_uri())
-    page.page.wait_for_function("() => viewer.animator.duration > 0.9")
-    img = page.at(0.25)
-    errors = page.errors
-    page.close()
+    img, errors = loaded_frame(page, 0.25)
     assert errors == []
     assert red(img).sum() > MIN_PIXELS and blue(img).sum() < MIN_PIXELS      # the axes' z line is blue too
 
@@ -185,10 +192,7 @@ def test_view_draws_into_a_running_server(runs, browser, meshcat_server, capsys)
     assert code == 0, err
     assert web_url in out
     page = Page(browser, web_url)
-    page.page.wait_for_function("() => viewer.animator.duration > 0.9")
-    img = page.at(0.3)
-    errors = page.errors
-    page.close()
+    img, errors = loaded_frame(page, 0.3)
     assert errors == []
     assert red(img).sum() > MIN_PIXELS and blue(img).sum() > MIN_PIXELS
 
@@ -210,10 +214,7 @@ def test_simulate_meshcat_draws_live_in_real_time_and_changes_nothing(browser, m
         page.page.wait_for_timeout(100)     # lets the page take the frames as they come
     out, err = proc.communicate(timeout=10)
     assert proc.returncode == 0, err
-    page.page.wait_for_function("() => viewer.animator.duration > 0.9")
-    img = page.at(0.5)
-    errors = page.errors
-    page.close()
+    img, errors = loaded_frame(page, 0.5)
     assert errors == []
     assert red(img).sum() > MIN_PIXELS and blue(img).sum() > MIN_PIXELS
     # Live: the poses arrive spread over the run's real-time duration, not in one burst.

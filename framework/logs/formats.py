@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import codecs
+from contextlib import contextmanager
 from pathlib import Path
 
 from biped_adrc.errors import ConfigError
 
+FORMAT = "biped-adrc run log 1"      # the "format" an MCAP and an NPZ log both record
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 ZIP_MAGICS = (b"PK\x03\x04", b"PK\x05\x06")     # a zip with members / an empty zip
 EXTENSIONS = {".mcap": "mcap", ".npz": "npz"}
@@ -26,6 +28,15 @@ def format_for_writing(path) -> str:
         shown = f"'{suffix}'" if suffix else "no extension"
         raise ConfigError(f"log file has {shown}; allowed: {allowed}", str(path))
     return EXTENSIONS[suffix]
+
+
+@contextmanager
+def writing(path):
+    """Around a writer's file operations: an OSError becomes a one-line ConfigError naming ``path``."""
+    try:
+        yield
+    except OSError as exc:
+        raise ConfigError(f"cannot write the log ({exc.strerror})", str(path)) from None
 
 
 def format_of_content(path) -> str:

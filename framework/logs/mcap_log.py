@@ -19,6 +19,7 @@ import io
 import json
 import os
 import struct
+from contextlib import closing
 from pathlib import Path
 
 import numpy as np
@@ -32,9 +33,8 @@ from biped_adrc.errors import ConfigError
 
 from . import schemas
 from .encoding import dumps, encode_payloads, to_array
-from .formats import MCAP_MAGIC
+from .formats import FORMAT, MCAP_MAGIC, writing
 
-FORMAT = "biped-adrc run log 1"
 RUN_METADATA, END_METADATA = "biped_adrc.run", "biped_adrc.end"
 # The run metadata's "state" is written as WRITING and overwritten in place by WRITTEN once the
 # file is finished: a file without its end is then a cut copy, not a run that died.
@@ -48,6 +48,11 @@ def _prefixed(text: bytes) -> bytes:
 _STATE_KEY = _prefixed(b"state")
 _NO_CHUNK_LIMIT = 1 << 62          # chunks end at flushes, never in between
 _FOOTER = 0x02                     # the footer record's opcode
+
+
+def _ns(t: float) -> int:
+    """A message's log_time: ``t`` (s) in ns, never before 0."""
+    return max(0, int(round(t * 1e9)))
 
 
 class _BatchedFile:
@@ -87,10 +92,8 @@ class McapLogWriter:
         self.path = Path(path)
         self._columns = columns
         self._names = meta["coordinates"]
-        try:
+        with writing(path):
             self._out = _BatchedFile(open(self.path, "wb", buffering=0))
-        except OSError as exc:
-            raise ConfigError(f"cannot write the log ({exc.strerror})", str(path)) from None
         self._mcap = Writer(self._out, chunk_size=_NO_CHUNK_LIMIT, compression=CompressionType.ZSTD)
         self._mcap.start(profile="", library=f"biped-adrc {__version__}")
         self._channels = {}
@@ -114,7 +117,7 @@ class McapLogWriter:
         """One flush: the rows since the last flush, new events, a counters sample."""
         count = len(rows["t"])
         t = rows["t"]
-        stamps = [max(0, int(round(x * 1e9))) for x in t.tolist()]
+        stamps = [_ns(x) for x in t.tolist()]
         per_topic = []
         for topic, (_, fields) in schemas.TICK_TOPICS.items():
             payloads = encode_payloads({"t": t, **{f: rows[key] for f, key in fields.items()}}, count)
@@ -126,33 +129,27 @@ class McapLogWriter:
                 add(channel, stamp, payloads[r], stamp, seq)
         self._rows += count
         for ev in events:
-            stamp = max(0, int(round(ev["t"] * 1e9)))
+            stamp = _ns(ev["t"])
             add(self._channels[schemas.EVENTS_TOPIC], stamp, dumps(ev).encode(), stamp)
         if counters is not None:
             if schemas.COUNTERS_TOPIC not in self._channels:
                 names = [k for k in counters if k != "t"]
                 self._channels[schemas.COUNTERS_TOPIC] = self._channel(schemas.COUNTERS_TOPIC,
                                                                       schemas.counters_schema(names))
-            stamp = max(0, int(round(counters["t"] * 1e9)))
+            stamp = _ns(counters["t"])
             add(self._channels[schemas.COUNTERS_TOPIC], stamp, dumps(counters).encode(), stamp)
         self._flush()
 
     def _flush(self) -> None:
-        try:
+        with writing(self.path):
             self._mcap.flush()
-        except OSError as exc:
-            raise ConfigError(f"cannot write the log ({exc.strerror})", str(self.path)) from None
 
     def close(self, status: str) -> None:
-        try:
+        with writing(self.path), closing(self._out):
             self._mcap.add_metadata(END_METADATA, {"status": status, "rows": str(self._rows)})
             self._mcap.finish()
             self._out.flush()
             self._out.patch(self._state_at, WRITTEN)     # from here on, a cut file is a damaged one
-        except OSError as exc:
-            raise ConfigError(f"cannot write the log ({exc.strerror})", str(self.path)) from None
-        finally:
-            self._out.close()
 
     def abandon(self) -> None:
         self._out.close()

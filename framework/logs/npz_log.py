@@ -26,9 +26,9 @@ import numpy as np
 from biped_adrc.errors import ConfigError
 
 from .encoding import dumps
+from .formats import FORMAT, writing
 from .zip_append import MAX_MEMBERS, AppendOnlyZip, scan
 
-FORMAT = "biped-adrc run log 1"
 _ZIP_END = b"PK\x05\x06"
 _CHUNKED_FIRST = b"meta.json"         # the first member of the chunked form
 _LOCAL_HEADER = 30
@@ -47,10 +47,8 @@ class NpzLogWriter:
         self._counters: list[dict] = []
         self._held: list[tuple[dict, list, dict | None]] = []   # not yet in the file (zip full)
         self._flushes = 0
-        try:
+        with writing(path):
             self._file = open(self.path, "wb", buffering=0)
-        except OSError as exc:
-            raise ConfigError(f"cannot write the log ({exc.strerror})", str(path)) from None
         self._zip = AppendOnlyZip(self._file)
         self._zip.add("meta.json", dumps({"format": FORMAT, "meta": meta, "columns": columns}).encode())
         self._commit()
@@ -82,10 +80,8 @@ class NpzLogWriter:
         self._commit()
 
     def _commit(self) -> None:
-        try:
+        with writing(self.path):
             self._zip.commit()
-        except OSError as exc:
-            raise ConfigError(f"cannot write the log ({exc.strerror})", str(self.path)) from None
 
     def close(self, status: str) -> None:
         """Replace the chunks by plain arrays (the finished form)."""
@@ -93,13 +89,11 @@ class NpzLogWriter:
         arrays = _concat(self._blocks, self._columns)
         meta = {**self._meta, "complete": True, "status": status}
         tmp = self.path.with_name(self.path.name + ".closing")
-        try:
+        with writing(self.path):
             with open(tmp, "wb") as f:
                 np.savez_compressed(f, **arrays, meta=dumps(meta), events=dumps(self._events),
                                     transport_counters=dumps(self._counters))
             os.replace(tmp, self.path)
-        except OSError as exc:
-            raise ConfigError(f"cannot write the log ({exc.strerror})", str(self.path)) from None
 
     def abandon(self) -> None:
         """Stop writing; the file keeps its last flush."""

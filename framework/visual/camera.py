@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .ground import add_ground
+
 VIEW_DIRECTION = np.array([0.3, -1.0, 0.25])   # from the target towards the camera, world frame
 FOV_DEG = 75.0                                   # meshcat's default camera
 MARGIN = 1.7
@@ -33,6 +35,15 @@ def look_at_points(viewer, points: np.ndarray) -> np.ndarray:
         viewer[node].set_transform(shift)
     viewer["/Cameras/default/rotated/<object>"].set_property("position", [offset[0], offset[2], -offset[1]])
     return target
+
+
+def frame_robots(viewer, points: np.ndarray, ground_height: float) -> None:
+    """A ground slab under the robots' ``points`` (world, (p, 3)), 0.75 m beyond them each
+    side, and the view on both."""
+    lo, hi = points.min(axis=0), points.max(axis=0)
+    centre = (hi + lo) / 2
+    add_ground(viewer, ground_height, centre[:2], hi[:2] - lo[:2] + 1.5)
+    look_at_points(viewer, np.vstack([points, [[centre[0], centre[1], ground_height]]]))
 
 
 def light_background(viewer) -> None:

@@ -14,9 +14,8 @@ import time
 import numpy as np
 
 from .arrows import ForceArrow
-from .camera import light_background, look_at_points
+from .camera import frame_robots, light_background
 from .display_model import DisplayModel
-from .ground import add_ground
 from .scene import REFERENCE_RGBA, Ghost, run_color
 
 DRAW_RATE_HZ = 30.0
@@ -42,9 +41,7 @@ class LiveView:
         self.arrows = [ForceArrow(viewer, f"forces/{self.run_ghost.name}/{k}") for k in range(len(self.model.tip_frames))]
         q0 = self._run_q()
         points = np.vstack([self.ref_ghost.world_points(self._reference_q(0.0)), self.run_ghost.world_points(q0)])
-        centre = (points.max(axis=0) + points.min(axis=0)) / 2
-        add_ground(viewer, self.model.ground_height, centre[:2], points.max(axis=0)[:2] - points.min(axis=0)[:2] + 1.5)
-        look_at_points(viewer, np.vstack([points, [[centre[0], centre[1], self.model.ground_height]]]))
+        frame_robots(viewer, points, self.model.ground_height)
         self.t0: float | None = None
         self.drawn = 0
 

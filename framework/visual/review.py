@@ -14,9 +14,8 @@ import numpy as np
 
 from . import animation
 from .arrows import ForceArrow
-from .camera import light_background, look_at_points
+from .camera import frame_robots, light_background
 from .display_model import DisplayModel
-from .ground import add_ground
 from .scene import REFERENCE_RGBA, Ghost, run_color
 
 SPACING = 0.6          # m between lanes (world y)
@@ -71,11 +70,7 @@ class Review:
                                     for k in range(f.shape[1])]
             self.tracks.append(track)
             lane += 1
-        points = np.vstack([tr.ghost.world_points(tr.q[0]) for tr in self.tracks])
-        span = points.max(axis=0) - points.min(axis=0)
-        centre = (points.max(axis=0) + points.min(axis=0)) / 2
-        add_ground(viewer, models[0].ground_height, centre[:2], span[:2] + 1.5)
-        look_at_points(viewer, np.vstack([points, [[centre[0], centre[1], models[0].ground_height]]]))
+        frame_robots(viewer, np.vstack([tr.ghost.world_points(tr.q[0]) for tr in self.tracks]), models[0].ground_height)
         self.show(viewer, 0)
 
     @property
