@@ -77,11 +77,9 @@ def transport_selected(args) -> bool:
 
 def transport_bench(args) -> dict:
     """The hil loop on the emulated backend; one row of the rate table."""
-    import importlib.resources as ir
-
-    from .hil import HIL_SCENARIO, apply_realtime, run_paced, transport_overrides
+    from .hil import apply_realtime, hil_scenario, run_paced, transport_overrides
     if args.scenario is None:
-        args.scenario = str(ir.files("biped_adrc") / "scenarios" / HIL_SCENARIO)
+        args.scenario = hil_scenario()
     args.emulate = args.firmware if args.transport == "serial" else "default"
     extra = transport_overrides(args)
     if args.sample:
@@ -93,7 +91,7 @@ def transport_bench(args) -> dict:
                 raise ConfigError(f"--buses {args.buses}: must be at least 1")
             extra["transport.channel"] = [f"bench-{i}" for i in range(args.buses)]
     apply_realtime(args)
-    exp, log, result = run_paced(load_scenario(args, extra))
+    exp, _, result = run_paced(load_scenario(args, extra))
     label = args.transport + ("/" + args.firmware if args.transport == "serial" else "")
     row = {"backend": label, "status": result["status"], "ended_at_s": result.get("ended_at_s", 0.0),
            **{k: result[k] for k, _, _ in TRANSPORT_COLUMNS}, "safe_stop": result["safe_stop"],
@@ -194,7 +192,6 @@ def speed(args) -> int:
     repeat = max(1, args.repeat)
     say = (lambda *a: None) if args.quiet else print
 
-    exp = build(scenario)
     walls = []
     for _ in range(repeat):
         exp = build(scenario)

@@ -3,7 +3,6 @@ without a robot."""
 
 from __future__ import annotations
 
-import importlib.resources as ir
 import signal
 import sys
 import threading
@@ -11,7 +10,7 @@ import threading
 from biped_adrc.motor import DCMotor, DCMotorParams
 from biped_adrc.scenario import Scenario, build
 
-from .hil import HIL_SCENARIO
+from .hil import hil_scenario
 
 
 def add_parser(sub) -> None:
@@ -30,8 +29,7 @@ def add_parser(sub) -> None:
 
 def main(args) -> int:
     from biped_adrc.plugins.transports.arduino.calibration import Calibration
-    path = args.scenario or str(ir.files("biped_adrc") / "scenarios" / HIL_SCENARIO)
-    exp = build(Scenario.load(path))
+    exp = build(Scenario.load(args.scenario or hil_scenario()))
     plant = exp.context.plant
     calibration = Calibration.load(None, plant.robot.names)
     motor = DCMotor(DCMotorParams())

@@ -15,6 +15,11 @@ from .simulate import COLUMNS
 HIL_SCENARIO = "brat_hil.toml"
 
 
+def hil_scenario() -> str:
+    """The default scenario of hil, emulate and bench --transport: the Brat on a stand."""
+    return str(ir.files("biped_adrc") / "scenarios" / HIL_SCENARIO)
+
+
 def add_parser(sub) -> None:
     p = sub.add_parser("hil", help="run a scenario on a hardware transport (serial Arduino, CAN), paced in real time",
                        description="Run the control loop against a robot over a hardware transport, at the "
@@ -90,19 +95,19 @@ def run_paced(scenario, progress=None, log_path=None):
 
 def main(args) -> int:
     if args.scenario is None:
-        args.scenario = str(ir.files("biped_adrc") / "scenarios" / HIL_SCENARIO)
+        args.scenario = hil_scenario()
     scenario = load_scenario(args, transport_overrides(args))
     apply_realtime(args)
-    exp, log, result = run_paced(scenario, Progress(f"hil {args.transport}", not args.quiet), args.log)
+    exp, _, result = run_paced(scenario, Progress(f"hil {args.transport}", not args.quiet), args.log)
     label = f"{exp.names['observer']}+{exp.names['controller']}"
-    stops = [e for e in log.events if e["kind"] == "safe_stop"]
+    stop = result["safe_stop"]
     if not args.quiet:
-        print(f"# {scenario.source}; transport {args.transport}, {1 / exp.context.period:.0f} Hz")
+        print(f"# {scenario.source}; transport {args.transport}, {result['rate_hz']:.0f} Hz")
         print(format_table({label: result}, COLUMNS))
         print(f"achieved {result['achieved_rate_hz']:.1f} Hz, period jitter p99 {result['period_jitter_p99_ms']:.3f} ms, "
               f"missed deadlines {result['missed_deadlines']}, CRC errors {result['crc_errors']}, "
               f"timeouts {result['timeouts']}")
-        if stops:
-            print(f"safe stop at t={stops[0]['t']:.3f} s: {stops[0]['detail']}", file=sys.stderr)
+        if stop:
+            print(f"safe stop at t={stop['t']:.3f} s: {stop['why']}", file=sys.stderr)
     write_json(args.json, {"scenario": scenario.source, "transport": args.transport, "run": result})
     return 0

@@ -107,6 +107,10 @@ class Transport(ABC):
 
     def on_safe_stop(self) -> None: ...
 
+    def _inactive(self) -> RuntimeError:
+        """The error of a read or write outside the active state (backends raise it)."""
+        return RuntimeError(f"transport is {self.state.value}; read/write need it active (call open())")
+
     def open(self) -> "Transport":
         self.configure()
         self.activate()

@@ -355,12 +355,18 @@ def _zero_torque_then_exit(frames, limits, ids):
     return True
 
 
-def test_missing_replies_make_a_safe_stop():
-    exp = _experiment(duration=0.5, transport={"max_missed": 3})
+def _run_with_fault(max_missed, tick, fault):
+    """A paced 0.5-s run in which ``fault(transport)`` happens at ``tick``: (transport, log,
+    the frames on the buses)."""
+    exp = _experiment(duration=0.5, transport={"max_missed": max_missed})
     tr = exp.transport
     listener = Listener(tr)
-    log = loop.run(exp, pacer=Pacer(exp.context.period, {40: lambda: tr.emulator.silence()}))
-    frames = listener.frames()
+    log = loop.run(exp, pacer=Pacer(exp.context.period, {tick: lambda: fault(tr)}))
+    return tr, log, listener.frames()
+
+
+def test_missing_replies_make_a_safe_stop():
+    tr, log, frames = _run_with_fault(3, 40, lambda tr: tr.emulator.silence())
     kinds = [e["kind"] for e in log.events]
     assert kinds[-1] == "safe_stop" and "has not replied for 3 period(s)" in log.events[-1]["detail"]
     assert 41 <= log.size <= 42                 # two held ticks, then the lost link; the log is kept
@@ -369,11 +375,7 @@ def test_missing_replies_make_a_safe_stop():
 
 
 def test_an_error_frame_makes_a_safe_stop():
-    exp = _experiment(duration=0.5, transport={"max_missed": 4})
-    tr = exp.transport
-    listener = Listener(tr)
-    log = loop.run(exp, pacer=Pacer(exp.context.period, {30: lambda: tr.emulator.send_error_frame()}))
-    frames = listener.frames()
+    tr, log, frames = _run_with_fault(4, 30, lambda tr: tr.emulator.send_error_frame())
     assert log.events[-1]["kind"] == "safe_stop" and "error frame" in log.events[-1]["detail"]
     assert log.size == 30
     assert _zero_torque_then_exit(frames, tr.limits, tr.ids)

@@ -22,7 +22,6 @@ from __future__ import annotations
 import gc
 import importlib
 import mmap
-import os
 import pickle
 import signal
 import socket
@@ -278,6 +277,11 @@ class EmulatorProcess:
     @property
     def alive(self) -> bool:
         return self.process.poll() is None
+
+    @property
+    def running(self) -> bool:
+        """Alive and not asked to stop: requests reach the emulator itself."""
+        return self.alive and not self._stopped
 
     def stop(self) -> None:
         """Ask the child to stop its emulator and end; kill it if it does not. Idempotent."""

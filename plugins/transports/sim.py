@@ -60,9 +60,6 @@ class SimTransport(Transport):
                                  "physics_dt below it or soften [contact] stiffness/damping")
         self._rng = np.random.default_rng(self.context.seed)   # same seed, same noise, every run
 
-    def _inactive(self) -> RuntimeError:
-        return RuntimeError(f"transport is {self.state.value}; read/write need it active (call open())")
-
     def read(self) -> Measurement:
         if self.state is not State.ACTIVE:
             raise self._inactive()

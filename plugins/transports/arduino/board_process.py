@@ -44,10 +44,6 @@ class BoardProcess(EmulatorProcess):
         published step, carried forward to this instant."""
         return self.plant_state.at(time.perf_counter())
 
-    @property
-    def running(self) -> bool:
-        return self.alive and not self._stopped
-
     def __getattr__(self, name: str):
         if name.startswith("_"):
             raise AttributeError(name)

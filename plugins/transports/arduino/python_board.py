@@ -44,6 +44,7 @@ from typing import Callable
 import numpy as np
 
 from biped_adrc.motor import DCMotor, DCMotorParams
+from biped_adrc.realtime import fine_timer_slack
 
 from .board_model import BoardPlant
 from .calibration import Calibration
@@ -61,16 +62,6 @@ SWITCH_INTERVAL_S = 2e-4
 _running_boards = 0
 _switch_interval_before = None
 _switch_lock = threading.Lock()
-
-
-def _fine_timer_slack() -> None:
-    """Linux rounds a sleeping thread's wake-up up by its timer slack (50 us by default), on
-    every select() of the board's loop; 1 us for the board thread. Elsewhere: nothing."""
-    try:
-        import ctypes
-        ctypes.CDLL(None, use_errno=True).prctl(29, 1000, 0, 0, 0)     # PR_SET_TIMERSLACK, ns
-    except (OSError, AttributeError):
-        pass
 
 
 def _board_started() -> None:
@@ -269,7 +260,7 @@ class PythonBoard:
                     pass
 
     def _run(self) -> None:
-        _fine_timer_slack()
+        fine_timer_slack()                        # else every select() below wakes up to 50 us late
         try:
             while not self._stop:
                 if self._vanish_request:

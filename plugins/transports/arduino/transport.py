@@ -143,7 +143,6 @@ class SerialTransport(Transport):
     """The Arduino board of docs/protocol.md, a real one or the Python emulator."""
 
     Params = SerialParams
-    free_running = False
 
     def __init__(self, params: SerialParams, context):
         super().__init__(params, context)
@@ -182,7 +181,6 @@ class SerialTransport(Transport):
         self._k = 0
         self._dead = False
         self._stopped = False
-        self._nan = np.full(JOINTS, np.nan)
         self.stale_states = 0                  # 'poll': STATEs answering an earlier POLL, discarded
 
     # --- lifecycle --------------------------------------------------------------------------
@@ -310,7 +308,7 @@ class SerialTransport(Transport):
     # --- data ---------------------------------------------------------------------------------
     def read(self) -> Measurement:
         if self.state is not State.ACTIVE:
-            raise RuntimeError(f"transport is {self.state.value}; read/write need it active (call open())")
+            raise self._inactive()
         now = self._clock()
         if self.params.sample == "poll":
             self._take(self._read_now())             # what arrived since: late answers, discarded
@@ -334,7 +332,7 @@ class SerialTransport(Transport):
                 self.lost_at = self._clock()
                 raise LinkLost(f"no STATE from the board on {self.port_name} for {self._misses} periods "
                                f"({self._misses * self.period * 1e3:g} ms)")
-            q = self._nan.copy()
+            q = np.full(JOINTS, np.nan)
         self._fresh = False
         if self.board is not None:
             true_q, true_v = self.board.truth()
@@ -343,7 +341,7 @@ class SerialTransport(Transport):
 
     def write(self, u: np.ndarray) -> None:
         if self.state is not State.ACTIVE:
-            raise RuntimeError(f"transport is {self.state.value}; read/write need it active (call open())")
+            raise self._inactive()
         u = np.asarray(u, dtype=float)
         if u.shape != (JOINTS,):
             raise ValueError(f"write needs {JOINTS} torques, got shape {u.shape}")
@@ -369,27 +367,26 @@ class SerialTransport(Transport):
         self._await_seq, self._await_time = seq, self._clock()
         self._answered = False
 
-    def _lost(self, exc: Exception) -> LinkLost:
+    def _lost(self, why: str) -> LinkLost:
+        """The device is gone: nothing more is sent to it (not even the safe stop's COMMAND)."""
         self._dead = True
         self.lost_at = self._clock()
-        return LinkLost(f"serial device {self.port_name} vanished ({exc})")
+        return LinkLost(f"serial device {self.port_name} {why}")
 
     def _write(self, wire: bytes) -> None:
         try:
             self._port.write(wire)
         except serial.SerialTimeoutException:
-            self._dead = True
-            self.lost_at = self._clock()
-            raise LinkLost(f"serial device {self.port_name} takes no data (write timeout)") from None
+            raise self._lost("takes no data (write timeout)") from None
         except (serial.SerialException, OSError) as exc:
-            raise self._lost(exc) from None
+            raise self._lost(f"vanished ({exc})") from None
         self.counters.frames_sent += 1
 
     def _read_now(self) -> bytes:
         try:
             return self._port.read(4096)              # timeout = 0: what has arrived, at once
         except (serial.SerialException, OSError) as exc:
-            raise self._lost(exc) from None
+            raise self._lost(f"vanished ({exc})") from None
 
     def _pump(self, deadline: float) -> None:
         """Take what arrives until the STATE awaited (answering the last COMMAND or POLL) is

@@ -39,7 +39,7 @@ class ActuatorProcess(EmulatorProcess):
     @property
     def fault(self) -> str | None:
         """Why the emulated robot stopped, if it did (kept after the process ends)."""
-        if self.alive and not self._stopped:
+        if self.running:
             try:
                 self._fault = self.get("fault")
             except EmulatorFailed as exc:

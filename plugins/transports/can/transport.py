@@ -145,7 +145,6 @@ class CanTransport(Transport):
     """One MIT-mode motor per actuated joint, over python-can (``can.Bus``)."""
 
     Params = CanParams
-    free_running = False
 
     def __init__(self, params: CanParams, context):
         super().__init__(params, context)
@@ -313,7 +312,7 @@ class CanTransport(Transport):
     # --- data -------------------------------------------------------------------------
     def read(self) -> Measurement:
         if self.state is not State.ACTIVE:
-            raise RuntimeError(f"transport is {self.state.value}; read/write need it active (call open())")
+            raise self._inactive()
         first = self._t0 is None
         if first:
             self._t0 = time.perf_counter()
@@ -359,7 +358,7 @@ class CanTransport(Transport):
 
     def write(self, u: np.ndarray) -> None:
         if self.state is not State.ACTIVE:
-            raise RuntimeError(f"transport is {self.state.value}; read/write need it active (call open())")
+            raise self._inactive()
         held = [self._torque_frame(t) for t in self.direction * np.asarray(u, dtype=float)]
         self._held = held
         self._send_all(held)
