@@ -5,6 +5,10 @@
     u  = controller.compute(t, xh, ref.at(t))  # eq. (13), PID, or a plugin
     u  = saturation.apply(u)                   # always; this is what the observer sees next
     transport.write(u)
+
+A coordinate the transport could not read (NaN) is replaced by the position the estimate
+predicts (``predicted``), so the loop carries on by the observer's model; the transports'
+own ``max_missed`` watchdogs turn a silence of several periods into a lost link.
 """
 
 from __future__ import annotations
@@ -55,6 +59,19 @@ def run(exp, duration: float | None = None, progress: Callable[[float], None] | 
     return log
 
 
+def predicted(est, gu: np.ndarray, dt: float) -> np.ndarray:
+    """The position the estimate predicts ``dt`` later: q^ + dt v^ + dt^2/2 (rho^ + g u), the
+    model of eq. (10) (without rho^, to first order).
+
+    It stands in for a missing measurement: the observer's innovation is then nearly zero, so
+    it carries on by its own model instead of correcting towards a stale sample. A held sample
+    reads as the robot having stopped; through a high-gain observer one such period costs
+    ~10 times the tracking error of a run without it (tests/test_loop.py).
+    """
+    q = est.q + dt * est.v
+    return q if est.rho is None else q + (0.5 * dt * dt) * (est.rho + gu)
+
+
 def _ticks(exp, log: RunLog, ticks: int, progress, pacer, flush) -> None:
     ctx = exp.context
     transport, observer, controller, reference = exp.transport, exp.observer, exp.controller, exp.reference
@@ -62,7 +79,7 @@ def _ticks(exp, log: RunLog, ticks: int, progress, pacer, flush) -> None:
     n, m = ctx.n, ctx.m
     u = np.zeros(m)
     gu = np.zeros(n)
-    y_held = None
+    est, t_prev = None, 0.0
     period = ctx.period
     ref_next = reference.at(0.0)
     controller.reset()
@@ -82,22 +99,19 @@ def _ticks(exp, log: RunLog, ticks: int, progress, pacer, flush) -> None:
                 if not math.isfinite(sum(y.tolist())):
                     bad = ~np.isfinite(y)
                     if bad.any():
-                        if y_held is None:
+                        if k == 0:
                             raise LinkLost(f"first measurement at t={t:.3f}s is not finite")
-                        y = np.where(bad, y_held, y)
+                        y = np.where(bad, predicted(est, gu, t - t_prev), y)
                         flags |= FLAG_NAN_MEASUREMENT
-                        log.event(t, "nan_measurement", f"coordinates {np.flatnonzero(bad).tolist()} held; last safe command kept")
-                y_held = y
+                        log.event(t, "nan_measurement", f"coordinates {np.flatnonzero(bad).tolist()} predicted from the estimate")
+                t_prev = t
                 est = observer.reset(t, y) if k == 0 else update(t, y, gu)
                 # The reference runs on the loop's schedule t_k = k T, one period ahead, so that
                 # controllers can feed forward the mean acceleration over the hold interval.
                 ref, ref_next = ref_next, reference_at((k + 1) * period)
                 ref.a_hold = (ref_next.v - ref.v) / period
                 g, g_inv = gain_at(y)
-                if flags & FLAG_NAN_MEASUREMENT:
-                    u_cmd = u                       # hold the last safe command
-                else:
-                    u_cmd = compute(t, est, ref, g_inv)
+                u_cmd = compute(t, est, ref, g_inv)
                 u = saturate(u_cmd)
                 saturated(u)
                 write(u)

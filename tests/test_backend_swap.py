@@ -34,8 +34,9 @@ so that the tolerance only has to cover what the model leaves out:
   (the poll round trip plus the computation, docs/can.md); model ``pos`` 0.00062, ``bound``
   0.054. Left out: the joints sampled one after another, the latency's spread. Measured on
   runs without a missed reply: ``pos`` 0.00069-0.00073, ``bound`` 0.064-0.087 (the bound is
-  a velocity peak, sensitive to the latency: 0.5 ms gives 0.041, 1.5 ms 0.082). A missed
-  reply (a held sample) costs 2-5 times ``pos``: such a run counts as starved. Tolerance:
+  a velocity peak, sensitive to the latency: 0.5 ms gives 0.041, 1.5 ms 0.082). One motor
+  silenced for one tick (three timeouts: the wait for its reply delays two commands) costs
+  1.3 times ``pos`` and 2.9 times ``bound``: such a run counts as starved. Tolerance:
   ``pos`` within a factor 1.5 of the model, ``bound`` within a factor 2.
 
 A real break is far outside these: a stale measurement of three periods, or one joint's

@@ -273,9 +273,9 @@ def test_closed_loop_on_emulated_actuators_tracks_like_the_simulator():
     """gpi + adrc at 200 Hz on a supported-torso biped, 1 s: the same scenario on the
     simulator and on four emulated AK10-9 motors over the virtual bus.
 
-    The observer runs at 60 rad/s here: the paper's 150 rad/s turns a single late or missed
-    sample -- which a Python loop on a shared machine does meet -- into a 0.05-0.1 rad
-    excursion (docs/can.md). For the same reason a run that the machine starved (a lost
+    The observer runs at 60 rad/s here: at the paper's 150 rad/s the delay that a late or
+    missed reply puts on a command -- which a Python loop on a shared machine does meet --
+    makes a 0.07 rad excursion (docs/can.md). For the same reason a run that the machine starved (a lost
     link, or the tracking off) is repeated, at most three times; one must pass."""
     gains = {"observer.bandwidth": 60.0, "controller.bandwidth": 10.0}
     sim = _experiment(**gains)
@@ -302,7 +302,7 @@ def test_closed_loop_on_emulated_actuators_tracks_like_the_simulator():
         err = _tracking(log, exp.context.actuated)
         # Close to the simulator, which has no quantisation, no sampling skew between the
         # joints and no delay from sample to command (sim: max 0.029 rad, 90th pct 0.020 rad;
-        # on time, the emulated run is within 15 % of both; a missed sample costs up to 0.06).
+        # on time, the emulated run is within 15 % of both).
         close = (not stopped and log.size == 201 and on_time.mean() > 0.8 and err.max() < 3.0 * sim_err.max()
                  and np.percentile(err, 90) < 1.5 * np.percentile(sim_err, 90))
         attempts.append((log.size, len(late), round(float(err.max()), 4) if len(err) else None))

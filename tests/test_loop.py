@@ -3,34 +3,46 @@ import numpy as np
 from biped_adrc import loop, metrics
 from biped_adrc.runlog import FLAG_NAN_MEASUREMENT
 from biped_adrc.scenario import Scenario, build
+from biped_adrc.types import Estimate
 
 
 def _exp(**over):
     return build(Scenario.load(None, {"duration": 0.5, **over}))
 
 
-def test_nan_measurement_holds_last_safe_command_and_is_logged():
+def _run_with_missing(bad_ticks, coordinate=3):
     exp = _exp()
     real_read = exp.transport.read
-    bad_ticks = {40, 41, 42}
     count = {"k": 0}
 
     def faulty_read():
         m = real_read()
         if count["k"] in bad_ticks:
             m.q = m.q.copy()
-            m.q[3] = np.nan
+            m.q[coordinate] = np.nan
         count["k"] += 1
         return m
 
     exp.transport.read = faulty_read
-    log = loop.run(exp)
+    return exp, loop.run(exp)
+
+
+def test_a_missing_measurement_is_predicted_from_the_estimate_and_logged():
+    bad_ticks = {40, 41, 42}
+    _, clean = _run_with_missing(set())
+    exp, log = _run_with_missing(bad_ticks)
     flags = log["flags"]
     assert np.flatnonzero(flags & FLAG_NAN_MEASUREMENT).tolist() == sorted(bad_ticks)
-    u = log["u"]
-    for k in bad_ticks:
-        assert np.array_equal(u[k], u[39])          # last safe command held
-    assert np.all(np.isfinite(log["q_hat"]))        # the observer never saw the NaN
+    assert np.isnan(log["y"][sorted(bad_ticks), 3]).all()          # the log keeps what was read
+    assert np.all(np.isfinite(log["q_hat"]))                         # the observer never saw the NaN
+    k = min(bad_ticks)
+    before = Estimate(log["q_hat"][k - 1], log["v_hat"][k - 1], log["rho_hat"][k - 1])
+    gu = exp.context.input_gain.at(log["y"][k - 1])[0].dot(log["u"][k - 1])
+    expected = loop.predicted(before, gu, log["t"][k] - log["t"][k - 1])
+    assert abs(expected[3] - log["q_hat"][k, 3]) < 1e-3              # it was fed the prediction
+    # Three periods without one joint's position cost nearly nothing: a held sample instead
+    # (the robot seen as stopped) moves the robot 0.047 rad away from the clean run.
+    assert np.max(np.abs(log["q_true"] - clean["q_true"])) < 0.005
     assert [e["kind"] for e in log.events].count("nan_measurement") == len(bad_ticks)
     assert metrics.summarize(log)["nan_measurements"] == 3
 

@@ -321,7 +321,7 @@ def test_a_board_that_stops_answering_is_a_lost_link_after_two_periods():
     # the last COMMAND before the silence may still be answered; then two periods without a STATE
     assert 2 * PERIOD - 0.001 <= tr.lost_at - silent_at[0] <= 3 * PERIOD + 0.005
     assert tr.counters.timeouts >= 2
-    assert log["flags"][-1] & 1                               # the first miss: sample and command held
+    assert log["flags"][-1] & 1                               # the first miss: the sample predicted
 
 
 def run_tampered(direction: str, ftype: int, seed: int):

@@ -14,7 +14,7 @@ them). Two ways of sampling (``sample``):
   (docs/can.md).
 
 A reply that has not arrived ``reply_timeout`` after its request is missing: its coordinate
-reads NaN for that tick (the loop holds the last sample and the last command), and
+reads NaN for that tick (the loop predicts it from the estimate), and
 ``max_missed`` consecutive misses of one joint, or any CAN error frame, are a lost link.
 Only a fully actuated robot can be measured this way (e.g. ``robot.torso = "supported"``):
 the base coordinates of a free robot have no motor to report them.
