@@ -270,8 +270,38 @@ static const char *open_pty(void)
     return name;
 }
 
+/*
+ * simavr 1.6 counts a parity bit in every USART frame, parity enabled or not, so an 8N1 byte
+ * took 11 bit times instead of the chip's 10. After each chunk the byte time is set again
+ * from the registers as the datasheet frames them: start, data bits, parity if UPM0 is
+ * enabled, stop bits.
+ */
+#define ADDR_UCSR0A 0xC0
+#define ADDR_UCSR0B 0xC1
+#define ADDR_UCSR0C 0xC2
+#define ADDR_UBRR0L 0xC4
+#define ADDR_UBRR0H 0xC5
+static avr_uart_t *uart0;
+
+static void frame_uart_bytes(void)
+{
+    static const int data_bits[8] = {5, 6, 7, 8, 8, 8, 8, 9};
+    uint8_t a = avr->data[ADDR_UCSR0A], b = avr->data[ADDR_UCSR0B], c = avr->data[ADDR_UCSR0C];
+    avr_cycle_count_t bit = ((avr->data[ADDR_UBRR0H] & 0x0F) << 8 | avr->data[ADDR_UBRR0L]) + 1;
+    bit *= (a & 0x02) ? 8 : 16;                                      /* U2X0 */
+    int bits = 1 + data_bits[((b >> 2) & 1) << 2 | ((c >> 1) & 3)]   /* UCSZ02, UCSZ01:0 */
+             + ((c & 0x20) ? 1 : 0) + ((c & 0x08) ? 2 : 1);          /* UPM01, USBS0 */
+    if (uart0->cycles_per_byte && uart0->cycles_per_byte != bit * bits)
+        uart0->cycles_per_byte = bit * bits;
+}
+
 static void connect_uart(void)
 {
+    for (avr_io_t *io = avr->io_port; io; io = io->next)
+        if (io->kind && strcmp(io->kind, "uart") == 0 && ((avr_uart_t *)io)->name == '0')
+            uart0 = (avr_uart_t *)io;
+    if (!uart0)
+        die("simavr has no USART0", 0);
     uint32_t flags = 0;   /* no console echo of the output, no usleep() on RX polling */
     avr_ioctl(avr, AVR_IOCTL_UART_SET_FLAGS('0'), &flags);
     uart_input = avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_INPUT);
@@ -334,6 +364,7 @@ static void run_until(avr_cycle_count_t until)
         }
         check_compare_modes();
     }
+    frame_uart_bytes();
 }
 
 /* Paced: wait until the wall clock reaches the chunk's simulated start. */
