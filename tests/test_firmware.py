@@ -172,7 +172,7 @@ def test_outputs_are_zero_from_reset_and_hello_is_answered(link):
     link.send(P.HELLO, P.VERSION)
     ack, _ = link.step_until(P.HELLO_ACK)
     version, major, minor, joints, time_us = ack.fields
-    assert (version, major, minor, joints) == (P.VERSION, 1, 1, P.JOINTS)
+    assert (version, major, minor, joints) == (P.VERSION, 1, 2, P.JOINTS)
     assert ack.seq == 0
     # Sent after three steps; the firmware's clock starts after the C runtime's start-up, which
     # clears and copies RAM for ~0.1 ms after reset.

@@ -85,7 +85,7 @@ def test_python_board_speaks_the_protocol():
         dec = P.StreamDecoder()
         port.write(P.encode(0, P.HELLO, 2))
         ack = read_frame(port, dec)
-        assert ack.type == P.HELLO_ACK and ack.fields[:4] == (2, 1, 1, 6)
+        assert ack.type == P.HELLO_ACK and ack.fields[:4] == (2, 1, 2, 6)
 
         # version 2: a POLL before any COMMAND is answered at once, IDLE (outputs zero since reset)
         port.write(P.encode(9, P.POLL))
@@ -166,7 +166,7 @@ def test_handshake_and_first_state():
     tr.open()
     try:
         assert tr.state is State.ACTIVE
-        assert (tr.board_status.version, tr.board_status.firmware) == (2, "1.1")
+        assert (tr.board_status.version, tr.board_status.firmware) == (2, "1.2")
         assert tr.counters.frames_sent == 2 and tr.counters.frames_received == 2   # HELLO, zero COMMAND
         assert tr.board.received[0][2] == (0,) * 6
         m = tr.read()

@@ -52,7 +52,7 @@ from .protocol import (COMMAND, COMMAND_QUIET, DUTY_FULL, FLAG_CRC_ERROR, FLAG_I
                        HELLO, HELLO_ACK, JOINTS, POLL, STATE, VERSION, StreamDecoder, encode)
 
 BITS_PER_BYTE = 10          # 8N1: start, 8 data, stop
-FW_MAJOR, FW_MINOR = 1, 1   # the firmware release this emulates
+FW_MAJOR, FW_MINOR = 1, 2   # the firmware release this emulates
 WATCHDOG_S = 0.05
 IDLE_TICK_S = 0.02          # the plant is stepped on demand; at least this often when nothing happens
 # The board thread shares the interpreter with the control loop: a thread that wants the GIL

@@ -22,7 +22,7 @@ endif
 CC      = avr-gcc
 OBJCOPY = avr-objcopy
 SIZE    = avr-size
-CFLAGS  = -mmcu=$(MCU) -DF_CPU=$(F_CPU) -DBAUD=$(BAUD)UL -Os -std=gnu11 -Wall -Wextra -Werror \
+CFLAGS  = -mmcu=$(MCU) -DF_CPU=$(F_CPU) -DBAUD=$(BAUD)UL -Os -flto -std=gnu11 -Wall -Wextra -Werror \
           -ffunction-sections -fdata-sections -Wl,--gc-sections
 
 SRC = main.c uart.c outputs.c adc.c clock.c frame.c

@@ -9,6 +9,7 @@
  * channel when the interrupt runs, so results would trail the channel selection. */
 static volatile uint16_t counts[ADC_CHANNELS];
 static volatile uint8_t channel;
+static volatile bool converted;   /* a conversion ended since adc_take_conversion() */
 
 void adc_init(void)
 {
@@ -34,6 +35,15 @@ ISR(ADC_vect)
     channel = channel + 1 == ADC_CHANNELS ? 0 : channel + 1;
     ADMUX = _BV(REFS0) | channel;
     ADCSRA |= _BV(ADSC);
+    converted = true;
+}
+
+bool adc_take_conversion(void)
+{
+    /* Not atomic: a conversion ending between these two lines is seen with the next one. */
+    bool was = converted;
+    converted = false;
+    return was;
 }
 
 void adc_latest(uint16_t out[ADC_CHANNELS])

@@ -42,45 +42,79 @@ static const uint16_t crc_table[256] PROGMEM = {
     0x6e17, 0x7e36, 0x4e55, 0x5e74, 0x2e93, 0x3eb2, 0x0ed1, 0x1ef0,
 };
 
-uint16_t frame_crc(const uint8_t *data, uint8_t len)
+static inline uint16_t crc_update(uint16_t crc, uint8_t byte)
 {
-    uint16_t crc = 0;
-    while (len--)
-        crc = (crc << 8) ^ pgm_read_word(&crc_table[(uint8_t)(crc >> 8) ^ *data++]);
-    return crc;
+    return (crc << 8) ^ pgm_read_word(&crc_table[(uint8_t)(crc >> 8) ^ byte]);
 }
 
-uint8_t frame_cobs_encode(const uint8_t *in, uint8_t len, uint8_t *out)
+uint8_t frame_encode(uint8_t *body, uint8_t len, uint8_t *wire)
 {
-    /* Every 0x00 becomes the distance to the next one; bodies are short (< 254 bytes),
-     * so there is never a full 255-code block. */
+    /* One pass: each byte goes into the CRC and into its COBS block; every 0x00 becomes the
+     * distance to the next one. Bodies are short (< 254 bytes), so there is never a full
+     * 255-code block. */
+    uint16_t crc = 0;
     uint8_t code_at = 0, n = 1, code = 1;
-    for (uint8_t i = 0; i < len; i++) {
-        if (in[i] == 0) {
-            out[code_at] = code;
+    for (uint8_t i = 0; i < len + 2; i++) {
+        if (i == len) {
+            body[len] = crc >> 8;
+            body[len + 1] = crc;
+        } else {
+            crc = crc_update(crc, body[i]);
+        }
+        uint8_t b = body[i];
+        if (b == 0) {
+            wire[code_at] = code;
             code_at = n++;
             code = 1;
         } else {
-            out[n++] = in[i];
+            wire[n++] = b;
             code++;
         }
     }
-    out[code_at] = code;
+    wire[code_at] = code;
+    wire[n++] = 0;
     return n;
 }
 
-int8_t frame_cobs_decode(const uint8_t *in, uint8_t len, uint8_t *out)
+void frame_rx_reset(struct frame_rx *rx)
 {
-    uint8_t i = 0, n = 0;
-    while (i < len) {
-        uint8_t code = in[i];
-        if (code == 0 || code > len - i)
-            return -1;
-        for (uint8_t k = 1; k < code; k++)
-            out[n++] = in[i + k];
-        i += code;
-        if (code != 0xFF && i < len)
-            out[n++] = 0;
+    rx->len = rx->wire = rx->left = rx->code = 0;
+    rx->crc = 0;
+    rx->dropped = false;
+}
+
+static inline void rx_put(struct frame_rx *rx, uint8_t byte)
+{
+    rx->body[rx->len++] = byte;
+    rx->crc = crc_update(rx->crc, byte);
+}
+
+bool frame_rx_byte(struct frame_rx *rx, uint8_t byte)
+{
+    if (rx->dropped)
+        return false;
+    if (rx->wire == FRAME_MAX_WIRE) {
+        rx->dropped = true;
+        return true;
     }
-    return (int8_t)n;
+    rx->wire++;
+    if (rx->left) {
+        rx_put(rx, byte);
+        rx->left--;
+    } else {
+        /* A code byte: the block before it (unless a full 0xFF one) ended with a 0x00. */
+        if (rx->code && rx->code != 0xFF)
+            rx_put(rx, 0);
+        rx->code = byte;
+        rx->left = byte - 1;
+    }
+    return false;
+}
+
+int8_t frame_rx_end(const struct frame_rx *rx)
+{
+    /* A block promising more bytes than came is not COBS. */
+    if (rx->dropped || rx->left || rx->crc)
+        return -1;
+    return (int8_t)rx->len;
 }

@@ -21,7 +21,7 @@
 
 #define VERSION 2
 #define FW_MAJOR 1
-#define FW_MINOR 1
+#define FW_MINOR 2
 
 enum { HELLO = 0x01, HELLO_ACK = 0x81, COMMAND = 0x02, STATE = 0x82, POLL = 0x04, COMMAND_QUIET = 0x05 };
 enum { FLAG_WATCHDOG = 1, FLAG_CRC_ERROR = 2, FLAG_OVERFLOW = 4, FLAG_IDLE = 8 };
@@ -37,9 +37,7 @@ static uint16_t crc_errors;        /* rejected frames since reset */
 static bool idle = true;           /* outputs zero: no COMMAND (of either kind) since reset or the watchdog */
 static uint32_t last_command_us;
 
-static uint8_t rx_frame[FRAME_MAX_WIRE];
-static uint8_t rx_len;
-static bool rx_dropping;           /* the frame being received is lost: skip to the delimiter */
+static struct frame_rx rx;        /* the frame being received */
 
 static void put16(uint8_t *p, uint16_t v)
 {
@@ -53,29 +51,31 @@ static void put32(uint8_t *p, uint32_t v)
     put16(p + 2, v);
 }
 
-static void send(uint8_t type, const uint8_t *payload, uint8_t len)
+/* Outgoing frames are assembled in place: the payload at tx_body + 2, then send(). */
+static uint8_t tx_body[FRAME_MAX_BODY];
+
+static void send(uint8_t type, uint8_t len)
 {
-    uint8_t body[FRAME_MAX_BODY];
     uint8_t wire[FRAME_MAX_WIRE + 1];
-    body[0] = tx_seq++;
-    body[1] = type;
-    memcpy(body + 2, payload, len);
-    put16(body + 2 + len, frame_crc(body, 2 + len));
-    uint8_t n = frame_cobs_encode(body, len + 4, wire);
-    wire[n++] = 0;
-    uart_write(wire, n);
+    tx_body[0] = tx_seq++;
+    tx_body[1] = type;
+    uart_write(wire, frame_encode(tx_body, len + 2, wire));
 }
 
 static void send_hello_ack(void)
 {
-    uint8_t p[8] = {VERSION, FW_MAJOR, FW_MINOR, OUTPUTS};
+    uint8_t *p = tx_body + 2;
+    p[0] = VERSION;
+    p[1] = FW_MAJOR;
+    p[2] = FW_MINOR;
+    p[3] = OUTPUTS;
     put32(p + 4, clock_us());
-    send(HELLO_ACK, p, sizeof p);
+    send(HELLO_ACK, 8);
 }
 
 static void send_state(uint8_t ack)
 {
-    uint8_t p[20];
+    uint8_t *p = tx_body + 2;
     uint16_t counts[ADC_CHANNELS];
     adc_latest(counts);
     for (uint8_t i = 0; i < ADC_CHANNELS; i++)
@@ -85,7 +85,7 @@ static void send_state(uint8_t ack)
     put16(p + 17, crc_errors);
     p[19] = ack;
     flags = 0;
-    send(STATE, p, sizeof p);
+    send(STATE, 20);
 }
 
 static void apply_command(const uint8_t *payload)
@@ -106,21 +106,20 @@ static void reject(void)
     flags |= FLAG_CRC_ERROR;
 }
 
-/* One complete frame (COBS bytes without the delimiter): accepted only if it decodes, its
- * type is one the host sends, its payload has that type's length and its CRC matches. */
-static void handle_frame(const uint8_t *wire, uint8_t len)
+/* One complete frame, decoded as it arrived: accepted only if it was valid COBS, its CRC
+ * matches, its type is one the host sends and its payload has that type's length. */
+static void handle_frame(void)
 {
-    uint8_t body[FRAME_MAX_WIRE];
-    int8_t n = frame_cobs_decode(wire, len, body);
+    int8_t n = frame_rx_end(&rx);
     if (n < 4) {
         reject();
         return;
     }
+    const uint8_t *body = rx.body;
     uint8_t type = body[1], payload_len = n - 4;
     bool known = (type == HELLO && payload_len == HELLO_LEN) || (type == POLL && payload_len == POLL_LEN) ||
                  ((type == COMMAND || type == COMMAND_QUIET) && payload_len == COMMAND_LEN);
-    uint16_t crc = (uint16_t)body[n - 2] << 8 | body[n - 1];
-    if (!known || crc != frame_crc(body, n - 2)) {
+    if (!known) {
         reject();
         return;
     }
@@ -129,9 +128,13 @@ static void handle_frame(const uint8_t *wire, uint8_t len)
     } else if (type == POLL) {
         send_state(body[0]);
     } else {
-        apply_command(body + 2);
-        if (type == COMMAND)
+        /* The answer first: its bytes leave while the outputs are written (~50 us), and it
+         * reports what they are about to be (not IDLE). */
+        if (type == COMMAND) {
+            idle = false;
             send_state(body[0]);
+        }
+        apply_command(body + 2);
     }
 }
 
@@ -140,19 +143,11 @@ static void handle_frame(const uint8_t *wire, uint8_t len)
 static void receive(uint8_t byte)
 {
     if (byte == 0) {
-        if (rx_dropping)
-            reject();
-        else if (rx_len)
-            handle_frame(rx_frame, rx_len);
-        rx_len = 0;
-        rx_dropping = false;
-    } else if (!rx_dropping) {
-        if (rx_len == sizeof rx_frame) {
-            rx_dropping = true;
-            flags |= FLAG_OVERFLOW;
-        } else {
-            rx_frame[rx_len++] = byte;
-        }
+        if (rx.wire || rx.dropped)
+            handle_frame();
+        frame_rx_reset(&rx);
+    } else if (frame_rx_byte(&rx, byte)) {
+        flags |= FLAG_OVERFLOW;
     }
 }
 
@@ -181,9 +176,12 @@ int main(void)
         if (uart_take_lost()) {
             /* Bytes were lost, most likely from the frame being assembled: drop it. */
             flags |= FLAG_OVERFLOW;
-            rx_dropping = true;
+            rx.dropped = true;
         }
-        check_watchdog();
+        /* Once per ADC conversion (~104 us), not per byte: reading the clock costs a third
+         * of a byte time at 1 Mbaud. */
+        if (adc_take_conversion())
+            check_watchdog();
 
         /* Sleep until the next interrupt (an ADC conversion ends every ~104 us, so the
          * watchdog is checked at least that often). SEI takes effect after the next
