@@ -90,8 +90,8 @@ def transport_bench(args) -> dict:
                 from biped_adrc.errors import ConfigError
                 raise ConfigError(f"--buses {args.buses}: must be at least 1")
             extra["transport.channel"] = [f"bench-{i}" for i in range(args.buses)]
-    apply_realtime(args)
-    exp, _, result = run_paced(load_scenario(args, extra))
+    priority = apply_realtime(args)
+    exp, _, result = run_paced(load_scenario(args, extra), priority=priority)
     label = args.transport + ("/" + args.firmware if args.transport == "serial" else "")
     row = {"backend": label, "status": result["status"], "ended_at_s": result.get("ended_at_s", 0.0),
            **{k: result[k] for k, _, _ in TRANSPORT_COLUMNS}, "safe_stop": result["safe_stop"],

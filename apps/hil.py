@@ -6,7 +6,7 @@ import importlib.resources as ir
 import sys
 
 from biped_adrc import loop, metrics
-from biped_adrc.realtime import Pacer, realtime_priority
+from biped_adrc.realtime import EMULATOR_PRIORITY, LOOP_PRIORITY, Pacer, realtime_priority
 from biped_adrc.scenario import build
 
 from .common import Progress, add_scenario_args, format_table, load_scenario, write_json
@@ -47,7 +47,8 @@ def add_parser(sub) -> None:
 def add_realtime_arg(p) -> None:
     p.add_argument("--realtime", action="store_true",
                    help="run the loop (and the emulators it starts) under the SCHED_FIFO real-time policy, so "
-                        "that other processes on the machine cannot delay a tick (needs root or CAP_SYS_NICE)")
+                        "that other processes on the machine cannot delay a tick; the loop runs one priority "
+                        "above its emulators (needs root or CAP_SYS_NICE)")
 
 
 def transport_overrides(args) -> dict:
@@ -71,20 +72,24 @@ def transport_overrides(args) -> dict:
     return extra
 
 
-def apply_realtime(args) -> None:
-    """--realtime: SCHED_FIFO for this process before any emulator starts (they inherit it)."""
+def apply_realtime(args) -> int | None:
+    """--realtime: SCHED_FIFO for this process before any emulator starts (they inherit
+    EMULATOR_PRIORITY); returns the priority the loop takes once they run (or None)."""
     if getattr(args, "realtime", False):
-        why = realtime_priority()
-        if why is not None:
-            print(f"warning: --realtime: {why}; running at normal priority", file=sys.stderr)
+        why = realtime_priority(EMULATOR_PRIORITY)
+        if why is None:
+            return LOOP_PRIORITY
+        print(f"warning: --realtime: {why}; running at normal priority", file=sys.stderr)
+    return None
 
 
-def run_paced(scenario, progress=None, log_path=None):
-    """Build ``scenario`` and run it paced to the wall clock: (experiment, log, result), the
+def run_paced(scenario, progress=None, log_path=None, priority=None):
+    """Build ``scenario`` and run it paced to the wall clock (the loop at SCHED_FIFO
+    ``priority`` once the transport is active, if given): (experiment, log, result), the
     result with the run's metrics, the pacer's report, the transport's counters and the
     safe stop (if any)."""
     exp = build(scenario)
-    pacer = Pacer(exp.context.period)
+    pacer = Pacer(exp.context.period, priority=priority)
     log = loop.run(exp, pacer=pacer, progress=progress, log_path=log_path)
     result = {**metrics.summarize(log), **pacer.report(), **exp.transport.counters.as_dict()}
     stops = [e for e in log.events if e["kind"] == "safe_stop"]
@@ -97,8 +102,8 @@ def main(args) -> int:
     if args.scenario is None:
         args.scenario = hil_scenario()
     scenario = load_scenario(args, transport_overrides(args))
-    apply_realtime(args)
-    exp, _, result = run_paced(scenario, Progress(f"hil {args.transport}", not args.quiet), args.log)
+    priority = apply_realtime(args)
+    exp, _, result = run_paced(scenario, Progress(f"hil {args.transport}", not args.quiet), args.log, priority)
     label = f"{exp.names['observer']}+{exp.names['controller']}"
     stop = result["safe_stop"]
     if not args.quiet:

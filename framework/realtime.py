@@ -49,11 +49,20 @@ def realtime_priority(priority: int = 1) -> str | None:
     return None
 
 
+EMULATOR_PRIORITY, LOOP_PRIORITY = 1, 2
+
+
 class Pacer:
-    def __init__(self, period: float, late: float | None = None, clock=time.perf_counter, sleep=time.sleep):
+    """``priority``: a SCHED_FIFO priority this thread takes at the first tick, once the
+    transport is active: the emulators it started run at EMULATOR_PRIORITY (inherited), so
+    the loop, like a host on hardware of its own, is never kept off a core by them."""
+
+    def __init__(self, period: float, late: float | None = None, clock=time.perf_counter, sleep=time.sleep,
+                 priority: int | None = None):
         if not period > 0:
             raise ValueError(f"period must be positive, got {period}")
         self.period = period
+        self.priority = priority
         self.late = period / 2 if late is None else late
         self._clock, self._sleep = clock, sleep
         self.t0: float | None = None
@@ -65,6 +74,8 @@ class Pacer:
         now = self._clock()
         if self.t0 is None:
             fine_timer_slack()
+            if self.priority is not None:
+                realtime_priority(self.priority)
             # Every object made so far (modules, models, the run's buffers) is left out of later
             # collections: a full one would otherwise walk them all, tens of milliseconds.
             gc.freeze()
