@@ -55,11 +55,11 @@ uint8_t frame_encode(uint8_t *body, uint8_t len, uint8_t *wire)
     uint16_t crc = 0;
     uint8_t code_at = 0, n = 1, code = 1;
     for (uint8_t i = 0; i < len + 2; i++) {
-        if (i == len) {
+        if (i < len) {
+            crc = crc_update(crc, body[i]);
+        } else if (i == len) {
             body[len] = crc >> 8;
             body[len + 1] = crc;
-        } else {
-            crc = crc_update(crc, body[i]);
         }
         uint8_t b = body[i];
         if (b == 0) {

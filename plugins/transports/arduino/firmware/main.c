@@ -11,7 +11,6 @@
 #include <avr/interrupt.h>
 #include <avr/sleep.h>
 #include <stdbool.h>
-#include <string.h>
 
 #include "adc.h"
 #include "clock.h"
