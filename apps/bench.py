@@ -10,11 +10,13 @@
 arithmetic needs, called once, with the same kernels the tick uses and no Python between
 them. Counted: M(q) by CRBA with the gather that makes it full and symmetric (CRBA fills one
 triangle), its inverse g = M^-1 (eq. 13), the observer's one state-update product (eq. 12),
-the reference's cubic evaluation (its monomials and one small product; eq. 14), the control
-law's product g^-1 nu (eq. 13) and g u for the observer. Not counted: element-wise vector
-arithmetic (the error terms of eq. 13, the saturation clip, the hold-interval feed-forward),
-the reference's scalar leg geometry for y0*, index permutations and the allocation of result
-objects -- work a compiled tick would fold into the products above.
+the control law's product g^-1 nu (eq. 13) and g u for the observer, and a tick's share of
+the reference's cubics (eq. 14), which the loop evaluates for a block of ticks in one batched
+product (ReferenceSchedule; the tick is timed with its share of the block's evaluation too).
+Not counted: element-wise vector arithmetic (the error terms of eq. 13, the saturation clip,
+the hold-interval feed-forward), the reference's leg geometry for y0*, index permutations
+and the allocation of result objects -- work a compiled tick would fold into the products
+above.
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ import pinocchio as pin
 
 from biped_adrc import loop
 from biped_adrc.input_gain import inverse
+from biped_adrc.reference_schedule import BLOCK_TICKS, ReferenceSchedule
 from biped_adrc.scenario import build
 
 from . import bench_tuners
@@ -120,9 +123,12 @@ def _percentiles(samples_ns: np.ndarray) -> tuple[float, float]:
 
 
 def tick_replay(exp, log, repeat: int) -> np.ndarray:
-    """Time each tick's control work on the recorded measurements (ns per tick)."""
+    """Time each tick's control work on the recorded measurements (ns per tick). The
+    reference comes from a ReferenceSchedule as in the loop; each block's evaluation is timed
+    on its own and spread evenly over the block's ticks."""
     ctx = exp.context
-    obs, ctl, ref, gain, sat = exp.observer, exp.controller, exp.reference, ctx.input_gain, exp.saturation
+    obs, ctl, gain, sat = exp.observer, exp.controller, ctx.input_gain, exp.saturation
+    schedule = ReferenceSchedule(exp.reference, ctx.period, BLOCK_TICKS)
     t, y = log["t"], log["y"]
     samples = []
     clock = time.perf_counter_ns
@@ -131,21 +137,26 @@ def tick_replay(exp, log, repeat: int) -> np.ndarray:
         ctl.reset()
         gu = np.zeros(ctx.n)
         for k in range(1, len(t)):
+            if (k - 1) % BLOCK_TICKS == 0:
+                s = clock()
+                schedule.fill(k)
+                share = (clock() - s) / BLOCK_TICKS
             tk, yk = t[k], y[k]
             s = clock()
             est = obs.update(tk, yk, gu)
-            r = ref.at(tk)
+            r = schedule.at_tick(k)
             g, g_inv = gain.at(yk)
             u = sat.apply(ctl.compute(tk, est, r, g_inv))
             ctl.saturated(u)
             gu = g.dot(u)
-            samples.append(clock() - s)
+            samples.append(clock() - s + share)
     return np.asarray(samples, dtype=float)
 
 
 def bare_calls(exp, log, repeat: int) -> np.ndarray:
     """The floor of a tick (module docstring): CRBA and its symmetrising gather, the inverse
-    g = M^-1, the observer's product, the reference's cubic, the law's g^-1 nu and g u."""
+    g = M^-1, the observer's product, the law's g^-1 nu and g u, and a share of the
+    reference's batched cubic (one product for BLOCK_TICKS ticks, spread over them)."""
     robot = exp.context.nominal
     model, data = robot.model, robot.data
     n = robot.n
@@ -154,26 +165,25 @@ def bare_calls(exp, log, repeat: int) -> np.ndarray:
     states = (getattr(exp.observer.params, "order", 2) + 3) * n
     observer = np.full((states, states + 3 * n), 1e-3)   # eq. (12) discretised: [x; y_prev; y; gu] -> x
     w = np.zeros(states + 3 * n)
-    cubic = np.full((3 * n, 4), 0.1)                     # (q*, v*, s(x*)) in (1, s, s^2, s^3)
-    monomials = np.ones(4)
+    cubics = np.full((BLOCK_TICKS + 1, 3 * n, 4), 0.1)   # (q*, v*, s(x*)) in (1, s, s^2, s^3), a block
+    monomials = np.ones((BLOCK_TICKS + 1, 4, 1))
     y = log["y"]
     samples = []
     clock = time.perf_counter_ns
     for _ in range(repeat):
         for k in range(1, len(y)):
+            if (k - 1) % BLOCK_TICKS == 0:
+                s = clock()
+                np.matmul(cubics, monomials)
+                share = (clock() - s) / BLOCK_TICKS
             q = y[k]
-            sk = 1e-3 * k % 1.0
             s = clock()
             M = pin.crba(model, data, q).ravel()[full]
             Mi = inverse(M)
             observer.dot(w)
-            monomials[1] = sk
-            monomials[2] = sk * sk
-            monomials[3] = sk * sk * sk
-            cubic.dot(monomials)
             u = M.dot(q)
             Mi.dot(u)
-            samples.append(clock() - s)
+            samples.append(clock() - s + share)
     return np.asarray(samples, dtype=float)
 
 

@@ -16,7 +16,8 @@ deprecation first; a minor version only adds):
       of the command applied over the period that just ended);
     * ``Controller``: ``__init__(params, context)``, ``reset()``,
       ``compute(t, estimate, ref, g_inv) -> u`` (eq. 13's inputs), ``saturated(u_applied)``;
-    * ``Reference``: ``__init__(params, context)``, ``at(t) -> ReferenceSample`` (eq. 14);
+    * ``Reference``: ``__init__(params, context)``, ``at(t) -> ReferenceSample`` (eq. 14),
+      optionally ``sample(times)`` (many times at once);
     * ``Transport``: ``__init__(params, context)``, the lifecycle ``configure`` /
       ``activate`` / ``deactivate`` / ``cleanup`` with the hooks ``on_configure``,
       ``on_activate``, ``on_deactivate``, ``on_cleanup``, ``on_safe_stop``, the states of

@@ -8,6 +8,14 @@ import numpy as np
 
 from .errors import ConfigError
 
+try:
+    # The ufunc behind np.clip, without its wrapper's argument handling (a third of the cost
+    # of the two calls np.minimum(np.maximum(...)) it equals here, bit for bit).
+    from numpy._core.umath import clip as _clip
+except ImportError:  # pragma: no cover - numpy < 2
+    def _clip(u, lower, upper):
+        return np.minimum(np.maximum(u, lower), upper)
+
 
 class Saturation:
     """|u_i| <= limit_i, element-wise; NaN commands become zero (a safe command)."""
@@ -28,4 +36,4 @@ class Saturation:
         # The sum is finite when every entry is (a rare overflow only costs the careful path).
         if not math.isfinite(sum(u.tolist())):
             u = np.where(np.isfinite(u), u, 0.0)
-        return np.minimum(np.maximum(u, self._lower), self.limit)
+        return _clip(u, self._lower, self.limit)

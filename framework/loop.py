@@ -2,7 +2,7 @@
 
     y  = transport.read()                      # positions only (output feedback)
     xh = observer.update(y, g(y_prev) u_prev)  # eq. (12), fed the *applied* input
-    u  = controller.compute(t, xh, ref.at(t))  # eq. (13), PID, or a plugin
+    u  = controller.compute(t, xh, ref(t_k))   # eq. (13), PID, or a plugin; ReferenceSchedule
     u  = saturation.apply(u)                   # always; this is what the observer sees next
     transport.write(u)
 
@@ -21,6 +21,7 @@ import numpy as np
 from .logs import FLUSH_TICKS, FLUSH_TICKS_PACED, open_writer
 from .logs.meta import run_meta
 from .plant import PlantDiverged
+from .reference_schedule import BLOCK_TICKS, BLOCK_TICKS_PACED, ReferenceSchedule
 from .runlog import FLAG_NAN_MEASUREMENT, RunLog
 from .transport import LinkLost
 
@@ -80,11 +81,10 @@ def _ticks(exp, log: RunLog, ticks: int, progress, pacer, flush) -> None:
     u = np.zeros(m)
     gu = np.zeros(n)
     est, t_prev = None, 0.0
-    period = ctx.period
-    ref_next = reference.at(0.0)
+    schedule = ReferenceSchedule(reference, ctx.period, BLOCK_TICKS if pacer is None else BLOCK_TICKS_PACED)
     controller.reset()
     # Bound once: the loop body runs every period.
-    read, write, update, reference_at = transport.read, transport.write, observer.update, reference.at
+    read, write, update, reference_at = transport.read, transport.write, observer.update, schedule.at_tick
     gain_at, compute, saturate, saturated, record = gain.at, controller.compute, sat.apply, controller.saturated, log.append
     every = FLUSH_TICKS if pacer is None else FLUSH_TICKS_PACED
     with transport:
@@ -106,10 +106,8 @@ def _ticks(exp, log: RunLog, ticks: int, progress, pacer, flush) -> None:
                         log.event(t, "nan_measurement", f"coordinates {np.flatnonzero(bad).tolist()} predicted from the estimate")
                 t_prev = t
                 est = observer.reset(t, y) if k == 0 else update(t, y, gu)
-                # The reference runs on the loop's schedule t_k = k T, one period ahead, so that
-                # controllers can feed forward the mean acceleration over the hold interval.
-                ref, ref_next = ref_next, reference_at((k + 1) * period)
-                ref.a_hold = (ref_next.v - ref.v) / period
+                # The reference runs on the loop's schedule t_k = k T, not on the measured time.
+                ref = reference_at(k)
                 g, g_inv = gain_at(y)
                 u_cmd = compute(t, est, ref, g_inv)
                 u = saturate(u_cmd)

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 
+import numpy as np
+
 from .context import Context
 from .types import ReferenceSample
 
@@ -21,3 +23,10 @@ class Reference(ABC):
     @abstractmethod
     def at(self, t: float) -> ReferenceSample:
         """The reference at time ``t``."""
+
+    def sample(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(q*, v*, s(x*)) at each of ``times``, arrays of shape (len(times), n). The loop asks
+        for its schedule a block at a time (ReferenceSchedule); this default calls at() for
+        each time, a reference that can evaluate many at once overrides it."""
+        samples = [self.at(float(t)) for t in times]
+        return tuple(np.array([getattr(x, f) for x in samples]).reshape(len(samples), -1) for f in ("q", "v", "a"))

@@ -36,5 +36,5 @@ class ReferenceSample:
     v: np.ndarray
     a: np.ndarray
     # (v*(t + T) - v*(t)) / T: the mean reference acceleration over the coming control period,
-    # the exact feed-forward for a command held over it (set by the loop).
+    # the exact feed-forward for a command held over it (set by ReferenceSchedule).
     a_hold: np.ndarray | None = None

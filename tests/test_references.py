@@ -373,3 +373,33 @@ def test_sit_stand_keeps_the_tips_on_the_ground(planar, balance):
             assert q[col(planar, "x0")] == pytest.approx(tips[0, 0], abs=1e-12)   # torso over tips
         else:
             assert q[col(planar, "alpha")] == 0.0
+
+
+# --- the loop's schedule -----------------------------------------------------------------------
+
+@pytest.mark.parametrize("make", [gait, sit_stand], ids=["gait", "sit_stand"])
+def test_the_schedule_gives_each_tick_its_reference_and_the_hold_feedforward(planar, make):
+    """Block by block (gait: one batched evaluation; sit_stand: the default, at() per time),
+    whatever the block size: x*(k T), s(x*(k T)), and a_hold = (v*((k+1) T) - v*(k T)) / T."""
+    from biped_adrc.reference_schedule import ReferenceSchedule
+
+    ref, period = make(planar), 0.005
+    small, large = ReferenceSchedule(ref, period, block=3), ReferenceSchedule(ref, period, block=128)
+    for k in list(range(0, 10)) + [127, 128, 129, 400]:
+        now, later = ref.at(k * period), ref.at((k + 1) * period)
+        for schedule in (small, large):
+            got = schedule.at_tick(k)
+            for field in ("q", "v", "a"):
+                assert np.allclose(getattr(got, field), getattr(now, field), rtol=0, atol=1e-12), (k, field)
+            assert np.allclose(got.a_hold, (later.v - now.v) / period, rtol=0, atol=1e-9), k
+    with pytest.raises(ValueError, match="at least 1"):
+        ReferenceSchedule(ref, period, block=0)
+
+
+def test_a_batched_gait_sample_is_each_time_evaluated_alone(planar):
+    ref = gait(planar, speed=0.3, torso_pitch=0.05, phase=0.37)
+    times = np.random.default_rng(4).uniform(-2.0, 5.0, 200)
+    q, v, a = ref.sample(times)
+    for i in range(0, 200, 7):
+        one = ref.sample(times[i:i + 1])
+        assert np.array_equal(q[i], one[0][0]) and np.array_equal(v[i], one[1][0]) and np.array_equal(a[i], one[2][0])

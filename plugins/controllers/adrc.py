@@ -77,6 +77,7 @@ class ADRCController(Controller):
         # All coordinates actuated (the paper's g in R^{n x n}): no selection needed.
         self._all = bool(len(self.act) == context.n and np.all(self.act == np.arange(context.n)))
         self._hold = params.feedforward == "hold"
+        self._cancel = params.cancel_disturbance
 
     def compute(self, t, estimate, ref, g_inv):
         ff = ref.a_hold if self._hold and ref.a_hold is not None else ref.a     # feedforward()
@@ -87,6 +88,6 @@ class ADRCController(Controller):
             ff, q, v, q_ref, v_ref = ff[a], q[a], v[a], q_ref[a], v_ref[a]
             rho = None if rho is None else rho[a]
         nu = ff - self.kp * (q - q_ref) - self.kd * (v - v_ref)
-        if rho is not None and self.params.cancel_disturbance:
+        if rho is not None and self._cancel:
             nu = nu - rho
         return g_inv.dot(nu)

@@ -46,7 +46,8 @@ def chain_extent(lengths, phi, phi_d, phi_dd):
 
 
 def smooth_max(a, b, a_d, b_d, a_dd, b_dd, width):
-    """max(a, b) rounded within |a - b| < width, C2, with its first two time derivatives.
+    """max(a, b) rounded within |a - b| < width, C2, with its first two time derivatives
+    (element-wise on arrays).
 
     max = (a + b)/2 + |a - b|/2 with |x| replaced, for |x| < width, by the quartic
     width * (3/8 + 3/4 u^2 - 1/8 u^4), u = x/width, which meets |x| with equal value, slope
@@ -55,13 +56,11 @@ def smooth_max(a, b, a_d, b_d, a_dd, b_dd, width):
     """
     x, x_d, x_dd = a - b, a_d - b_d, a_dd - b_dd
     u = x / width
-    if abs(u) >= 1.0:
-        g, g1, g2 = abs(x), math.copysign(1.0, u), 0.0
-    else:
-        u2 = u * u
-        g = width * (0.375 + 0.75 * u2 - 0.125 * u2 * u2)
-        g1 = u * (1.5 - 0.5 * u2)
-        g2 = 1.5 * (1.0 - u2) / width
+    u2 = u * u
+    outside = np.abs(u) >= 1.0
+    g = np.where(outside, np.abs(x), width * (0.375 + 0.75 * u2 - 0.125 * u2 * u2))
+    g1 = np.where(outside, np.copysign(1.0, u), u * (1.5 - 0.5 * u2))
+    g2 = np.where(outside, 0.0, 1.5 * (1.0 - u2) / width)
     return (0.5 * (a + b + g), 0.5 * (a_d + b_d + g1 * x_d),
             0.5 * (a_dd + b_dd + g2 * x_d * x_d + g1 * x_dd))
 
@@ -104,14 +103,15 @@ class PlanarLegs:
     def down(self, leg: int, alpha, beta, gamma, beta_d, gamma_d, beta_dd, gamma_dd):
         """(down, down', down'') of ``leg`` for a torso held at ``alpha`` (alpha' = alpha'' = 0):
         the down components of :meth:`extents`, operation for operation, with the torso
-        link's rate terms (exact zeros) left out. It runs every control tick."""
+        link's rate terms (exact zeros) left out; the joint values may be arrays (one entry
+        a time, Reference.sample)."""
         l0, l1, l2 = self.lengths[leg]
         p1 = beta - alpha
         p2 = beta - gamma - alpha
         v2 = beta_d - gamma_d
         a2 = beta_dd - gamma_dd
-        ls1, lc1 = l1 * math.sin(p1), l1 * math.cos(p1)
-        ls2, lc2 = l2 * math.sin(p2), l2 * math.cos(p2)
+        ls1, lc1 = l1 * np.sin(p1), l1 * np.cos(p1)
+        ls2, lc2 = l2 * np.sin(p2), l2 * np.cos(p2)
         return (l0 * math.cos(-alpha) + lc1 + lc2,
                 -(ls1 * beta_d + ls2 * v2),
                 -(ls1 * beta_dd + ls2 * a2) - (lc1 * beta_d * beta_d + lc2 * v2 * v2))

@@ -99,34 +99,40 @@ class GaitReference(Reference):
             table[:, 1, self._legs.x0, 0] = params.speed
         self._table = table.reshape(knots, 3 * self.n, 4)
         self._knots, self._phase, self._period = knots, params.phase, params.period
-        self._monomials = np.ones(4)                # (1, s, s^2, s^3), filled in place each call
-        n = self.n
-        self._q_part, self._v_part, self._a_part = slice(0, n), slice(n, 2 * n), slice(2 * n, 3 * n)
 
     def at(self, t: float) -> ReferenceSample:
-        u = (self._phase + t / self._period) * self._knots
-        cell = math.floor(u)
-        s = u - cell
-        mono = self._monomials
-        mono[1] = s
-        mono[2] = s2 = s * s
-        mono[3] = s2 * s
-        qva = self._table[cell % self._knots].dot(mono)       # [q*; v*; s(x*)], 3n values
-        if self._legs is not None:
-            self._base(t, qva)
-        return ReferenceSample(qva[self._q_part], qva[self._v_part], qva[self._a_part])
+        q, v, a = self.sample(np.array([t], dtype=float))
+        return ReferenceSample(q[0], v[0], a[0])
 
-    def _base(self, t: float, qva: np.ndarray) -> None:
+    def sample(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Every time at once: the cell of each, its local coordinate s, one batched product
+        of the cell cubics with (1, s, s^2, s^3) gives [q*; v*; s(x*)]."""
+        times = np.asarray(times, dtype=float)
+        u = (self._phase + times / self._period) * self._knots
+        cell = np.floor(u)
+        s = u - cell
+        mono = np.empty((len(times), 4, 1))
+        mono[:, 0, 0] = 1.0
+        mono[:, 1, 0] = s
+        mono[:, 2, 0] = s2 = s * s
+        mono[:, 3, 0] = s2 * s
+        qva = np.matmul(self._table[cell.astype(np.intp) % self._knots], mono)[:, :, 0]
+        if self._legs is not None:
+            self._base(times, qva)
+        n = self.n
+        return qva[:, :n], qva[:, n:2 * n], qva[:, 2 * n:]
+
+    def _base(self, times: np.ndarray, qva: np.ndarray) -> None:
         """x0* = speed t, alpha* = torso_pitch (set by the table), y0* = smooth max of the
-        legs' down extents; ``qva`` is [q*; v*; s(x*)] flat."""
+        legs' down extents; ``qva`` is [q*; v*; s(x*)] a row per time."""
         legs, p, n = self._legs, self.params, self.n
         alpha = p.torso_pitch
         (bl, br), (gl, gr) = legs.beta, legs.gamma
-        x = qva.tolist()                             # Python floats: cheaper scalar arithmetic
+        x = qva.T
         dl, dl_d, dl_dd = legs.down(0, alpha, x[bl], x[gl], x[n + bl], x[n + gl], x[2 * n + bl], x[2 * n + gl])
         dr, dr_d, dr_dd = legs.down(1, alpha, x[br], x[gr], x[n + br], x[n + gr], x[2 * n + br], x[2 * n + gr])
         y0, y0_d, y0_dd = smooth_max(dl, dr, dl_d, dr_d, dl_dd, dr_dd, p.ground_blend)
-        qva[legs.y0] = y0
-        qva[n + legs.y0] = y0_d
-        qva[2 * n + legs.y0] = y0_dd
-        qva[legs.x0] = p.speed * t
+        qva[:, legs.y0] = y0
+        qva[:, n + legs.y0] = y0_d
+        qva[:, 2 * n + legs.y0] = y0_dd
+        qva[:, legs.x0] = p.speed * times

@@ -1,0 +1,40 @@
+"""The reference on the loop's schedule t_k = k T, a block of ticks at a time.
+
+A reference is a function of time alone and the loop's times are known ahead, so the
+schedule asks Reference.sample for ``block`` ticks at once (one vectorised evaluation
+instead of one Python call a tick) and hands the loop one ReferenceSample a tick, with
+a_hold = (v*(t_{k+1}) - v*(t_k)) / T: the mean reference acceleration over the period a
+command is held (the feed-forward of eq. 13 for a zero-order hold).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .types import ReferenceSample
+
+BLOCK_TICKS = 128          # free-running (simulation)
+BLOCK_TICKS_PACED = 16     # paced (hardware): a block's evaluation stays well inside one period's slack
+
+
+class ReferenceSchedule:
+    def __init__(self, reference, period: float, block: int = BLOCK_TICKS):
+        if block < 1:
+            raise ValueError(f"block must be at least 1 tick, got {block}")
+        self.reference, self.period, self.block = reference, period, int(block)
+        self._start, self._len = 0, 0
+
+    def fill(self, k: int) -> None:
+        """Evaluate ticks k ... k + block - 1 (and k + block, for the last a_hold)."""
+        times = (k + np.arange(self.block + 1)) * self.period
+        q, v, a = self.reference.sample(times)
+        self._q, self._v, self._a = q[:-1], v[:-1], a[:-1]
+        self._hold = (v[1:] - v[:-1]) / self.period
+        self._start, self._len = k, self.block
+
+    def at_tick(self, k: int) -> ReferenceSample:
+        i = k - self._start
+        if not 0 <= i < self._len:
+            self.fill(k)
+            i = 0
+        return ReferenceSample(self._q[i], self._v[i], self._a[i], self._hold[i])
