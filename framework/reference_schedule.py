@@ -13,7 +13,7 @@ import numpy as np
 
 from .types import ReferenceSample
 
-BLOCK_TICKS = 128          # free-running (simulation)
+BLOCK_TICKS = 512          # free-running (simulation): 2.6 s at 5 ms
 BLOCK_TICKS_PACED = 16     # paced (hardware): a block's evaluation stays well inside one period's slack
 
 
