@@ -13,7 +13,6 @@ drift), so one late tick does not delay the others.
 
 from __future__ import annotations
 
-import gc
 import os
 import time
 
@@ -76,9 +75,6 @@ class Pacer:
             fine_timer_slack()
             if self.priority is not None:
                 realtime_priority(self.priority)
-            # Every object made so far (modules, models, the run's buffers) is left out of later
-            # collections: a full one would otherwise walk them all, tens of milliseconds.
-            gc.freeze()
             now = self._clock()
             self.t0 = now
         deadline = self.t0 + k * self.period

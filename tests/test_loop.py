@@ -58,3 +58,21 @@ def test_runs_are_deterministic():
     a = loop.run(_exp(**{"transport.noise_std": 1e-4}))
     b = loop.run(_exp(**{"transport.noise_std": 1e-4}))
     assert np.array_equal(a["q_true"], b["q_true"]) and np.array_equal(a["u"], b["u"])
+
+
+def test_a_paced_run_keeps_the_cyclic_garbage_collector_off_and_restores_it():
+    import gc
+
+    class Recorder:                       # a pacer that only notes what the loop runs with
+        def __init__(self):
+            self.enabled = []
+
+        def wait(self, k):
+            self.enabled.append(gc.isenabled())
+            return 0.0
+
+    assert gc.isenabled()
+    pacer = Recorder()
+    loop.run(_exp(duration=0.1), pacer=pacer)
+    assert len(pacer.enabled) == 21 and not any(pacer.enabled)
+    assert gc.isenabled()
