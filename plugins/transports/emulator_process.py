@@ -141,7 +141,10 @@ def _child(conn: Connection, mem_fd: int) -> None:
         truth = Truth(plant.n, mem_fd)
         truth.publish(time.perf_counter(), plant.q, plant.v)
         obj, info = _resolve(target)(plant, truth, **kwargs)
-        gc.freeze()                         # later collections skip the imports and the models
+        # An emulator is a real-time loop too: a collection of the older generations stopped
+        # it for milliseconds at the same simulated time every run (a late reply each), and
+        # it makes no reference cycles (none left to collect after a run).
+        gc.disable()
         conn.send(("ready", info))
     except BaseException as exc:            # the reason goes to the parent, which raises it
         message = str(exc) if isinstance(exc, UserError) else f"{type(exc).__name__}: {exc}"
