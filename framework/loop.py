@@ -93,7 +93,7 @@ def _ticks(exp, log: RunLog, ticks: int, progress, pacer, flush) -> None:
     schedule = ReferenceSchedule(reference, ctx.period, BLOCK_TICKS if pacer is None else BLOCK_TICKS_PACED)
     controller.reset()
     # Bound once: the loop body runs every period.
-    read, write, update, reference_at = transport.read, transport.write, observer.update, schedule.at_tick
+    read, write, update, reference_at_tick = transport.read, transport.write, observer.update, schedule.at_tick
     gain_at, compute, saturate, saturated, record = gain.at, controller.compute, sat.apply, controller.saturated, log.append
     every = FLUSH_TICKS if pacer is None else FLUSH_TICKS_PACED
     with transport:
@@ -116,7 +116,7 @@ def _ticks(exp, log: RunLog, ticks: int, progress, pacer, flush) -> None:
                 t_prev = t
                 est = observer.reset(t, y) if k == 0 else update(t, y, gu)
                 # The reference runs on the loop's schedule t_k = k T, not on the measured time.
-                ref = reference_at(k)
+                ref = reference_at_tick(k)
                 g, g_inv = gain_at(y)
                 u_cmd = compute(t, est, ref, g_inv)
                 u = saturate(u_cmd)

@@ -29,4 +29,4 @@ class Reference(ABC):
         for its schedule a block at a time (ReferenceSchedule); this default calls at() for
         each time, a reference that can evaluate many at once overrides it."""
         samples = [self.at(float(t)) for t in times]
-        return tuple(np.array([getattr(x, f) for x in samples]).reshape(len(samples), -1) for f in ("q", "v", "a"))
+        return tuple(np.array([getattr(x, f) for x in samples]) for f in ("q", "v", "a"))
