@@ -38,6 +38,23 @@ class TransportError(UserError):
     """A transport that cannot start (no such device, busy port, bad settings)."""
 
 
+LINK_SILENCE_S = 0.010      # the silence a lost link is declared after, when max_missed is not set
+
+
+def missed_limit(max_missed: int | None, period: float) -> int:
+    """Consecutive periods without a reply that make a lost link: ``max_missed`` if given,
+    else as many periods as LINK_SILENCE_S holds, at least two (2 at 200 Hz, 10 at 1 kHz)."""
+    if max_missed is not None:
+        return max_missed
+    return max(2, int(round(LINK_SILENCE_S / period)))
+
+
+def check_max_missed(value) -> None:
+    """The ``max_missed`` key of a hardware transport: none or a positive integer."""
+    if value is not None and (isinstance(value, bool) or not isinstance(value, int) or value < 1):
+        raise ValueError(f"key 'max_missed' must be a positive integer (or absent: 10 ms of periods), got {value!r}")
+
+
 @dataclass
 class Counters:
     frames_sent: int = 0

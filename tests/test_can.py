@@ -185,6 +185,10 @@ def test_scenario_builds_the_transport_and_rejects_bad_keys():
     assert isinstance(tr, CanTransport) and not tr.free_running
     assert tr.ids == (11, 12, 13, 14) and tr.torque_limit == 20.0
     assert tr.reply_timeout == pytest.approx(0.5 * exp.context.period)
+    assert tr.max_missed == 2                             # 10 ms at 200 Hz (framework/transport.py)
+    assert _experiment(transport={"control_period": 0.001}).transport.max_missed == 10
+    with pytest.raises(ConfigError, match="max_missed"):
+        _experiment(transport={"max_missed": 0})
     with pytest.raises(ConfigError, match="unknown motor model"):
         _experiment(transport={"model": "ak99"})
     with pytest.raises(ConfigError, match="'sample'"):

@@ -13,6 +13,7 @@ import pytest
 import serial
 
 from biped_adrc import loop, metrics
+from biped_adrc.errors import ConfigError
 from biped_adrc.motor import DCMotor, DCMotorParams
 from biped_adrc.plugins.transports.arduino import protocol as P
 from biped_adrc.plugins.transports.arduino.board_model import BoardPlant
@@ -391,3 +392,12 @@ def test_duty_limits_are_never_exceeded_whatever_the_controller_asks():
     received = np.array([d for _, _, d in board.received])
     assert np.max(np.abs(received)) == P.DUTY_FULL
     assert board.max_abs_output <= 1.0
+
+
+def test_a_lost_link_is_declared_after_10_ms_of_silence_unless_max_missed_is_set():
+    """The default max_missed is a time, so that 1 kHz does not lose the link after 2 ms."""
+    at = lambda period, **kw: brat(emulate="", port="unused", control_period=period, **kw).transport.max_missed
+    assert (at(0.005), at(0.002), at(0.001), at(0.0005)) == (2, 5, 10, 20)
+    assert at(0.001, max_missed=3) == 3
+    with pytest.raises(ConfigError, match="max_missed"):
+        brat(emulate="", port="unused", max_missed=0)

@@ -18,9 +18,9 @@ direction pin. Two ways of sampling the potentiometers (``sample``, as the CAN b
   answering. A STATE answering an earlier POLL arrives too late to be this tick's sample: it
   is discarded (``stale_states``).
 
-A read without its STATE is a timeout (counted); when ``max_missed`` (default two) reads in
-a row get no valid STATE at all (that many periods of silence) the link is lost (LinkLost:
-the loop makes a safe stop and keeps its log). The device vanishing (an error on read or
+A read without its STATE is a timeout (counted); when ``max_missed`` (default: the periods in
+10 ms, at least two) reads in a row get no valid STATE at all (that many periods of silence)
+the link is lost (LinkLost: the loop makes a safe stop and keeps its log). The device vanishing (an error on read or
 write) is a lost link at once. A read that gets no STATE returns NaN positions, which the loop
 predicts from the estimate.
 
@@ -54,7 +54,7 @@ import serial
 
 from biped_adrc import params as params_mod
 from biped_adrc.motor import DCMotor, DCMotorParams
-from biped_adrc.transport import LinkLost, State, Transport, TransportError
+from biped_adrc.transport import LinkLost, State, Transport, TransportError, check_max_missed, missed_limit
 from biped_adrc.types import Measurement
 
 from . import protocol
@@ -83,9 +83,10 @@ class SerialParams:
                 "duty = u / stall torque; also the emulated board's motors"})
     hello_timeout: float = field(default=2.0, metadata={
         "help": "how long the handshake may take (opening the port resets an UNO)", "unit": "s"})
-    max_missed: int = field(default=2, metadata={
+    max_missed: int | None = field(default=None, metadata={
         "help": "this many consecutive reads without a valid STATE is a lost link (the firmware's own "
-                "watchdog stops the motors 50 ms after the last COMMAND)"})
+                "watchdog stops the motors 50 ms after the last COMMAND); none = the periods in 10 ms, "
+                "at least 2 (2 at 200 Hz, 10 at 1 kHz)"})
     sample: Literal["reply", "poll"] = field(default="reply", metadata={
         "help": "'reply': each COMMAND is answered by a STATE, read() returns the answer to the previous "
                 "write (positions one period old); 'poll': read() polls a fresh STATE and write() sends "
@@ -105,8 +106,7 @@ class SerialParams:
             raise ValueError(f"key 'hello_timeout' must be a positive number of seconds, got {self.hello_timeout!r}")
         if not isinstance(self.motor, dict):
             raise ValueError(f"key 'motor' must be a table of DC-motor parameters, got {self.motor!r}")
-        if isinstance(self.max_missed, bool) or not isinstance(self.max_missed, int) or self.max_missed < 1:
-            raise ValueError(f"key 'max_missed' must be a positive integer, got {self.max_missed!r}")
+        check_max_missed(self.max_missed)
 
 
 @dataclass
@@ -159,6 +159,7 @@ class SerialTransport(Transport):
         self.port_name = params.port
         self.board = None                                      # the PythonBoard when emulating (kept after the run)
         self.board_status = BoardStatus()
+        self.max_missed = missed_limit(params.max_missed, context.period)
         self.last_duty: tuple[int, ...] = (0,) * JOINTS
         self.stopped_at: float | None = None                   # clock time of the first safe stop
         self.lost_at: float | None = None                      # clock time LinkLost was raised
@@ -328,7 +329,7 @@ class SerialTransport(Transport):
         else:
             self.counters.timeouts += 1
             self._misses += 1
-            if self._misses >= self.params.max_missed:
+            if self._misses >= self.max_missed:
                 self.lost_at = self._clock()
                 raise LinkLost(f"no STATE from the board on {self.port_name} for {self._misses} periods "
                                f"({self._misses * self.period * 1e3:g} ms)")

@@ -40,7 +40,7 @@ from typing import Literal
 import can
 import numpy as np
 
-from biped_adrc.transport import LinkLost, State, Transport, TransportError
+from biped_adrc.transport import LinkLost, State, Transport, TransportError, check_max_missed, missed_limit
 from biped_adrc.types import Measurement
 
 from . import mit
@@ -106,8 +106,9 @@ class CanParams:
         "help": "a reply later than this after its request is missing; none = half the control period", "unit": "s"})
     activate_timeout: float = field(default=0.5, metadata={
         "help": "how long activation waits for every motor to answer enter-motor-mode", "unit": "s"})
-    max_missed: int = field(default=2, metadata={
-        "help": "this many consecutive periods without a reply from one joint is a lost link"})
+    max_missed: int | None = field(default=None, metadata={
+        "help": "this many consecutive periods without a reply from one joint is a lost link; none = "
+                "the periods in 10 ms, at least 2 (2 at 200 Hz, 10 at 1 kHz)"})
     emulate: bool = field(default=False, metadata={
         "help": "run emulated motors in a process of their own, driving the scenario's simulated plant "
                 "(interface 'virtual': the host reaches them over a socket pair per channel)"})
@@ -125,8 +126,7 @@ class CanParams:
                 raise ValueError(f"key '{key}' must be a positive number, got {value!r}")
         if self.bitrate <= 0:
             raise ValueError(f"key 'bitrate' must be a positive number of bit/s, got {self.bitrate}")
-        if self.max_missed < 1:
-            raise ValueError(f"key 'max_missed' must be at least 1, got {self.max_missed}")
+        check_max_missed(self.max_missed)
         if not 0 <= self.host_id <= 0x7FF:
             raise ValueError(f"key 'host_id' must be an 11-bit CAN id (0..2047), got {self.host_id}")
         if self.directions is not None and any(d not in (1.0, -1.0) for d in self.directions):
@@ -153,6 +153,7 @@ class CanTransport(Transport):
         self.ids = tuple(params.ids) if params.ids is not None else tuple(range(1, self.m + 1))
         self.torque_limit = min(params.torque_limit or math.inf, -self.limits.t_min, self.limits.t_max)
         self.reply_timeout = params.reply_timeout if params.reply_timeout is not None else 0.5 * context.period
+        self.max_missed = missed_limit(params.max_missed, context.period)
         self.direction = np.ones(self.m) if params.directions is None else np.asarray(params.directions, float)
         self.offset = np.zeros(self.m) if params.offsets is None else np.asarray(params.offsets, float)
         self.channels = (params.channel,) if isinstance(params.channel, str) else tuple(params.channel)
@@ -344,7 +345,7 @@ class CanTransport(Transport):
                 self._missed[missing] += 1
                 self._q[self._coords[missing]] = np.nan
                 worst = int(np.argmax(self._missed))
-                if first or self._missed[worst] >= self.params.max_missed:
+                if first or self._missed[worst] >= self.max_missed:
                     why = f" (emulator: {self.emulator.fault})" if self.emulator and self.emulator.fault else ""
                     raise LinkLost(f"motor {self.ids[worst]} ({self.context.nominal.names[self._coords[worst]]}) "
                                    f"has not replied for {self._missed[worst]} period(s) on "
