@@ -20,9 +20,9 @@ direction pin. Two ways of sampling the potentiometers (``sample``, as the CAN b
 
 A read without its STATE is a timeout (counted); when ``max_missed`` (default: the periods in
 10 ms, at least two) reads in a row get no valid STATE at all (that many periods of silence)
-the link is lost (LinkLost: the loop makes a safe stop and keeps its log). The device vanishing (an error on read or
-write) is a lost link at once. A read that gets no STATE returns NaN positions, which the loop
-predicts from the estimate.
+the link is lost (LinkLost: the loop makes a safe stop and keeps its log). The device
+vanishing (an error on read or write) is a lost link at once. A read that gets no STATE
+returns NaN positions, which the loop predicts from the estimate.
 
 Measurement time: ``t = k T`` for the k-th read since activation -- the loop's own
 schedule (the Pacer starts tick k at t0 + k T and the reference is sampled at k T), so it
