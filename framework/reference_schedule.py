@@ -4,7 +4,8 @@ A reference is a function of time alone and the loop's times are known ahead, so
 schedule asks Reference.sample for ``block`` ticks at once (one vectorised evaluation
 instead of one Python call a tick) and hands the loop one ReferenceSample a tick, with
 a_hold = (v*(t_{k+1}) - v*(t_k)) / T: the mean reference acceleration over the period a
-command is held (the feed-forward of eq. 13 for a zero-order hold).
+command is held (the feed-forward of eq. 13 for a zero-order hold). Each tick's
+(q*, v*, a_hold) is also one contiguous array, ReferenceSample.stacked.
 """
 
 from __future__ import annotations
@@ -28,8 +29,12 @@ class ReferenceSchedule:
         """Evaluate ticks k ... k + block - 1 (and k + block, for the last a_hold)."""
         times = (k + np.arange(self.block + 1)) * self.period
         q, v, a = self.reference.sample(times)
-        self._q, self._v, self._a = q[:-1], v[:-1], a[:-1]
-        self._hold = (v[1:] - v[:-1]) / self.period
+        n = q.shape[1]
+        rows = np.empty((self.block, 4 * n))       # a tick's row: [q*, v*, a_hold, a]
+        rows[:, :n], rows[:, n:2 * n], rows[:, 3 * n:] = q[:-1], v[:-1], a[:-1]
+        np.divide(v[1:] - v[:-1], self.period, out=rows[:, 2 * n:3 * n])
+        self._q, self._v, self._hold, self._a = (rows[:, i * n:(i + 1) * n] for i in range(4))
+        self._stacked = rows[:, :3 * n]
         self._start, self._len = k, self.block
 
     def at_tick(self, k: int) -> ReferenceSample:
@@ -37,4 +42,4 @@ class ReferenceSchedule:
         if not 0 <= i < self._len:
             self.fill(k)
             i = 0
-        return ReferenceSample(self._q[i], self._v[i], self._a[i], self._hold[i])
+        return ReferenceSample(self._q[i], self._v[i], self._a[i], self._hold[i], self._stacked[i])

@@ -26,6 +26,9 @@ class Estimate:
     q: np.ndarray
     v: np.ndarray
     rho: np.ndarray | None = None        # rho0-hat, the estimate of f + xi; None if not estimated
+    # (q-hat, v-hat, rho0-hat) as one 3n array, when the observer holds them so (q, v and rho
+    # are then views of it): lets a controller take eq. (13)'s error terms in one product.
+    stacked: np.ndarray | None = None
 
 
 @dataclass(slots=True)
@@ -38,3 +41,5 @@ class ReferenceSample:
     # (v*(t + T) - v*(t)) / T: the mean reference acceleration over the coming control period,
     # the exact feed-forward for a command held over it (set by ReferenceSchedule).
     a_hold: np.ndarray | None = None
+    # (q*, v*, a_hold) as one 3n array, the counterpart of Estimate.stacked (ReferenceSchedule).
+    stacked: np.ndarray | None = None

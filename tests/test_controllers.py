@@ -36,6 +36,28 @@ def test_adrc_cancels_disturbance_and_inverts_the_input_gain(ctx):
     assert np.allclose((g @ u)[a], expected)
 
 
+@pytest.mark.parametrize("actuated", ["joints", "all"])
+def test_adrc_on_stacked_vectors_is_eq13_term_by_term(ctx, actuated):
+    """The one-product form (Estimate.stacked, ReferenceSample.stacked) gives the command of
+    eq. (13) written out term by term, for the joints alone and for every coordinate."""
+    robot = ctx.nominal
+    act = robot.joint_index if actuated == "joints" else np.arange(7)
+    c = Context(nominal=robot, actuated=act, input_gain=InputGain(robot, act), period=0.005)
+    ctl = ADRCController(build(ADRCParams, {"bandwidth": 12.0}, "[controller]"), c)
+    rng = np.random.default_rng(1)
+    x, xr = rng.normal(size=21), rng.normal(size=21)
+    a = rng.normal(size=7)
+    stacked = Estimate(q=x[:7], v=x[7:14], rho=x[14:], stacked=x)
+    plain = Estimate(q=x[:7].copy(), v=x[7:14].copy(), rho=x[14:].copy())
+    ref = ReferenceSample(q=xr[:7], v=xr[7:14], a=a, a_hold=xr[14:], stacked=xr)
+    _, g_inv = c.input_gain.at(_q0())
+    u = ctl.compute(0.0, stacked, ref, g_inv)
+    kp, kd = 144.0, 24.0
+    nu = xr[14:] - kp * (x[:7] - xr[:7]) - kd * (x[7:14] - xr[7:14]) - x[14:]
+    assert np.allclose(u, g_inv @ nu[act], rtol=1e-12, atol=1e-9)
+    assert np.allclose(ctl.compute(0.0, plain, ref, g_inv), u, rtol=1e-12, atol=1e-9)
+
+
 def test_paper_preset_needs_seven_coordinates():
     with pytest.raises(ConfigError, match="7-coordinate"):
         controller_gain_matrix(ADRCParams(preset="paper"), 4)

@@ -78,8 +78,17 @@ class ADRCController(Controller):
         self._all = bool(len(self.act) == context.n and np.all(self.act == np.arange(context.n)))
         self._hold = params.feedforward == "hold"
         self._cancel = params.cancel_disturbance
+        # eq. (13) as one product on stacked vectors: nu = E [(q^, v^, rho^) - (q*, v*, s(x*))]
+        # with E = [-K_p, -K_d, -I] on the actuated rows (-K^T sigma - rho0^ + s(x*)).
+        n, m = context.n, len(self.act)
+        rows = np.arange(m)
+        self._E = np.zeros((m, 3 * n))
+        self._E[rows, self.act], self._E[rows, n + self.act], self._E[rows, 2 * n + self.act] = -self.kp, -self.kd, -1.0
+        self._stacked = self._hold and self._cancel
 
     def compute(self, t, estimate, ref, g_inv):
+        if self._stacked and estimate.stacked is not None and ref.stacked is not None:
+            return g_inv.dot(self._E.dot(estimate.stacked - ref.stacked))
         ff = ref.a_hold if self._hold and ref.a_hold is not None else ref.a     # feedforward()
         q, v, rho = estimate.q, estimate.v, estimate.rho
         q_ref, v_ref = ref.q, ref.v

@@ -245,6 +245,7 @@ class GPIObserver(Observer):
         self._x_part, self._yp_part = slice(0, Nn), slice(Nn, Nn + n)
         self._y_part, self._gu_part = slice(Nn + n, Nn + 2 * n), slice(Nn + 2 * n, Nn + 3 * n)
         self._q_part, self._v_part, self._rho_part = slice(0, n), slice(n, 2 * n), slice(2 * n, 3 * n)
+        self._stacked_part = slice(0, 3 * n)
         # The zoh observer takes only the newest sample: its y_{k-1} columns are zero.
         self._uses_previous = bool(np.any(M[:, self._yp_part]))
         # Views of w, written through with [...] (cheaper than slice assignment every tick).
@@ -252,7 +253,7 @@ class GPIObserver(Observer):
         self._w_x, self._w_yp, self._w_y, self._w_gu = w[self._x_part], w[self._yp_part], w[self._y_part], w[self._gu_part]
 
     def _estimate(self, x: np.ndarray) -> Estimate:
-        return Estimate(x[self._q_part], x[self._v_part], x[self._rho_part])
+        return Estimate(x[self._q_part], x[self._v_part], x[self._rho_part], x[self._stacked_part])
 
     def reset(self, t0: float, y0: np.ndarray) -> Estimate:
         w = self._w
@@ -268,4 +269,4 @@ class GPIObserver(Observer):
         self._w_x[...] = x
         if self._uses_previous:
             self._w_yp[...] = y
-        return Estimate(x[self._q_part], x[self._v_part], x[self._rho_part])
+        return Estimate(x[self._q_part], x[self._v_part], x[self._rho_part], x[self._stacked_part])
