@@ -33,7 +33,7 @@ from biped_adrc.input_gain import inverse
 from biped_adrc.reference_schedule import BLOCK_TICKS, ReferenceSchedule
 from biped_adrc.scenario import build
 
-from . import bench_tuners
+from . import bench_pacing, bench_tuners
 from .common import add_scenario_args, format_table, load_scenario, write_json
 
 
@@ -113,6 +113,7 @@ def transport_bench(args) -> dict:
 #: (name, add its arguments, (selected(args), run(args) -> dict)). With none selected the speed
 #: figures below run; one more section is one more line here.
 SECTIONS = [
+    ("pacing", bench_pacing.add_args, (bench_pacing.selected, bench_pacing.run)),
     ("transport", add_transport_args, (transport_selected, transport_bench)),
     ("tuners", bench_tuners.add_args, (bench_tuners.selected, bench_tuners.run)),
 ]

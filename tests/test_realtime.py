@@ -36,3 +36,17 @@ def test_the_loop_runs_one_priority_above_the_emulators_it_started():
         pytest.skip(f"this machine does not grant SCHED_FIFO (a permission, not a tool): {out.stdout}")
     lines = dict(line.split(" ", 1) for line in out.stdout.strip().splitlines())
     assert lines["loop"] == "True 2" and lines["child"] == "True 1", out.stdout
+
+
+def test_bench_pacing_runs_empty_ticks_at_the_rate_asked(cli, tmp_path):
+    """`bench --pacing`: the machine's floor, one row with the Pacer's report (no timing asserted)."""
+    import json
+    out = tmp_path / "pacing.json"
+    res = cli("bench", "--pacing", "--rate", "200", "--duration", "0.2", "--json", out)
+    assert res.returncode == 0, res.stderr
+    assert "pacing" in res.stdout and "late>0.2ms" in res.stdout
+    row = json.loads(out.read_text())["pacing"]
+    assert row["ticks"] == 41 and row["rate_hz"] == 200.0 and not row["realtime"]
+    assert {"achieved_rate_hz", "missed_deadlines", "period_jitter_p99_ms", "max_lateness_ms"} <= set(row)
+    bad = cli("bench", "--pacing", "--duration", "0")
+    assert bad.returncode == 2 and "--duration" in bad.stderr and "Traceback" not in bad.stderr
