@@ -31,8 +31,9 @@ def run(exp, duration: float | None = None, progress: Callable[[float], None] | 
         pacer=None, log_path=None) -> RunLog:
     """Run ``exp`` (a scenario.Experiment) for ``duration`` seconds and return its log.
 
-    ``pacer`` (hardware runs) is called before each tick to wait for its deadline; the
-    simulator is free-running. A lost link ends the run with a safe stop, a simulation
+    ``pacer`` (hardware runs) is called before each tick to wait for its deadline (and, if it
+    has ``read_by(k)``, sets the transport's read_by: realtime.Pacer); the simulator is
+    free-running. A lost link ends the run with a safe stop, a simulation
     that blows up ends it as 'diverged'; either way the log keeps everything up to then.
     ``log_path`` (.mcap or .npz) also writes the log to a file as the run goes, flushed every
     logs.FLUSH_TICKS ticks (paced: every FLUSH_TICKS_PACED, so that a flush fits in the slack
@@ -96,11 +97,14 @@ def _ticks(exp, log: RunLog, ticks: int, progress, pacer, flush) -> None:
     read, write, update, reference_at_tick = transport.read, transport.write, observer.update, schedule.at_tick
     gain_at, compute, saturate, saturated, record = gain.at, controller.compute, sat.apply, controller.saturated, log.append
     every = FLUSH_TICKS if pacer is None else FLUSH_TICKS_PACED
+    read_by = getattr(pacer, "read_by", None)      # Pacer.read_by: a read never delays the next tick
     with transport:
         try:
             for k in range(ticks + 1):
                 if pacer is not None:
                     pacer.wait(k)
+                    if read_by is not None:
+                        transport.read_by = read_by(k)
                 meas = read()
                 t, y = meas.t, meas.q
                 flags = 0

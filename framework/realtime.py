@@ -18,6 +18,7 @@ import time
 
 import numpy as np
 
+READ_SHARE = 0.75         # a read waits for its answer until this share of the period has passed
 SPIN_S = 2e-4            # the sleep wakes within ~0.1 ms of its target once the timer slack is 1 us
 TIMER_SLACK_NS = 1000
 
@@ -88,6 +89,13 @@ class Pacer:
         if lateness > self.late:
             self.missed += 1
         return lateness
+
+    def read_by(self, k: int) -> float:
+        """When tick k's read should return (Transport.read_by): READ_SHARE of a period after
+        its deadline, which leaves the rest of the period for the control work and the write,
+        so that a late answer never delays tick k + 1. On the schedule, not on the tick's
+        start, so a late tick gets less patience rather than pushing the next one."""
+        return self.t0 + (k + READ_SHARE) * self.period
 
     def report(self) -> dict:
         """Achieved rate, period jitter (|actual period - T|) median/p99/max, missed deadlines."""

@@ -73,6 +73,11 @@ class Transport(ABC):
     Params: type
     #: True for the simulator: the loop runs as fast as it can and never reads a clock.
     free_running: bool = False
+    #: Set by a paced loop before each read: the time (``time.perf_counter``) by which read()
+    #: should return, a fixed share of the tick's period after its deadline (Pacer.read_by). A
+    #: backend waiting for its robot's answer stops waiting then (a timeout), so that a late
+    #: answer costs one sample instead of the next deadlines. None (unpaced): its own timeouts.
+    read_by: float | None = None
 
     def __init__(self, params, context: Context):
         self.params = params
@@ -150,6 +155,11 @@ class Transport(ABC):
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+    def wait_limit(self, until: float) -> float:
+        """``until``, or ``read_by`` if that comes first: how long a read may wait."""
+        by = self.read_by
+        return until if by is None or until < by else by
 
     # --- data -------------------------------------------------------------------------
     @abstractmethod

@@ -12,7 +12,7 @@ import can
 import numpy as np
 import pytest
 
-from biped_adrc import loop
+from biped_adrc import loop, realtime
 from biped_adrc.errors import ConfigError
 from biped_adrc.plugins.transports.can import mit
 from biped_adrc.plugins.transports.can.emulator import ActuatorEmulator
@@ -36,21 +36,18 @@ def _experiment(duration=1.0, transport=None, **over):
     return build(Scenario.load(None, cfg))
 
 
-class Pacer:
-    """Wall-clock ticks t0 + k T; ``faults`` maps a tick to a callable run at its deadline."""
+class Pacer(realtime.Pacer):
+    """The loop's Pacer; ``faults`` maps a tick to a callable run at its deadline."""
 
     def __init__(self, period, faults=None):
-        self.period, self.t0, self.faults = period, None, faults or {}
+        super().__init__(period)
+        self.faults = faults or {}
 
     def wait(self, k):
-        now = time.perf_counter()
-        if self.t0 is None:
-            self.t0 = now
-        left = self.t0 + k * self.period - now
-        if left > 0:
-            time.sleep(left)
+        lateness = super().wait(k)
         if k in self.faults:
             self.faults[k]()
+        return lateness
 
 
 class Listener:
@@ -523,3 +520,27 @@ def test_the_emulator_process_ends_with_the_run_whatever_ends_it():
     assert not tr.finished_emulator.alive
     with pytest.raises(ProcessLookupError):
         os.kill(pid, 0)
+
+
+def test_a_read_waits_for_replies_no_longer_than_read_by():
+    """A paced loop sets read_by (Pacer.read_by): a late reply then costs a sample, not the
+    next deadline; unpaced, the read waits the whole reply timeout."""
+    exp = _experiment(duration=0.3, transport={"sample": "reply", "reply_timeout": 0.2, "max_missed": 10})
+    tr = exp.transport
+    with tr:
+        tr.read()
+        tr.emulator.silence()
+        tr.write(np.zeros(4))
+        before = tr.counters.timeouts
+        start = time.perf_counter()
+        tr.read_by = start + 0.01
+        q = tr.read().q
+        capped = time.perf_counter() - start
+        missed = tr.counters.timeouts - before
+        tr.read_by = None
+        tr.write(np.zeros(4))
+        start = time.perf_counter()
+        tr.read()
+        full = time.perf_counter() - start
+    assert np.isnan(q).all() and missed == 4
+    assert capped < 0.1 <= 0.2 <= full

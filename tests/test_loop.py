@@ -76,3 +76,21 @@ def test_a_paced_run_keeps_the_cyclic_garbage_collector_off_and_restores_it():
     loop.run(_exp(duration=0.1), pacer=pacer)
     assert len(pacer.enabled) == 21 and not any(pacer.enabled)
     assert gc.isenabled()
+
+
+def test_a_paced_loop_tells_the_transport_when_each_read_must_return():
+    from biped_adrc.realtime import READ_SHARE, Pacer
+
+    exp = _exp(duration=0.02)
+    pacer = Pacer(exp.context.period)
+    seen = []
+    read = exp.transport.read
+
+    def recording_read():
+        seen.append(exp.transport.read_by)
+        return read()
+    exp.transport.read = recording_read
+    loop.run(exp, pacer=pacer)
+    T = exp.context.period
+    assert len(seen) == 5
+    assert np.allclose(np.array(seen) - pacer.t0, (np.arange(5) + READ_SHARE) * T, atol=1e-12)

@@ -316,9 +316,9 @@ class SerialTransport(Transport):
             seq = self._next_seq()
             self._write(encode(seq, POLL))
             self._expect(seq)
-            self._pump(now + POLL_WAIT * self.period)
+            self._pump(self.wait_limit(now + POLL_WAIT * self.period))
         else:
-            self._pump(max(now, self._await_time + self.period))
+            self._pump(self.wait_limit(self._await_time + self.period))
         t = self._k * self.period
         self._k += 1
         if self._answered or self._fresh:

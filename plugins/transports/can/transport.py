@@ -334,7 +334,7 @@ class CanTransport(Transport):
                 self._send_all(self._held)
             # The first sample has no earlier one to fall back on: it gets activation's patience.
             timeout = self.params.activate_timeout if first else self.reply_timeout
-            got = self._collect(self._sent_at + timeout)
+            got = self._collect(self._sent_at + timeout if first else self.wait_limit(self._sent_at + timeout))
             missing = [j for j in range(self.m) if j not in got]
             if missing:
                 if not poll:
