@@ -11,7 +11,8 @@ direction pin. Two ways of sampling the potentiometers (``sample``, as the CAN b
   the STATE that answered the previous COMMAND, converted to radians by the calibration
   (eq. 12's output y = q), so y_k is about one period old. ``read`` waits for it at most
   until one period has passed since the COMMAND was sent (0.44 ms a round trip at 1 Mbaud,
-  3.8 ms at 115200); a STATE that arrives late is used by the next read.
+  3.8 ms at 115200), and no later than ``read_by`` (a paced loop's limit, Pacer.read_by); a
+  STATE that arrives late is used by the next read.
 - ``poll`` (protocol version 2): ``read()`` sends POLL and waits for the STATE answering it
   (its ``ack`` = the POLL's seq) until ``POLL_WAIT`` periods after the read began, so y_k is
   a fraction of a period old; ``write`` sends COMMAND_QUIET, which the board applies without

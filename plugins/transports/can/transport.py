@@ -13,7 +13,8 @@ them). Two ways of sampling (``sample``):
   delay the observer (eq. 12) does not model: fine at 2 ms, ruinous at the paper's 5 ms
   (docs/can.md).
 
-A reply that has not arrived ``reply_timeout`` after its request is missing: its coordinate
+A reply that has not arrived ``reply_timeout`` after its request (or by ``read_by``, a paced
+loop's limit, if that comes first; not in poll's wait for replies still owed) is missing: its coordinate
 reads NaN for that tick (the loop predicts it from the estimate), and
 ``max_missed`` consecutive misses of one joint, or any CAN error frame, are a lost link.
 Only a fully actuated robot can be measured this way (e.g. ``robot.torso = "supported"``):
