@@ -4,7 +4,8 @@
   the reference and the saturation), replayed on the measurements of a real run;
 - the bare Pinocchio + numpy calls that tick cannot avoid, and the ratio of the two;
 - the 7-s paper scenario end to end: wall time and real-time factor;
-- one physics step (RK4, same dt, same model, two tip contacts) against MuJoCo's mj_step.
+- one physics step (RK4, same dt, same model, two tip contacts), in Python and compiled
+  (``[contact] step = "native"``), against MuJoCo's mj_step.
 
 ``bare_calls`` is a floor, not a model of the tick: each compiled operation the tick's
 arithmetic needs, called once, with the same kernels the tick uses and no Python between
@@ -29,6 +30,7 @@ import numpy as np
 import pinocchio as pin
 
 from biped_adrc import loop
+from biped_adrc.contact.compliant_native import NativeToolchainMissing
 from biped_adrc.input_gain import inverse
 from biped_adrc.reference_schedule import BLOCK_TICKS, ReferenceSchedule
 from biped_adrc.scenario import build
@@ -224,17 +226,29 @@ def speed(args) -> int:
     }
     from biped_adrc import plant as plant_mod
     result["physics_step_us"] = plant_mod.time_plant_step(exp.plant_robot, physics_dt, 2000, repeat)
+    try:
+        result["physics_native_step_us"] = plant_mod.time_plant_step(exp.plant_robot, physics_dt, 2000, repeat,
+                                                                     native=True)
+    except NativeToolchainMissing as exc:
+        result["physics_native_step_us"] = None
+        say(f"(no native physics step: {exc})")
     if not args.no_mujoco:
         try:
             result["mujoco_step_us"] = plant_mod.time_mujoco_step(physics_dt, 2000, repeat)
             result["physics_vs_mujoco_ratio"] = result["physics_step_us"] / result["mujoco_step_us"]
+            if result["physics_native_step_us"] is not None:
+                result["physics_native_vs_mujoco_ratio"] = result["physics_native_step_us"] / result["mujoco_step_us"]
         except ImportError:
             result["mujoco_step_us"] = None
     say(f"control tick (gpi+adrc, n={exp.context.n}): median {tick_med:.1f} us, p99 {tick_p99:.1f} us")
     say(f"bare Pinocchio+numpy calls of a tick:  {bare_med:.1f} us  -> overhead ratio {tick_med / bare_med:.2f}")
     say(f"paper scenario ({sim_time:.1f} s simulated): wall {wall * 1e3:.1f} ms, real-time factor {sim_time / wall:.0f}x")
+    mujoco = result.get("mujoco_step_us")
     say(f"physics step (RK4, dt={physics_dt * 1e3:g} ms): {result['physics_step_us']:.1f} us"
-        + (f"; MuJoCo mj_step (RK4, same model): {result['mujoco_step_us']:.1f} us, ratio "
-           f"{result['physics_vs_mujoco_ratio']:.2f}" if result.get("mujoco_step_us") else ""))
+        + (f"; MuJoCo mj_step (RK4, same model): {mujoco:.1f} us, ratio "
+           f"{result['physics_vs_mujoco_ratio']:.2f}" if mujoco else ""))
+    if result["physics_native_step_us"] is not None:
+        say(f"physics step, native ([contact] step = \"native\"): {result['physics_native_step_us']:.1f} us"
+            + (f", ratio to MuJoCo {result['physics_native_vs_mujoco_ratio']:.2f}" if mujoco else ""))
     write_json(args.json, result)
     return 0

@@ -52,6 +52,9 @@ class Plant:
         self._xrows = tuple(self._X)
         self._coef: dict[float, tuple[np.ndarray, ...]] = {}
         self._last_schedule: tuple = (None, None)
+        self._native = contact.native_step            # the whole step compiled, or None
+        if self._native is not None:
+            self._native.bind(self._rows[0], self._rows[1], self._tau)
 
     # --- state ------------------------------------------------------------------------
     def reset(self, q0: np.ndarray, v0: np.ndarray, t0: float = 0.0) -> None:
@@ -113,6 +116,11 @@ class Plant:
         nsub, h, (C2, C3, C4, Cf) = self._schedule(duration, dt)
         tau = self._tau
         tau[self._act_pin] = u                  # generalised_force(u)
+        if self._native is not None:
+            if not self._native.step(h, nsub):
+                raise self._diverged(duration)
+            self.t += duration
+            return
         contact = self.contact
         acc = contact.acceleration
         B, X = self._B, self._X
@@ -133,9 +141,12 @@ class Plant:
             B[:2] = X
             contact.end_step(q, v, tau)
         if not math.isfinite(v.dot(v)):
-            raise PlantDiverged(f"simulation diverged before t = {self.t + duration:.4f} s; "
-                                "use a smaller physics_dt or a softer ground")
+            raise self._diverged(duration)
         self.t += duration
+
+    def _diverged(self, duration: float) -> PlantDiverged:
+        return PlantDiverged(f"simulation diverged before t = {self.t + duration:.4f} s; "
+                             "use a smaller physics_dt or a softer ground")
 
     def _schedule(self, duration: float, dt: float):
         """(number of sub-steps, their size, RK4 coefficients) of a step; the last one is kept."""
@@ -206,19 +217,22 @@ def _benchmark_start(robot: Robot):
 
 
 def time_plant_step(robot: Robot | None = None, dt: float = 0.005, steps: int = 2000,
-                    repeat: int = 1, contact: str = "compliant", duration: float | None = None) -> float:
+                    repeat: int = 1, contact: str = "compliant", duration: float | None = None,
+                    native: bool = False) -> float:
     """Median wall time (us) of one ``Plant.step(u, duration, dt)`` (duration = dt: one RK4
     step per call) of the planar biped (or ``robot``) standing on the given ground, its
-    joints held by a PD; only the step itself is timed."""
+    joints held by a PD; only the step itself is timed. ``native``: the compliant ground's
+    compiled step (``[contact] step = "native"``)."""
     from .contact import make_contact
 
     robot = robot or Robot.from_urdf("planar_biped.urdf")
     duration = dt if duration is None else duration
     q0, v0, actuated, law = _benchmark_start(robot)
+    table = {"model": contact, **({"step": "native"} if native else {})}
     results = []
     clock = time.perf_counter_ns
     for _ in range(max(1, repeat)):
-        plant = Plant(robot, make_contact({"model": contact}, robot), actuated)
+        plant = Plant(robot, make_contact(table, robot), actuated)
         plant.reset(q0, v0)
         total = 0
         for _ in range(steps):

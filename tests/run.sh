@@ -2,11 +2,12 @@
 # Install everything the tests need, then run them. This is the README's test command and
 # what CI runs (.ci/run). Extra arguments go to pytest.
 #   Debian packages: the AVR toolchain and simavr (the real firmware on an emulated ATmega328P),
-#   and Chromium (the meshcat page looked at in a headless browser).
-#   Python packages: the project with its test and bench extras, and the example plugin package.
+#   g++ (the compiled contact step, [contact] step = "native"), and Chromium (the meshcat page
+#   looked at in a headless browser).
+#   Python packages: the project with its test, bench and native extras, and the example plugin package.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-DEBS="gcc-avr avr-libc binutils-avr simavr libsimavr-dev libelf-dev pkg-config make gcc chromium"
+DEBS="gcc-avr avr-libc binutils-avr simavr libsimavr-dev libelf-dev pkg-config make gcc g++ chromium"
 missing=$(for p in $DEBS; do dpkg-query -W -f='${Status}\n' "$p" 2>/dev/null | grep -q "install ok installed" || echo "$p"; done)
 if [ -n "$missing" ]; then
     if [ "$(id -u)" = 0 ]; then SUDO=""; else SUDO="sudo"; fi
@@ -14,7 +15,7 @@ if [ -n "$missing" ]; then
     $SUDO apt-get update -qq
     DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq $missing >/dev/null
 fi
-python3 -m pip install --quiet --disable-pip-version-check -e ".[test,bench]"
+python3 -m pip install --quiet --disable-pip-version-check -e ".[test,bench,native]"
 # The out-of-tree plugin example, installed on its own as a third party would (tests/test_plugin_package.py).
 python3 -m pip install --quiet --disable-pip-version-check ./docs/examples/biped-adrc-leso
 exec python3 -m pytest -q "$@"

@@ -3,11 +3,14 @@ friction cone and RK4 stability, the rigid ground's stance, impact and release."
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pytest
 
 from biped_adrc.contact import CompliantContact, RigidContact, make_contact
 from biped_adrc.contact.compliant import rk4_stable_step
+from biped_adrc.contact.compliant_native import NativeToolchainMissing
 from biped_adrc.errors import ConfigError
 from biped_adrc.plant import Plant, paper_initial_state
 from biped_adrc.robot import Robot
@@ -73,6 +76,7 @@ def test_make_contact_defaults_and_models(biped):
     ({"friction": "high"}, ["[contact]", "friction", "number"]),
     ({"model": "rigid", "restitution": 1.5}, ["[contact]", "restitution"]),
     ({"name": "compliant"}, ["[contact]", "'name'", "allowed: model"]),
+    ({"step": "fast"}, ["[contact]", "'step'", "'python'", "'native'"]),
 ])
 def test_make_contact_errors_name_the_table_and_key(biped, table, words):
     with pytest.raises(ConfigError) as err:
@@ -247,3 +251,75 @@ def test_no_ground_never_pushes(biped):
         assert not plant.in_contact.any() and not plant.tip_forces.any()
     assert biped.tip_positions(plant.q)[:, 2].max() < -0.05           # fell through
 
+
+
+# --- the compiled step ([contact] step = "native") ----------------------------------------------
+IN_CI = os.environ.get("CI", "").lower() == "true"
+
+
+@pytest.fixture(scope="module")
+def native(biped):
+    """Skips locally without g++ and Eigen's headers; in CI (CI=true) that is a failure."""
+    try:
+        make_contact({"step": "native"}, biped)
+    except NativeToolchainMissing as exc:
+        if IN_CI:
+            pytest.fail(f"CI must build the native contact step: {exc}")
+        pytest.skip(str(exc))
+
+
+@pytest.mark.parametrize("substeps", [1, 5])
+def test_the_native_step_is_the_python_step(biped, native, substeps):
+    """From the same state, a native step gives the Python step's state, tip forces and anchors
+    (each ground keeps its own events), through touchdowns, lift-offs and slips: the biped
+    dropped with its legs kicked, joints held."""
+    q0, _ = paper_initial_state(biped)
+    v0 = np.array([0.3, 0.3, 0.0, 2.0, -1.5, 1.0, -2.0])
+    plants = [Plant(biped, make_contact({"step": step}, biped), biped.joint_index) for step in ("python", "native")]
+    for plant in plants:
+        plant.reset(q0, v0)
+    py, nat = plants
+    worst, events, before = 0.0, 0, None
+    for _ in range(400):
+        nat._B[:2] = py._B[:2]
+        u = _hold(py, q0)
+        for plant in plants:
+            plant.step(u, PERIOD, PERIOD / substeps)
+        worst = max(worst, np.abs(nat.q - py.q).max(), np.abs(nat.v - py.v).max() / 100.0)
+        assert np.allclose(nat.tip_forces, py.tip_forces, rtol=1e-9, atol=1e-7)
+        anchors = nat.contact.anchors
+        assert [a is None for a in anchors] == [a is None for a in py.contact.anchors]
+        assert all(a is None or np.allclose(a, b, atol=1e-9) for a, b in zip(anchors, py.contact.anchors))
+        events += before is not None and bool((py.in_contact != before).any())
+        before = py.in_contact
+    assert worst < 1e-10
+    assert events >= 4                        # the run did touch down and lift off
+
+
+def test_the_native_step_runs_a_reduced_model_and_keeps_the_friction_cone(native):
+    """The supported-torso legs (a model with locked joints) pressed into the ground and pushed
+    back: the native ground slides on the cone as the Python one does."""
+    results = []
+    for step in ("python", "native"):
+        legs, plant, q0 = _pressed_legs("compliant", step=step)
+        for k in range(90):
+            _, _, J = legs.tip_kinematics(plant.q, plant.v)
+            u = _hold(plant, q0)
+            if k >= 40:
+                u[[0, 2]] = J[0].T[[0, 2]] @ np.array([-min(1.0, (k - 40) / 40) * 80.0, 0.0, -60.0]) - 2.0 * plant.v[[0, 2]]
+            plant.step(u, PERIOD, PERIOD)
+            assert _cone_excess(plant.tip_forces, plant.contact.params.friction) <= 1e-9
+        results.append((plant.q, plant.tip_forces, plant.contact.anchors[0]))
+    (q_py, f_py, a_py), (q_nat, f_nat, a_nat) = results
+    assert np.allclose(q_nat, q_py, atol=1e-9) and np.allclose(f_nat, f_py, atol=1e-6)
+    assert np.allclose(a_nat, a_py, atol=1e-9)
+
+
+def test_the_paper_scenario_on_the_native_step_gives_the_same_run(native):
+    from biped_adrc import loop, metrics
+    from biped_adrc.scenario import Scenario, build
+
+    runs = [metrics.summarize(loop.run(build(Scenario.load(None, {"duration": 1.5, "contact.step": step}))))
+            for step in ("python", "native")]
+    for key in ("estimation_bound", "tracking_bound", "rms_tracking", "max_abs_u"):
+        assert runs[1][key] == pytest.approx(runs[0][key], rel=1e-9), key

@@ -43,6 +43,9 @@ class ContactModel(ABC):
 
     Params: type
     name: str = ""
+    #: A model whose whole RK4 step is compiled (compliant_native.py) sets this; the plant then
+    #: calls it once a step instead of the hooks below.
+    native_step = None
 
     def __init__(self, params, robot: Robot):
         self.params = params

@@ -36,6 +36,7 @@ _aba = pin.aba
 # it: height above ground > WATCH_MARGIN + 2 |dz of the last step| + A_MAX dt^2 / 2.
 WATCH_MARGIN = 2e-3        # m
 A_MAX = 1000.0             # m/s^2, a generous bound on a tip's vertical acceleration
+STEPS = ("python", "native")
 
 
 @dataclass(frozen=True)
@@ -50,8 +51,13 @@ class CompliantParams:
         "help": "tangential damping c_t; none = the normal damping", "unit": "N s/m"})
     friction: float = field(default=0.8, metadata={"help": "Coulomb friction coefficient mu (rubber foot)", "unit": ""})
     ground_height: float = field(default=0.0, metadata={"help": "height h of the ground plane", "unit": "m"})
+    step: str = field(default="python", metadata={
+        "help": "'python': the RK4 step in Python (compliant.py, the reference); 'native': the same step as "
+                "one compiled call (compliant_native.cpp, built on first use; needs g++ and Eigen's headers)"})
 
     def validate(self) -> None:
+        if self.step not in STEPS:
+            raise ValueError(f"key 'step' = {self.step!r} is not allowed; allowed: " + ", ".join(map(repr, STEPS)))
         check_nonnegative(self, ("stiffness", "damping", "tangential_stiffness", "tangential_damping", "friction"))
         if not self.stiffness > 0:
             raise ValueError(f"key 'stiffness' must be > 0, got {self.stiffness!r}")
@@ -113,6 +119,9 @@ class CompliantContact(ContactModel):
         self._tips = list(enumerate(self.frames))
         self._F6 = np.zeros(6)                  # spatial force buffer; the angular part stays zero
         self._clear()
+        if p.step == "native":
+            from .compliant_native import NativeCompliantStep
+            self.native_step = NativeCompliantStep(self.model, self.frames, self._law)
 
     def _clear(self) -> None:
         self._anchor: list[tuple[float, float] | None] = [None] * self.k
@@ -129,6 +138,8 @@ class CompliantContact(ContactModel):
         self.check_start(q, self._h)
         self._clear()
         self.end_step(q, v, None)
+        if self.native_step is not None:
+            self.native_step.reset(q, v)
 
     def max_stable_step(self, q) -> float:
         """Largest RK4 step for which the ground modes at configuration q are stable.
@@ -276,15 +287,18 @@ class CompliantContact(ContactModel):
         self._forces = forces
         self._watch = watch
 
+    def _current_forces(self) -> list[float]:
+        return self._forces if self.native_step is None else self.native_step.forces()
+
     @property
     def tip_forces(self) -> np.ndarray:
-        return np.array(self._forces).reshape(self.k, 3)
+        return np.array(self._current_forces()).reshape(self.k, 3)
 
     @property
     def in_contact(self) -> np.ndarray:
-        return np.array(self._forces[2::3]) != 0.0     # a loaded tip has fn > 0
+        return np.array(self._current_forces()[2::3]) != 0.0     # a loaded tip has fn > 0
 
     @property
     def anchors(self) -> list[tuple[float, float] | None]:
         """Tangential anchor (x, y) of each tip, None while the tip is free."""
-        return list(self._anchor)
+        return list(self._anchor) if self.native_step is None else self.native_step.anchors()
