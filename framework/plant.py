@@ -8,6 +8,8 @@ actuated coordinates (eq. 3: tau enters as M^-1 tau). The plant never reads a cl
 Internally the state is kept in Pinocchio's joint order, so an RK4 stage is one contact
 model call (kinematics, J^T F, one ABA) with no permutation; the declared order
 (q = [x0, y0, alpha, beta_L, beta_R, gamma_L, gamma_R]) is restored at the step boundary.
+A contact model with a compiled step (``[contact] step = "native"``, contact/compliant_native.py)
+takes the whole step, sub-steps included, in one call on the same buffers.
 """
 
 from __future__ import annotations

@@ -71,6 +71,17 @@ struct Ground {
                 watch.push_back((int)i);
     }
 
+    /* The tangential force (fx, fy) scaled back onto the friction cone |F_t| <= mu fn. */
+    void on_cone(double fn, double &fx, double &fy) const
+    {
+        double lim = mu * fn, ft2 = fx * fx + fy * fy;
+        if (ft2 > lim * lim) {
+            double s = lim / std::sqrt(ft2);
+            fx *= s;
+            fy *= s;
+        }
+    }
+
     /* J^T F of one tip into tc (a force at the tip, no moment: only J's linear rows). */
     void add_force(double fx, double fy, double fn, bool &any)
     {
@@ -116,12 +127,7 @@ struct Ground {
                 fx = -kt * (p[0] - ax[i]) - ct * w[0];
                 fy = -kt * (p[1] - ay[i]) - ct * w[1];
             }
-            double lim = mu * fn, ft2 = fx * fx + fy * fy;
-            if (ft2 > lim * lim) {
-                double s = lim / std::sqrt(ft2);
-                fx *= s;
-                fy *= s;
-            }
+            on_cone(fn, fx, fy);
             add_force(fx, fy, fn, any);
         }
         return aba(q, v, tau, any);
@@ -175,12 +181,7 @@ struct Ground {
                 ay[i] = p[1] - dy;
             }
             double fx = -kt * dx - ct * w[0], fy = -kt * dy - ct * w[1];
-            double lim = mu * fn, ft2 = fx * fx + fy * fy;
-            if (ft2 > lim * lim) {
-                double s = lim / std::sqrt(ft2);
-                fx *= s;
-                fy *= s;
-            }
+            on_cone(fn, fx, fy);
             add_force(fx, fy, fn, any);
             forces[3 * i] = fx;
             forces[3 * i + 1] = fy;
