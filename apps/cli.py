@@ -11,6 +11,7 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 
 import argparse  # noqa: E402
 import sys  # noqa: E402
+import warnings  # noqa: E402
 
 from biped_adrc import __version__  # noqa: E402
 from biped_adrc.errors import UserError  # noqa: E402
@@ -38,7 +39,13 @@ def parser() -> argparse.ArgumentParser:
     return p
 
 
+def _format_warning(message, category, filename, lineno, line=None) -> str:
+    """A warning is one line for the user (e.g. a CAN bus overloaded), not a source location."""
+    return f"biped-adrc: warning: {message}\n"
+
+
 def main(argv: list[str] | None = None) -> int:
+    warnings.formatwarning = _format_warning
     p = parser()
     args = p.parse_args(argv)
     if not getattr(args, "func", None):

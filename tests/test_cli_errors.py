@@ -1,5 +1,10 @@
 """Bad input: one line on stderr naming the file/key/value, exit status 2, no traceback."""
 
+import os
+import shutil
+import subprocess
+import sys
+
 import pytest
 
 
@@ -61,3 +66,15 @@ def test_unknown_observer_flag_lists_installed(cli):
 
 def test_bad_override_syntax(cli):
     _assert_one_line_error(cli("simulate", "--set", "observer.bandwidth", "--quiet"), "KEY=VALUE")
+
+
+def test_a_warning_is_one_line_without_a_source_location(tmp_path):
+    """E.g. a CAN bus the configured rate overloads: said as the tool's own words (run without
+    the fixture's PYTHONWARNINGS=ignore, as a user would)."""
+    exe = shutil.which("biped-adrc")
+    base = [exe] if exe else [sys.executable, "-m", "biped_adrc.apps.cli"]
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONWARNINGS"}
+    res = subprocess.run([*base, "hil", "--transport", "can", "--emulate", "--rate", "500", "--duration", "0.05",
+                          "--quiet"], capture_output=True, text=True, cwd=tmp_path, env=env, timeout=300)
+    assert "biped-adrc: warning: CAN bus overloaded" in res.stderr, res.stderr
+    assert ".py:" not in res.stderr and "Traceback" not in res.stderr
