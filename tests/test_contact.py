@@ -323,3 +323,12 @@ def test_the_paper_scenario_on_the_native_step_gives_the_same_run(native):
             for step in ("python", "native")]
     for key in ("estimation_bound", "tracking_bound", "rms_tracking", "max_abs_u"):
         assert runs[1][key] == pytest.approx(runs[0][key], rel=1e-9), key
+
+
+def test_the_native_step_without_a_compiler_names_what_to_install(monkeypatch, tmp_path):
+    from biped_adrc.contact import compliant_native
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))        # nothing built yet
+    monkeypatch.setattr(compliant_native.shutil, "which", lambda name: None)
+    with pytest.raises(NativeToolchainMissing, match="no C\\+\\+ compiler found; install g\\+\\+"):
+        compliant_native.build()
