@@ -57,7 +57,8 @@ def add_parser(sub) -> None:
 # --- the transport section: the hil loop on an emulated backend -------------------------------------
 TRANSPORT_COLUMNS = [("rate_hz", "rate[Hz]", ".0f"), ("achieved_rate_hz", "achieved", ".1f"),
                      ("missed_deadlines", "missed", "d"), ("period_jitter_p99_ms", "p99.jit[ms]", ".3f"),
-                     ("timeouts", "timeouts", "d"), ("crc_errors", "crc.err", "d"), ("ticks", "ticks", "d")]
+                     ("timeouts", "timeouts", "d"), ("crc_errors", "crc.err", "d"), ("steal_ms", "steal[ms]", ".0f"),
+                     ("ticks", "ticks", "d")]
 
 
 def add_transport_args(p) -> None:

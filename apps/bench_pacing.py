@@ -14,13 +14,13 @@ import gc
 
 import numpy as np
 
-from biped_adrc.realtime import Pacer
+from biped_adrc.realtime import Pacer, steal_ms_since, steal_seconds
 
 DEFAULT_RATE_HZ = 1000.0
 DEFAULT_DURATION_S = 10.0
 COLUMNS = [("rate_hz", "rate[Hz]", ".0f"), ("achieved_rate_hz", "achieved", ".1f"), ("missed_deadlines", "missed", "d"),
            ("period_jitter_p99_ms", "p99.jit[ms]", ".3f"), ("late_over_0_2ms", "late>0.2ms", "d"),
-           ("max_lateness_ms", "latest[ms]", ".3f"), ("ticks", "ticks", "d")]
+           ("max_lateness_ms", "latest[ms]", ".3f"), ("steal_ms", "steal[ms]", ".0f"), ("ticks", "ticks", "d")]
 
 
 def add_args(p) -> None:
@@ -37,6 +37,7 @@ def measure(rate_hz: float, duration_s: float, priority: int | None) -> dict:
     """Run empty ticks paced at ``rate_hz`` for ``duration_s``; the Pacer's report, with the
     count of ticks that started over 0.2 ms late and the latest start."""
     pacer = Pacer(1.0 / rate_hz, priority=priority)
+    stolen = steal_seconds()
     ticks = int(round(duration_s * rate_hz)) + 1
     lateness = np.empty(ticks)
     collecting = gc.isenabled()
@@ -48,7 +49,8 @@ def measure(rate_hz: float, duration_s: float, priority: int | None) -> dict:
         if collecting:
             gc.enable()
     return {**pacer.report(), "rate_hz": rate_hz, "late_over_0_2ms": int(np.sum(lateness > 2e-4)),
-            "max_lateness_ms": float(lateness.max() * 1e3), "status": "completed"}
+            "max_lateness_ms": float(lateness.max() * 1e3), "steal_ms": steal_ms_since(stolen),
+            "status": "completed"}
 
 
 def run(args) -> dict:

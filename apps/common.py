@@ -122,7 +122,7 @@ def format_table(rows: dict[str, dict], columns: list[tuple[str, str, str]]) -> 
     head = f"{'run':<11}" + "".join(f"{h:>{max(len(h), 10) + 2}}" for _, h, _ in columns)
     lines = [head, "-" * len(head)]
     for name, r in rows.items():
-        cells = "".join(f"{format(r[k], f):>{max(len(h), 10) + 2}}" for k, h, f in columns)
+        cells = "".join(f"{'--' if r[k] is None else format(r[k], f):>{max(len(h), 10) + 2}}" for k, h, f in columns)
         note = "" if r.get("status", "completed") == "completed" else f"  {r['status']} at t={r['ended_at_s']:.3f} s"
         lines.append(f"{name:<11}{cells}{note}")
     return "\n".join(lines)

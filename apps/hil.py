@@ -6,7 +6,7 @@ import importlib.resources as ir
 import sys
 
 from biped_adrc import loop, metrics
-from biped_adrc.realtime import EMULATOR_PRIORITY, LOOP_PRIORITY, Pacer, realtime_priority
+from biped_adrc.realtime import EMULATOR_PRIORITY, LOOP_PRIORITY, Pacer, realtime_priority, steal_ms_since, steal_seconds
 from biped_adrc.scenario import build
 
 from .common import Progress, add_scenario_args, format_table, load_scenario, write_json
@@ -90,8 +90,10 @@ def run_paced(scenario, progress=None, log_path=None, priority=None):
     safe stop (if any)."""
     exp = build(scenario)
     pacer = Pacer(exp.context.period, priority=priority)
+    stolen = steal_seconds()
     log = loop.run(exp, pacer=pacer, progress=progress, log_path=log_path)
-    result = {**metrics.summarize(log), **pacer.report(), **exp.transport.counters.as_dict()}
+    result = {**metrics.summarize(log), **pacer.report(), **exp.transport.counters.as_dict(),
+              "steal_ms": steal_ms_since(stolen)}
     stops = [e for e in log.events if e["kind"] == "safe_stop"]
     result["safe_stop"] = {"t": stops[0]["t"], "why": stops[0]["detail"]} if stops else None
     result["rate_hz"] = 1.0 / exp.context.period

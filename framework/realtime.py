@@ -52,6 +52,25 @@ def realtime_priority(priority: int = 1) -> str | None:
 EMULATOR_PRIORITY, LOOP_PRIORITY = 1, 2
 
 
+def steal_seconds() -> float | None:
+    """CPU time the hypervisor has taken from this virtual machine since boot, all CPUs
+    (Linux /proc/stat 'steal', counted in clock ticks: 10 ms on most kernels); None where it
+    is not reported. On a VM a paced run's stalls grow with it: read before and after a run,
+    it tells the machine's share of them."""
+    try:
+        with open("/proc/stat") as f:
+            fields = f.readline().split()
+        return int(fields[8]) / os.sysconf("SC_CLK_TCK")
+    except (OSError, IndexError, ValueError, AttributeError):
+        return None
+
+
+def steal_ms_since(start: float | None) -> float | None:
+    """Milliseconds stolen since ``start`` (a steal_seconds() reading), or None."""
+    now = steal_seconds()
+    return None if start is None or now is None else (now - start) * 1e3
+
+
 class Pacer:
     """``priority``: a SCHED_FIFO priority this thread takes at the first tick, once the
     transport is active: the emulators it started run at EMULATOR_PRIORITY (inherited), so

@@ -47,6 +47,22 @@ def test_bench_pacing_runs_empty_ticks_at_the_rate_asked(cli, tmp_path):
     assert "pacing" in res.stdout and "late>0.2ms" in res.stdout
     row = json.loads(out.read_text())["pacing"]
     assert row["ticks"] == 41 and row["rate_hz"] == 200.0 and not row["realtime"]
-    assert {"achieved_rate_hz", "missed_deadlines", "period_jitter_p99_ms", "max_lateness_ms"} <= set(row)
+    assert {"achieved_rate_hz", "missed_deadlines", "period_jitter_p99_ms", "max_lateness_ms", "steal_ms"} <= set(row)
+    assert row["steal_ms"] is None or row["steal_ms"] >= 0
     bad = cli("bench", "--pacing", "--duration", "0")
     assert bad.returncode == 2 and "--duration" in bad.stderr and "Traceback" not in bad.stderr
+
+
+def test_hil_json_has_the_run_metrics_and_the_real_time_figures(cli, tmp_path):
+    """Issue 3's hil JSON: simulate's metrics plus rate, jitter, misses, CRC errors, timeouts,
+    the safe stop (None: the run completed) and the steal time over the run."""
+    import json
+    out = tmp_path / "hil.json"
+    res = cli("hil", "--transport", "serial", "--emulate", "--duration", "0.2", "--quiet", "--json", out)
+    assert res.returncode == 0, res.stderr
+    run = json.loads(out.read_text())["run"]
+    for key in ("estimation_bound", "tracking_bound", "convergence_time_s", "rms_tracking", "max_abs_u",
+                "u_total_variation", "achieved_rate_hz", "period_jitter_p99_ms", "missed_deadlines", "crc_errors",
+                "timeouts", "safe_stop", "steal_ms"):
+        assert key in run, key
+    assert run["safe_stop"] is None and run["ticks"] == 41 and run["crc_errors"] == 0
