@@ -68,7 +68,7 @@ def steal_seconds() -> float | None:
 def steal_ms_since(start: float | None) -> float | None:
     """Milliseconds stolen since ``start`` (a steal_seconds() reading), or None."""
     now = steal_seconds()
-    return None if start is None or now is None else (now - start) * 1e3
+    return None if start is None or now is None else round((now - start) * 1e3, 3)
 
 
 class Pacer:
