@@ -22,7 +22,6 @@ above.
 
 from __future__ import annotations
 
-import os
 import platform
 import time
 
@@ -31,12 +30,13 @@ import pinocchio as pin
 
 from biped_adrc import loop
 from biped_adrc.contact.compliant_native import NativeToolchainMissing
+from biped_adrc.errors import ConfigError
 from biped_adrc.input_gain import inverse
 from biped_adrc.reference_schedule import BLOCK_TICKS, ReferenceSchedule
 from biped_adrc.scenario import build
 
 from . import bench_pacing, bench_tuners
-from .common import add_scenario_args, format_table, load_scenario, write_json
+from .common import add_scenario_args, format_table, load_average, load_scenario, write_json
 
 
 def add_parser(sub) -> None:
@@ -90,12 +90,10 @@ def transport_bench(args) -> dict:
     extra = transport_overrides(args)
     if args.sample:
         extra["transport.sample"] = args.sample
-    if args.transport == "can":
-        if args.buses:
-            if args.buses < 1:
-                from biped_adrc.errors import ConfigError
-                raise ConfigError(f"--buses {args.buses}: must be at least 1")
-            extra["transport.channel"] = [f"bench-{i}" for i in range(args.buses)]
+    if args.transport == "can" and args.buses:
+        if args.buses < 1:
+            raise ConfigError(f"--buses {args.buses}: must be at least 1")
+        extra["transport.channel"] = [f"bench-{i}" for i in range(args.buses)]
     priority = apply_realtime(args)
     exp, _, result = run_paced(load_scenario(args, extra), priority=priority)
     label = args.transport + ("/" + args.firmware if args.transport == "serial" else "")
@@ -104,7 +102,7 @@ def transport_bench(args) -> dict:
            "period_jitter_median_ms": result.get("period_jitter_median_ms"),
            "period_jitter_max_ms": result.get("period_jitter_max_ms"), "overruns": result["overruns"],
            "scenario": exp.scenario.source, "transport": exp.scenario.config.get("transport", {}),
-           "load_average": list(os.getloadavg()) if hasattr(os, "getloadavg") else None,
+           "load_average": load_average(),
            "realtime": bool(args.realtime)}
     if not args.quiet:
         print(format_table({label: row}, TRANSPORT_COLUMNS))

@@ -10,11 +10,13 @@ measured first, in the same run.
 
 from __future__ import annotations
 
-import gc
-
 import numpy as np
 
-from biped_adrc.realtime import Pacer, steal_ms_since, steal_seconds
+from biped_adrc.errors import ConfigError
+from biped_adrc.realtime import Pacer, collector_paused, steal_ms_since, steal_seconds
+
+from .common import format_table, load_average
+from .hil import apply_realtime
 
 DEFAULT_RATE_HZ = 1000.0
 DEFAULT_DURATION_S = 10.0
@@ -40,26 +42,15 @@ def measure(rate_hz: float, duration_s: float, priority: int | None) -> dict:
     stolen = steal_seconds()
     ticks = int(round(duration_s * rate_hz)) + 1
     lateness = np.empty(ticks)
-    collecting = gc.isenabled()
-    gc.disable()                       # as loop.run does for a paced run
-    try:
+    with collector_paused():           # as loop.run for a paced run
         for k in range(ticks):
             lateness[k] = pacer.wait(k)
-    finally:
-        if collecting:
-            gc.enable()
     return {**pacer.report(), "rate_hz": rate_hz, "late_over_0_2ms": int(np.sum(lateness > 2e-4)),
             "max_lateness_ms": float(lateness.max() * 1e3), "steal_ms": steal_ms_since(stolen),
             "status": "completed"}
 
 
 def run(args) -> dict:
-    import os
-
-    from .common import format_table
-    from .hil import apply_realtime
-    from biped_adrc.errors import ConfigError
-
     rate = DEFAULT_RATE_HZ if args.rate is None else args.rate
     duration = DEFAULT_DURATION_S if args.duration is None else args.duration
     if not rate > 0:
@@ -67,8 +58,7 @@ def run(args) -> dict:
     if not duration > 0:
         raise ConfigError(f"--duration {duration}: must be positive")
     row = measure(rate, duration, apply_realtime(args))
-    row.update(realtime=bool(args.realtime),
-               load_average=list(os.getloadavg()) if hasattr(os, "getloadavg") else None)
+    row.update(realtime=bool(args.realtime), load_average=load_average())
     if not args.quiet:
         print(format_table({"pacing": row}, COLUMNS))
     return row

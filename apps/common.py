@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 from pathlib import Path
 
@@ -115,6 +116,11 @@ def _default(o):
     if isinstance(o, (np.floating, np.integer)):
         return o.item()
     return str(o)
+
+
+def load_average() -> list[float] | None:
+    """The machine's 1-, 5- and 15-minute load averages, recorded with a timing measurement."""
+    return list(os.getloadavg()) if hasattr(os, "getloadavg") else None
 
 
 def format_table(rows: dict[str, dict], columns: list[tuple[str, str, str]]) -> str:

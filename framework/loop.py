@@ -13,8 +13,8 @@ own ``max_missed`` watchdogs turn a silence of several periods into a lost link.
 
 from __future__ import annotations
 
-import gc
 import math
+from contextlib import nullcontext
 from typing import Callable
 
 import numpy as np
@@ -22,6 +22,7 @@ import numpy as np
 from .logs import FLUSH_TICKS, FLUSH_TICKS_PACED, open_writer
 from .logs.meta import run_meta
 from .plant import PlantDiverged
+from .realtime import collector_paused
 from .reference_schedule import BLOCK_TICKS, BLOCK_TICKS_PACED, ReferenceSchedule
 from .runlog import FLAG_NAN_MEASUREMENT, RunLog
 from .transport import LinkLost
@@ -50,20 +51,13 @@ def run(exp, duration: float | None = None, progress: Callable[[float], None] | 
         log.stream_to(open_writer(log_path, log.meta, log.columns),
                       counters.as_dict if counters is not None else None)
         flush = log.flush
-    # Paced, the cyclic garbage collector is off for the run: a collection of the older
-    # generations stops the loop for 1-3 ms (measured at 1 kHz), and a tick makes no cycles
-    # (none left to collect after a 30-s hardware run); reference counting frees the rest.
-    collecting = pacer is not None and gc.isenabled()
-    if collecting:
-        gc.disable()
     try:
-        _ticks(exp, log, ticks, progress, pacer, flush)
+        with collector_paused() if pacer is not None else nullcontext():
+            _ticks(exp, log, ticks, progress, pacer, flush)
     except BaseException as exc:
         log.event(log["t"][-1] if log.size else 0.0, "aborted", f"{type(exc).__name__}: {exc}")
         raise
     finally:
-        if collecting:
-            gc.enable()
         log.close()
     if progress is not None:
         progress(1.0)

@@ -1,7 +1,7 @@
 """A fixed-rate runner for hardware transports: tick k starts at t0 + k T on the monotonic
 clock. The simulator never uses it (it is free-running and never reads the clock).
 
-Waiting is a coarse ``time.sleep`` to ~0.5 ms before the deadline, then a short spin on
+Waiting is a coarse ``time.sleep`` to SPIN_S (0.2 ms) before the deadline, then a short spin on
 ``time.perf_counter`` — sleep alone overshoots by up to a scheduler quantum, which would
 put the p99 period jitter far above 0.2 ms. Each turn of the spin is a ``time.sleep(0)``,
 which releases the interpreter lock (and offers the core to the scheduler): a busy spin
@@ -13,8 +13,11 @@ drift), so one late tick does not delay the others.
 
 from __future__ import annotations
 
+import gc
 import os
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 
 import numpy as np
 
@@ -50,6 +53,21 @@ def realtime_priority(priority: int = 1) -> str | None:
 
 
 EMULATOR_PRIORITY, LOOP_PRIORITY = 1, 2
+
+
+@contextmanager
+def collector_paused() -> Iterator[None]:
+    """The cyclic garbage collector off for a paced run (restored after, if it was on): a
+    collection of the older generations stops the loop for 1-3 ms (measured at 1 kHz), and a
+    tick makes no reference cycles (none left to collect after a 30-s hardware run);
+    reference counting frees everything else."""
+    collecting = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if collecting:
+            gc.enable()
 
 
 def steal_seconds() -> float | None:

@@ -332,3 +332,4 @@ def test_the_native_step_without_a_compiler_names_what_to_install(monkeypatch, t
     monkeypatch.setattr(compliant_native.shutil, "which", lambda name: None)
     with pytest.raises(NativeToolchainMissing, match="no C\\+\\+ compiler found; install g\\+\\+"):
         compliant_native.build()
+

@@ -92,10 +92,11 @@ struct Ground {
             tc = g, any = true;
     }
 
-    const Vec &aba(const Eigen::Ref<const Vec> &q, const Eigen::Ref<const Vec> &v, const Vec &tau, bool any)
+    /* q'' by ABA under tau plus the contact forces' J^T F, if any (nullptr: none). */
+    const Vec &aba(const Eigen::Ref<const Vec> &q, const Eigen::Ref<const Vec> &v, const Vec &tau, const Vec *contact)
     {
-        if (any) {
-            tau_c = tau + tc;
+        if (contact) {
+            tau_c = tau + *contact;
             return pin::aba(model, data, q, v, tau_c, pin::Convention::WORLD);
         }
         return pin::aba(model, data, q, v, tau, pin::Convention::WORLD);
@@ -105,7 +106,7 @@ struct Ground {
     Vec acceleration(const Eigen::Ref<const Vec> &q, const Eigen::Ref<const Vec> &v, const Vec &tau)
     {
         if (watch.empty())
-            return pin::aba(model, data, q, v, tau, pin::Convention::WORLD);
+            return aba(q, v, tau, nullptr);
         pin::computeJointJacobians(model, data, q);
         bool any = false;
         for (int i : watch) {
@@ -130,7 +131,7 @@ struct Ground {
             on_cone(fn, fx, fy);
             add_force(fx, fy, fn, any);
         }
-        return aba(q, v, tau, any);
+        return aba(q, v, tau, any ? &tc : nullptr);
     }
 
     /* CompliantContact.end_step */
@@ -206,12 +207,7 @@ struct Ground {
                 dt = hs;
                 update_watch();
             }
-            if (has_tc0) {           /* first_acceleration */
-                tau_c = tau + tc0;
-                a1 = pin::aba(model, data, q, v, tau_c, pin::Convention::WORLD);
-            } else {
-                a1 = pin::aba(model, data, q, v, tau, pin::Convention::WORLD);
-            }
+            a1 = aba(q, v, tau, has_tc0 ? &tc0 : nullptr);   /* first_acceleration */
             q2 = q + hh * v;
             v2 = v + hh * a1;
             a2 = acceleration(q2, v2, tau);

@@ -8,15 +8,13 @@ over by Pinocchio's own serialisation, so both sides integrate the same model.
 
 Built on first use with the C++ compiler against the headers and libraries of the installed
 ``pin`` wheel (and Eigen's headers: the ``cmeel-eigen`` wheel, or Debian's libeigen3-dev),
-into ``$XDG_CACHE_HOME/biped-adrc/native/`` (``~/.cache/...``), one folder per version of the
-source and of Pinocchio. The Python implementation stays the reference and the default.
+into ``$XDG_CACHE_HOME/biped-adrc/native/`` (``~/.cache/...``, build_cache.py), one folder per
+version of the source and of Pinocchio. The Python implementation stays the reference and the default.
 """
 
 from __future__ import annotations
 
 import ctypes
-import fcntl
-import hashlib
 import os
 import shutil
 import subprocess
@@ -26,6 +24,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from ..build_cache import build_dir, build_lock
 from ..errors import UserError
 
 SOURCE = Path(__file__).with_name("compliant_native.cpp")
@@ -64,15 +63,11 @@ def build(out: Path | None = None) -> Path:
     if not (prefix / "include" / "pinocchio" / "multibody.hpp").is_file():
         raise NativeToolchainMissing(f"[contact] step = 'native': Pinocchio's headers not found under {prefix}")
     eigen = _eigen_include(prefix)
-    key = hashlib.sha1(SOURCE.read_bytes() + pin.__version__.encode() + str(prefix).encode()).hexdigest()[:12]
-    base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
-    out = out or base / "biped-adrc" / "native" / f"compliant-{key}"
+    out = out or build_dir("native", "compliant", (SOURCE.read_bytes(), pin.__version__.encode(), str(prefix).encode()))
     lib = out / "compliant_native.so"
     if lib.is_file():
         return lib
-    out.mkdir(parents=True, exist_ok=True)
-    with open(out / ".lock", "w") as lock:          # two processes building at once
-        fcntl.flock(lock, fcntl.LOCK_EX)
+    with build_lock(out):
         if lib.is_file():
             return lib
         print("building the native contact step (once, about a minute) ...", file=sys.stderr, flush=True)

@@ -11,16 +11,13 @@ only sets the pace. The default step is 1024 us, exactly one period of the 977-H
 step's time-high fraction is the PWM duty itself, whatever the phase of the timers.
 
 The firmware and the harness are built with make on first use, into
-``$XDG_CACHE_HOME/biped-adrc/firmware/`` (``~/.cache/...``), one folder per version of their
-sources. Debian/Ubuntu packages: gcc-avr avr-libc binutils-avr (firmware), simavr
+``$XDG_CACHE_HOME/biped-adrc/firmware/`` (``~/.cache/...``, framework/build_cache.py), one
+folder per version of their sources. Debian/Ubuntu packages: gcc-avr avr-libc binutils-avr (firmware), simavr
 libsimavr-dev libelf-dev pkg-config gcc make (harness).
 """
 
 from __future__ import annotations
 
-import fcntl
-import hashlib
-import os
 import shutil
 import subprocess
 import threading
@@ -31,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
+from biped_adrc.build_cache import build_dir, build_lock
 from biped_adrc.errors import UserError
 from biped_adrc.motor import DCMotor, DCMotorParams
 
@@ -52,18 +50,11 @@ class ToolchainMissing(UserError):
     """avr-gcc, make, a C compiler or simavr's headers are not installed."""
 
 
-def cache_dir() -> Path:
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return Path(base) / "biped-adrc" / "firmware"
-
-
 def _build_dir(sources: Path) -> Path:
-    """A cache folder per version of the sources, so two checkouts never share a stale build."""
-    digest = hashlib.sha1()
-    for path in sorted(sources.iterdir()):
-        if path.is_file() and (path.suffix in (".c", ".h") or path.name == "Makefile"):
-            digest.update(path.name.encode() + b"\0" + path.read_bytes())
-    return cache_dir() / f"{sources.name}-{digest.hexdigest()[:12]}"
+    """A cache folder per version of the sources (build_cache)."""
+    files = [p for p in sorted(sources.iterdir())
+             if p.is_file() and (p.suffix in (".c", ".h") or p.name == "Makefile")]
+    return build_dir("firmware", sources.name, (p.name.encode() + b"\0" + p.read_bytes() for p in files))
 
 
 def _need(tool: str, packages: str) -> None:
@@ -72,9 +63,7 @@ def _need(tool: str, packages: str) -> None:
 
 
 def _make(directory: Path, out: Path, *args: str) -> None:
-    out.mkdir(parents=True, exist_ok=True)
-    with open(out / ".lock", "w") as lock:          # two processes building at once
-        fcntl.flock(lock, fcntl.LOCK_EX)
+    with build_lock(out):
         proc = subprocess.run(["make", "-s", "-C", str(directory), f"BUILD={out}", *args],
                               capture_output=True, text=True)
     if proc.returncode != 0:
