@@ -333,3 +333,18 @@ def test_the_native_step_without_a_compiler_names_what_to_install(monkeypatch, t
     with pytest.raises(NativeToolchainMissing, match="no C\\+\\+ compiler found; install g\\+\\+"):
         compliant_native.build()
 
+
+def test_a_plant_on_the_native_step_crosses_to_an_emulators_process(biped, native):
+    """An emulated board or actuators rebuild the scenario's plant from its pickled parts."""
+    from biped_adrc.plugins.transports.emulator_process import plant_parts, rebuild_plant
+
+    q0, _ = paper_initial_state(biped)
+    plant = Plant(biped, make_contact({"step": "native"}, biped), biped.joint_index)
+    plant.reset(q0, np.zeros(7))
+    copy = rebuild_plant(plant_parts(plant))
+    for _ in range(50):
+        u = _hold(plant, q0)
+        plant.step(u, PERIOD, PERIOD)
+        copy.step(u, PERIOD, PERIOD)
+    assert copy.contact.native_step is not None
+    assert np.array_equal(copy.q, plant.q) and np.array_equal(copy.tip_forces, plant.tip_forces)

@@ -105,6 +105,7 @@ class NativeCompliantStep:
 
     def __init__(self, model: pin.Model, frames: list[int], law: tuple[float, ...]):
         self._lib = library()
+        self._args = (model, list(frames), tuple(law))
         k = len(frames)
         self.k = k
         self._handle = self._lib.ground_new(model.saveToString().encode(), (ctypes.c_int * k)(*frames), k,
@@ -138,6 +139,10 @@ class NativeCompliantStep:
         self._lib.ground_anchors(self._handle, self._out.ctypes.data_as(_D))
         a = self._out.reshape(self.k, 3)
         return [(float(x), float(y)) if has else None for has, x, y in a]
+
+    def __reduce__(self):
+        """Pickled as what builds it (an emulator's process rebuilds its plant, then resets it)."""
+        return type(self), self._args
 
     def __del__(self):
         handle = getattr(self, "_handle", None)
