@@ -18,12 +18,17 @@ deprecation first; a minor version only adds):
       ``compute(t, estimate, ref, g_inv) -> u`` (eq. 13's inputs), ``saturated(u_applied)``;
     * ``Reference``: ``__init__(params, context)``, ``at(t) -> ReferenceSample`` (eq. 14),
       optionally ``sample(times)`` (many times at once);
-    * ``Transport``: ``__init__(params, context)``, the lifecycle ``configure`` /
+    * ``Transport``: ``__init__(params, context, plant=None)``, the lifecycle ``configure`` /
       ``activate`` / ``deactivate`` / ``cleanup`` with the hooks ``on_configure``,
       ``on_activate``, ``on_deactivate``, ``on_cleanup``, ``on_safe_stop``, the states of
-      ``TransportState``, ``read() -> Measurement``, ``write(u)``, ``counters``
-      (``Counters``), ``free_running``; ``LinkLost`` ends a run with a safe stop,
-      ``TransportError`` is a transport that cannot start;
+      ``TransportState``, ``read(deadline=None) -> Measurement`` (``Measurement.t`` = k T for
+      the k-th read; ``deadline``: a paced read's ``time.perf_counter()`` limit),
+      ``write(u)``, ``counters`` (``Counters``); its clock: ``allowed_clocks()`` (the default
+      first, of ``Clock``), ``clock`` (the one it runs on), ``use_clock(name)``; a lockstep
+      backend waits for an answer at most ``LIVENESS_TIMEOUT_S`` before its link is lost; a backend that
+      simulates the robot says so with the classmethod ``needs_plant(params)`` and is built
+      with ``plant``. ``LinkLost`` ends a run with a safe stop, ``PlantDiverged`` as
+      'diverged' (both ``RunEnded``); ``TransportError`` is a transport that cannot start;
     * ``Tuner``: ``__init__(params, context)``, ``design() -> Design``; optionally
       ``certify(H, L, K, f0) -> dict | None`` (the method's certificate of given gains for
       per-coordinate disturbance bounds: what ``tune --check`` compares with the simulated
@@ -42,8 +47,8 @@ deprecation first; a minor version only adds):
   methods ``mass_matrix(q)``, ``bias(q, v)`` and ``gravity_forces(q)`` (declared order); of
   ``context.input_gain`` the method ``at(q) -> (g, g_aa^-1)`` (g(q) of eq. 5, n x m) and the
   attributes ``kind`` and ``b0``. ``context.nominal.model``/``.data`` (Pinocchio's, in its
-  own joint order) and ``context.plant`` (simulated backends only) are usable but not part
-  of the contract.
+  own joint order) are usable but not part of the contract. The context holds no ground
+  truth: the simulated robot reaches only a transport whose ``needs_plant`` is true.
 - The errors ``UserError``, ``ConfigError(message, where)``, ``ModelError``,
   ``DesignError``: raising one from a plugin gives the user one line and exit status 2.
 - ``ENTRY_POINT_GROUPS``: kind -> entry-point group (``biped_adrc.observers``,
@@ -52,14 +57,21 @@ deprecation first; a minor version only adds):
 
 Everything else under ``biped_adrc`` (the loop, the plant, the built-in plugins, the
 command line's internals) may change between minor versions.
+
+Deprecated in 1.1, working until 2.0 with a DeprecationWarning: ``Transport.free_running``
+(read ``clock``; a subclass that sets it gets ``allowed_clocks() = (Clock.FREE,)``),
+``Transport.wait_limit`` (the deadline is ``read``'s argument; a ``read(self)`` without one
+is still called, without it), ``Context.plant`` (always None: see ``Transport.plant``).
 """
 
 from __future__ import annotations
 
+from .clock import LIVENESS_TIMEOUT_S, Clock
 from .context import Context
 from .controller import Controller
 from .errors import ConfigError, DesignError, ModelError, UserError
 from .observer import Observer
+from .outcomes import PlantDiverged, RunEnded
 from .params import build as build_params
 from .params import describe as describe_params
 from .reference import Reference
@@ -70,14 +82,16 @@ from .tuner import Design, Tuner
 from .types import Estimate, Measurement, ReferenceSample
 
 #: The version of this contract (semantic versioning): a plugin may require ``API_VERSION[0] == 1``.
-API_VERSION = (1, 0)
+API_VERSION = (1, 1)
 
 __all__ = [
     "API_VERSION",
     # plugin base classes, one per kind
     "Observer", "Controller", "Reference", "Transport", "Tuner",
-    # the transport's lifecycle and link
-    "TransportState", "Counters", "LinkLost", "TransportError",
+    # the transport's lifecycle, link and clock
+    "TransportState", "Counters", "TransportError", "Clock", "LIVENESS_TIMEOUT_S",
+    # what ends a run early
+    "RunEnded", "LinkLost", "PlantDiverged",
     # the values that flow around the loop
     "Measurement", "Estimate", "ReferenceSample", "Design",
     # what every plugin is built with

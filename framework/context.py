@@ -1,14 +1,16 @@
 """What every plugin is built with: the controller's nominal model and the loop's timing.
 
 Parameters (each plugin's frozen ``Params``) stay apart from this shared, read-only setup
-and from each plugin's own state.
+and from each plugin's own state. It holds no ground truth: the simulated robot (Plant)
+reaches only the transports that simulate it (Transport.needs_plant), so an observer, a
+controller, a reference or a tuner sees what it would see on hardware.
 """
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
@@ -24,8 +26,15 @@ class Context:
     period: float                  # control period, s
     seed: int = 0
     base_dir: Path | None = None   # folder of the scenario file, for relative paths
-    plant: Any = None              # framework.plant.Plant for simulated and emulated backends
     extras: dict = field(default_factory=dict)
+
+    @property
+    def plant(self) -> None:
+        """Deprecated (API 1.0, never part of the contract): ground truth is the transport's
+        (Transport.plant). Always None."""
+        warnings.warn("Context.plant is gone: the simulated robot reaches only the transports that simulate it "
+                      "(Transport.plant)", DeprecationWarning, stacklevel=2)
+        return None
 
     @property
     def n(self) -> int:

@@ -1,47 +1,58 @@
-"""The one control loop. Simulation and hardware differ only in the transport.
+"""The one control loop. Simulation and hardware differ only in the transport and its clock.
 
-    y  = transport.read()                      # positions only (output feedback)
-    xh = observer.update(y, g(y_prev) u_prev)  # eq. (12), fed the *applied* input
-    u  = controller.compute(t, xh, ref(t_k))   # eq. (13), PID, or a plugin; ReferenceSchedule
-    u  = saturation.apply(u)                   # always; this is what the observer sees next
-    transport.write(u)
+    for k in 0 .. N:
+        (realtime: wait for the deadline t0 + k T)
+        tick.run(k, deadline)     # read, observer (eq. 12), reference, law (eq. 13), saturation, write, record
+        hooks                     # e.g. the live meshcat view
 
-A coordinate the transport could not read (NaN) is replaced by the position the estimate
-predicts (``predicted``), so the loop carries on by the observer's model; the transports'
-own ``max_missed`` watchdogs turn a silence of several periods into a lost link.
+The transport says its clock (framework/clock.py): a ``realtime`` transport is always paced
+(realtime.Pacer; each read bounded by a deadline 0.75 T after the tick's), a ``free`` or
+``lockstep`` one never reads a clock. A run ended early by a RunEnded outcome (a lost link:
+safe stop; a diverged simulation) keeps its log up to then.
 """
 
 from __future__ import annotations
 
-import math
+import inspect
 from contextlib import nullcontext
-from typing import Callable
+from typing import Callable, Iterable, Protocol
 
-import numpy as np
-
+from .clock import Clock
 from .logs import FLUSH_TICKS, FLUSH_TICKS_PACED, open_writer
 from .logs.meta import run_meta
-from .plant import PlantDiverged
-from .realtime import collector_paused
+from .outcomes import RunEnded
+from .realtime import Pacer, collector_paused
 from .reference_schedule import BLOCK_TICKS, BLOCK_TICKS_PACED, ReferenceSchedule
-from .runlog import FLAG_NAN_MEASUREMENT, RunLog
-from .transport import LinkLost
+from .runlog import RunLog
+from .tick import Tick, predicted  # noqa: F401  (predicted: the loop's NaN rule, re-exported)
+
+
+class TickHook(Protocol):
+    """Told of the run before its first tick (``on_start``, optional: the experiment and its
+    log's meta) and called after every tick with the tick's values (e.g. visual.live.LiveView)."""
+
+    def on_tick(self, k: int, meas, tick: Tick) -> None: ...
 
 
 def run(exp, duration: float | None = None, progress: Callable[[float], None] | None = None,
-        pacer=None, log_path=None) -> RunLog:
+        log_path=None, hooks: Iterable[TickHook] = (), pacer: Pacer | None = None,
+        priority: int | None = None) -> RunLog:
     """Run ``exp`` (a scenario.Experiment) for ``duration`` seconds and return its log.
 
-    ``pacer`` (hardware runs) is called before each tick to wait for its deadline (and, if it
-    has ``read_by(k)``, sets the transport's read_by: realtime.Pacer); the simulator is
-    free-running. A lost link ends the run with a safe stop, a simulation
-    that blows up ends it as 'diverged'; either way the log keeps everything up to then.
-    ``log_path`` (.mcap or .npz) also writes the log to a file as the run goes, flushed every
-    logs.FLUSH_TICKS ticks (paced: every FLUSH_TICKS_PACED, so that a flush fits in the slack
-    of one period) and closed however the run ends (an exception is recorded as an
-    'aborted' event, then raised).
+    A realtime transport is paced by ``pacer`` (a realtime.Pacer, e.g. to read its report
+    afterwards) or by one made here at SCHED_FIFO ``priority`` (None: the normal policy);
+    giving a pacer for a free or lockstep transport is an error. ``log_path`` (.mcap or
+    .npz) also writes the log to a file as the run goes, flushed every logs.FLUSH_TICKS
+    ticks (paced: every FLUSH_TICKS_PACED, so that a flush fits in the slack of one period)
+    and closed however the run ends (an exception is recorded as an 'aborted' event, then
+    raised).
     """
     ctx = exp.context
+    clock = exp.transport.clock
+    if clock is Clock.REALTIME:
+        pacer = pacer if pacer is not None else Pacer(ctx.period, priority=priority)
+    elif pacer is not None:
+        raise ValueError(f"a {clock} transport is not paced: the loop reads no clock for it")
     duration = ctx.extras["duration"] if duration is None else duration
     ticks = int(round(duration / ctx.period))
     log = RunLog(ticks + 1, ctx.n, ctx.m, len(ctx.nominal.tip_names), meta=run_meta(exp))
@@ -51,9 +62,13 @@ def run(exp, duration: float | None = None, progress: Callable[[float], None] | 
         log.stream_to(open_writer(log_path, log.meta, log.columns),
                       counters.as_dict if counters is not None else None)
         flush = log.flush
+    hooks = tuple(hooks)
     try:
+        for hook in hooks:
+            if hasattr(hook, "on_start"):
+                hook.on_start(exp, log.meta)
         with collector_paused() if pacer is not None else nullcontext():
-            _ticks(exp, log, ticks, progress, pacer, flush)
+            _ticks(exp, log, ticks, progress, pacer, flush, hooks)
     except BaseException as exc:
         log.event(log["t"][-1] if log.size else 0.0, "aborted", f"{type(exc).__name__}: {exc}")
         raise
@@ -64,71 +79,43 @@ def run(exp, duration: float | None = None, progress: Callable[[float], None] | 
     return log
 
 
-def predicted(est, gu: np.ndarray, dt: float) -> np.ndarray:
-    """The position the estimate predicts ``dt`` later: q^ + dt v^ + dt^2/2 (rho^ + g u), the
-    model of eq. (10) (without rho^, to first order).
-
-    It stands in for a missing measurement: the observer's innovation is then nearly zero, so
-    it carries on by its own model instead of correcting towards a stale sample. A held sample
-    reads as the robot having stopped; through a high-gain observer one such period costs
-    ~10 times the tracking error of a run without it (tests/test_loop.py).
-    """
-    q = est.q + dt * est.v
-    return q if est.rho is None else q + (0.5 * dt * dt) * (est.rho + gu)
-
-
-def _ticks(exp, log: RunLog, ticks: int, progress, pacer, flush) -> None:
-    ctx = exp.context
-    transport, observer, controller, reference = exp.transport, exp.observer, exp.controller, exp.reference
-    gain, sat = ctx.input_gain, exp.saturation
-    n, m = ctx.n, ctx.m
-    u = np.zeros(m)
-    gu = np.zeros(n)
-    est, t_prev = None, 0.0
-    schedule = ReferenceSchedule(reference, ctx.period, BLOCK_TICKS if pacer is None else BLOCK_TICKS_PACED)
-    controller.reset()
-    # Bound once: the loop body runs every period.
-    read, write, update, reference_at_tick = transport.read, transport.write, observer.update, schedule.at_tick
-    gain_at, compute, saturate, saturated, record = gain.at, controller.compute, sat.apply, controller.saturated, log.append
-    every = FLUSH_TICKS if pacer is None else FLUSH_TICKS_PACED
-    read_by = getattr(pacer, "read_by", None)      # Pacer.read_by: a read never delays the next tick
+def _ticks(exp, log: RunLog, ticks: int, progress, pacer, flush, hooks) -> None:
+    ctx, transport = exp.context, exp.transport
+    paced = pacer is not None
+    schedule = ReferenceSchedule(exp.reference, ctx.period, BLOCK_TICKS_PACED if paced else BLOCK_TICKS)
+    exp.controller.reset()
+    tick = Tick(ctx, exp.observer, exp.controller, schedule, exp.saturation, read=_reader(transport),
+                write=transport.write, record=log.append, event=log.event)
+    run = tick.run
+    every = FLUSH_TICKS_PACED if paced else FLUSH_TICKS
     with transport:
         try:
             for k in range(ticks + 1):
-                if pacer is not None:
+                deadline = None
+                if paced:
                     pacer.wait(k)
-                    if read_by is not None:
-                        transport.read_by = read_by(k)
-                meas = read()
-                t, y = meas.t, meas.q
-                flags = 0
-                # The sum is finite when every entry is (a rare overflow only costs the full check).
-                if not math.isfinite(sum(y.tolist())):
-                    bad = ~np.isfinite(y)
-                    if bad.any():
-                        if k == 0:
-                            raise LinkLost(f"first measurement at t={t:.3f}s is not finite")
-                        y = np.where(bad, predicted(est, gu, t - t_prev), y)
-                        flags |= FLAG_NAN_MEASUREMENT
-                        log.event(t, "nan_measurement", f"coordinates {np.flatnonzero(bad).tolist()} predicted from the estimate")
-                t_prev = t
-                est = observer.reset(t, y) if k == 0 else update(t, y, gu)
-                # The reference runs on the loop's schedule t_k = k T, not on the measured time.
-                ref = reference_at_tick(k)
-                g, g_inv = gain_at(y)
-                u_cmd = compute(t, est, ref, g_inv)
-                u = saturate(u_cmd)
-                saturated(u)
-                write(u)
-                gu = g.dot(u)
-                record(t, meas.q, est, ref, u_cmd, u, meas, flags)
+                    deadline = pacer.read_by(k)
+                meas = run(k, deadline)
+                for hook in hooks:
+                    hook.on_tick(k, meas, tick)
                 if flush is not None and k % every == every - 1:
                     flush()
                 if progress is not None and k % 50 == 0:
                     progress(k / ticks if ticks else 1.0)
-        except LinkLost as exc:
-            transport.safe_stop()
-            log.event(log["t"][-1] if log.size else 0.0, "safe_stop", str(exc))
-        except PlantDiverged as exc:
-            # The closed loop drove the simulated robot to infinity: a result, not a crash.
-            log.event(log["t"][-1] if log.size else 0.0, "diverged", str(exc))
+        except RunEnded as exc:
+            if exc.safe_stop:
+                transport.safe_stop()
+            log.event(log["t"][-1] if log.size else 0.0, exc.status, str(exc))
+
+
+def _reader(transport) -> Callable:
+    """``transport.read`` as ``read(deadline)``; a plugin written against API 1.0, whose read
+    takes no deadline, is called without one."""
+    try:
+        takes_deadline = len(inspect.signature(transport.read).parameters) >= 1
+    except (TypeError, ValueError):
+        takes_deadline = True
+    if takes_deadline:
+        return transport.read
+    read = transport.read
+    return lambda deadline: read()

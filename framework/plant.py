@@ -15,22 +15,17 @@ takes the whole step, sub-steps included, in one call on the same buffers.
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 
 from .contact.base import ContactModel
-from .errors import UserError
+from .outcomes import PlantDiverged
 from .robot import Robot
 
 # Section 8's initial state, declared order; beta_R(0) (not given in the paper) is solved by
 # paper_initial_state() so that the right tip rests on the ground.
 PAPER_Q0 = (0.0, 1.3749, 0.04, -0.11, None, 0.1696, 0.1616)
 PAPER_V0 = (0.1, -0.05, -0.06, -0.6, 0.0, -0.06, 0.0)
-
-
-class PlantDiverged(UserError):
-    """The integration blew up (too large a physics step for the contact stiffness)."""
 
 
 class Plant:
@@ -196,57 +191,3 @@ def paper_initial_state(robot: Robot | None = None) -> tuple[np.ndarray, np.ndar
 
     q0[i_bR] = brentq(height, -0.3, 0.0, xtol=1e-14)
     return q0, np.array(PAPER_V0)
-
-
-# --- benchmarks -----------------------------------------------------------------------
-BIPED = ("x0", "y0", "alpha", "beta_L", "beta_R", "gamma_L", "gamma_R")
-
-
-def _benchmark_start(robot: Robot):
-    """(q0, v0, actuated, law) of the benchmarks: the free biped standing on both tips
-    (legs spread +-0.3 rad, tips 1 mm deep; zeros for other robots), its joints actuated and
-    held by a PD (the stand-in controller). Two loaded tips: the costly case of a step."""
-    q0, v0 = np.zeros(robot.n), np.zeros(robot.n)
-    if robot.names == BIPED:
-        q0[3], q0[4] = 0.3, -0.3
-        q0[1] = -robot.tip_positions(q0)[0, 2] - 0.001
-    actuated = robot.joint_index
-    kp, kd = 300.0, 5.0
-
-    def law(q, v):
-        return -kp * (q[actuated] - q0[actuated]) - kd * v[actuated]
-    return q0, v0, actuated, law
-
-
-def time_plant_step(robot: Robot | None = None, dt: float = 0.005, steps: int = 2000,
-                    repeat: int = 1, contact: str = "compliant", duration: float | None = None,
-                    native: bool = False) -> float:
-    """Median wall time (us) of one ``Plant.step(u, duration, dt)`` (duration = dt: one RK4
-    step per call) of the planar biped (or ``robot``) standing on the given ground, its
-    joints held by a PD; only the step itself is timed. ``native``: the compliant ground's
-    compiled step (``[contact] step = "native"``)."""
-    from .contact import make_contact
-
-    robot = robot or Robot.from_urdf("planar_biped.urdf")
-    duration = dt if duration is None else duration
-    q0, v0, actuated, law = _benchmark_start(robot)
-    table = {"model": contact, **({"step": "native"} if native else {})}
-    results = []
-    clock = time.perf_counter_ns
-    for _ in range(max(1, repeat)):
-        plant = Plant(robot, make_contact(table, robot), actuated)
-        plant.reset(q0, v0)
-        total = 0
-        for _ in range(steps):
-            u = law(plant.q, plant.v)
-            s = clock()
-            plant.step(u, duration, dt)
-            total += clock() - s
-        results.append(total / steps / 1e3)
-    return float(np.median(results))
-
-
-def time_mujoco_step(dt: float = 0.005, steps: int = 2000, repeat: int = 1, robot: Robot | None = None) -> float:
-    """Median wall time (us) of one MuJoCo ``mj_step`` of the same robot (see mujoco_twin)."""
-    from .mujoco_twin import time_mujoco_step as timer
-    return timer(dt, steps, repeat, robot)

@@ -1,5 +1,5 @@
-"""A fixed-rate runner for hardware transports: tick k starts at t0 + k T on the monotonic
-clock. The simulator never uses it (it is free-running and never reads the clock).
+"""A fixed-rate runner for realtime transports (framework/clock.py): tick k starts at
+t0 + k T on the monotonic clock. Free and lockstep runs never use it.
 
 Waiting is a coarse ``time.sleep`` to SPIN_S (0.2 ms) before the deadline, then a short spin on
 ``time.perf_counter`` — sleep alone overshoots by up to a scheduler quantum, which would
@@ -128,7 +128,7 @@ class Pacer:
         return lateness
 
     def read_by(self, k: int) -> float:
-        """When tick k's read should return (Transport.read_by): READ_SHARE of a period after
+        """When tick k's read should return (the deadline of Transport.read): READ_SHARE of a period after
         its deadline, which leaves the rest of the period for the control work and the write,
         so that a late answer never delays tick k + 1. On the schedule, not on the tick's
         start, so a late tick gets less patience rather than pushing the next one."""

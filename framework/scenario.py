@@ -13,24 +13,20 @@ from __future__ import annotations
 import copy
 import importlib.resources as ir
 import math
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from . import params as params_mod
-from . import registry
+from . import registry, toml
+from .contact import make_contact
 from .context import Context
 from .errors import ConfigError
 from .input_gain import InputGain
 from .limits import Saturation
+from .plant import Plant, paper_initial_state
 from .robot import Robot
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
 
 # Tables whose other keys belong to the thing they name: switching the name drops them.
 PLUGIN_TABLES = {"observer": "name", "controller": "name", "reference": "name", "transport": "name", "contact": "model"}
@@ -45,13 +41,6 @@ TABLE_KEYS = {
 
 def builtin_text() -> str:
     return (ir.files("biped_adrc") / "scenarios" / "paper.toml").read_text()
-
-
-def _loads(text: str, where: str) -> dict:
-    try:
-        return tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"TOML syntax error: {exc}", where) from None
 
 
 def _merge(base: dict, over: dict) -> dict:
@@ -83,8 +72,8 @@ def set_key(config: dict, dotted: str, value) -> None:
 def parse_value(text: str):
     """A command-line value in TOML syntax (numbers, true/false, [lists], "strings"); bare words are strings."""
     try:
-        return tomllib.loads(f"v = {text}")["v"]
-    except tomllib.TOMLDecodeError:
+        return toml.value(text)
+    except toml.DecodeError:
         return text
 
 
@@ -96,7 +85,7 @@ class Scenario:
 
     @classmethod
     def load(cls, path: str | None = None, overrides: dict | None = None) -> "Scenario":
-        config = _loads(builtin_text(), "built-in paper scenario")
+        config = toml.loads(builtin_text(), "built-in paper scenario")
         source, base_dir = "built-in paper scenario", None
         if path is not None:
             p = Path(path)
@@ -106,7 +95,7 @@ class Scenario:
                 text = p.read_text()
             except (OSError, UnicodeDecodeError) as exc:
                 raise ConfigError(f"cannot be read ({exc})", str(path)) from None
-            config = _merge(config, _loads(text, str(path)))
+            config = _merge(config, toml.loads(text, str(path)))
             source, base_dir = str(path), p.resolve().parent
         for key, value in (overrides or {}).items():
             set_key(config, key, value)
@@ -168,12 +157,15 @@ class Scenario:
         table.pop("name", None)
         if kind == "transport":
             table.pop("control_period", None)
+            table.pop("clock", None)
         return name, table, where
 
 
 @dataclass
 class Experiment:
-    """Everything one run needs, built from a scenario."""
+    """Everything one run needs, built from a scenario. ``plant`` is the simulated robot when
+    the transport simulates one (the simulator, an emulator; it is the transport's), None for
+    a run on a real device."""
 
     scenario: Scenario
     context: Context
@@ -187,6 +179,7 @@ class Experiment:
     q0: np.ndarray
     v0: np.ndarray
     actuation_mode: str
+    plant: object = None
 
 
 def _vector(value, n: int, where: str) -> np.ndarray:
@@ -211,7 +204,6 @@ def initial_state(scenario: Scenario, full: Robot) -> tuple[np.ndarray, np.ndarr
     if initial == "paper":
         if full.names != ("x0", "y0", "alpha", "beta_L", "beta_R", "gamma_L", "gamma_R"):
             return np.zeros(full.n), np.zeros(full.n)
-        from .plant import paper_initial_state
         return paper_initial_state(full)
     if initial == "neutral":
         return np.zeros(full.n), np.zeros(full.n)
@@ -220,11 +212,9 @@ def initial_state(scenario: Scenario, full: Robot) -> tuple[np.ndarray, np.ndarr
 
 def build(scenario: Scenario, observer: str | None = None, controller: str | None = None,
           observer_table: dict | None = None) -> Experiment:
-    """Build plant, nominal model, plugins and transport. ``observer``/``controller``
-    choose other plugins than the scenario's main ones (their params from [observers.NAME])."""
-    from .contact import make_contact
-    from .plant import Plant
-
+    """Build nominal model, plugins and transport, and the plant when the transport simulates
+    the robot. ``observer``/``controller`` choose other plugins than the scenario's main ones
+    (their params from [observers.NAME])."""
     cfg = scenario.config
     rob = cfg.get("robot", {})
     urdf = rob.get("urdf", "urdf/planar_biped.urdf")
@@ -276,27 +266,34 @@ def build(scenario: Scenario, observer: str | None = None, controller: str | Non
     saturation = Saturation(act.get("limit", 400.0), len(actuated), scenario.where("actuation", "limit"))
 
     contact_table = dict(cfg.get("contact", {}))
-    contact = make_contact(contact_table, plant_robot, where=scenario.where("contact"))
-    plant = Plant(plant_robot, contact, actuated)
-    plant.reset(q0, v0, 0.0)
-
     period = scenario.control_period
     context = Context(nominal=nominal, actuated=actuated, input_gain=input_gain, period=period,
-                      seed=scenario.seed, base_dir=scenario.base_dir, plant=plant,
+                      seed=scenario.seed, base_dir=scenario.base_dir,
                       extras={"actuation_mode": mode, "q0": q0, "v0": v0, "duration": scenario.duration})
 
-    def make(kind: str, name: str | None, table_override: dict | None = None):
+    def plugin(kind: str, name: str | None, table_override: dict | None = None):
         name, table, where = scenario.plugin_table(kind, name)
         if table_override is not None:
             table = table_override
         cls = registry.load(kind, name, where + " name")
-        p = params_mod.build(cls.Params, table, where)
-        return name, cls(p, context)
+        return name, cls, params_mod.build(cls.Params, table, where)
 
     names = {}
-    names["reference"], reference = make("reference", None)
-    names["observer"], obs = make("observer", observer, observer_table)
-    names["controller"], ctl = make("controller", controller)
-    names["transport"], transport = make("transport", None)
-    return Experiment(scenario, context, plant_robot, reference, obs, ctl, transport, saturation, names,
-                      q0, v0, mode)
+    made = {}
+    for kind, choice, override in (("reference", None, None), ("observer", observer, observer_table),
+                                   ("controller", controller, None)):
+        names[kind], cls, p = plugin(kind, choice, override)
+        made[kind] = cls(p, context)
+    names["transport"], cls, p = plugin("transport", None)
+    plant = None
+    if cls.needs_plant(p):
+        # Ground truth, built only for a transport that simulates the robot (Transport.needs_plant).
+        contact = make_contact(contact_table, plant_robot, where=scenario.where("contact"))
+        plant = Plant(plant_robot, contact, actuated)
+        plant.reset(q0, v0, 0.0)
+        transport = cls(p, context, plant=plant)
+    else:
+        transport = cls(p, context)
+    transport.use_clock(cfg.get("transport", {}).get("clock"), scenario.where("transport", "clock"))
+    return Experiment(scenario, context, plant_robot, made["reference"], made["observer"], made["controller"],
+                      transport, saturation, names, q0, v0, mode, plant)

@@ -8,18 +8,35 @@ lifecycle of a ros2_control hardware component:
 
 ``read``/``write`` are allowed only while active. A backend overrides the ``on_*`` hooks;
 raising in any of them puts the transport into ``error``.
+
+The contract with the loop (framework/loop.py):
+
+- ``clock`` (framework/clock.py) is the transport's, chosen when it is built from the
+  scenario's ``[transport] clock`` among ``allowed_clocks()`` (the first is the default). The
+  loop paces a ``realtime`` transport, always; it never reads a clock for the others.
+- ``read(deadline)``: ``deadline`` is the ``time.perf_counter()`` instant by which a paced
+  read must return (a late answer is then a missing sample, NaN), None when the clock is not
+  realtime. ``Measurement.t`` is the tick's time on the run's clock: k T for the k-th read
+  since activation, on every backend.
+- Ground truth stays behind the transport: a backend that simulates the robot (the
+  simulator, an emulator) says so with ``needs_plant(params)`` and is then built with the
+  scenario's ``Plant``; the Context that every plugin gets holds none.
+- A lost link is ``LinkLost`` (framework/outcomes.py): the loop makes a safe stop.
 """
 
 from __future__ import annotations
 
 import enum
+import warnings
 from abc import ABC, abstractmethod
 from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from .clock import CLOCKS, Clock
 from .context import Context
-from .errors import UserError
+from .errors import ConfigError, UserError
+from .outcomes import LinkLost
 from .types import Measurement
 
 
@@ -28,10 +45,6 @@ class State(enum.Enum):
     INACTIVE = "inactive"
     ACTIVE = "active"
     ERROR = "error"
-
-
-class LinkLost(Exception):
-    """The link to the robot is gone (device vanished, replies stopped): make a safe stop."""
 
 
 class TransportError(UserError):
@@ -71,20 +84,58 @@ class Transport(ABC):
     """One robot link. Subclasses set ``Params`` and implement ``read``/``write``."""
 
     Params: type
-    #: True for the simulator: the loop runs as fast as it can and never reads a clock.
-    free_running: bool = False
-    #: Set by a paced loop before each read: the time (``time.perf_counter``) by which read()
-    #: should return, a fixed share of the tick's period after its deadline (Pacer.read_by). A
-    #: backend waiting for its robot's answer stops waiting then (a timeout), so that a late
-    #: answer costs one sample instead of the next deadlines. None (unpaced): its own timeouts.
-    read_by: float | None = None
 
-    def __init__(self, params, context: Context):
+    def __init__(self, params, context: Context, plant=None):
         self.params = params
         self.context = context
+        #: The simulated robot, for a backend whose ``needs_plant(params)`` is true; else None.
+        self.plant = plant
         self.state = State.UNCONFIGURED
         self.counters = Counters()
         self.fault: str | None = None
+        self.clock: Clock = self.allowed_clocks()[0]
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        if "free_running" in cls.__dict__:          # the 1.0 way of saying the clock
+            warnings.warn(f"{cls.__qualname__}.free_running is deprecated: override allowed_clocks() "
+                          "(framework/clock.py) instead", DeprecationWarning, stacklevel=2)
+            if cls.__dict__["free_running"] and "allowed_clocks" not in cls.__dict__:
+                cls.allowed_clocks = lambda self: (Clock.FREE,)
+
+    # --- what the backend is ---------------------------------------------------------------
+    @classmethod
+    def needs_plant(cls, params) -> bool:
+        """Whether this backend, with these parameters, simulates the robot (the simulator, an
+        emulator): then it is built with the scenario's Plant. Hardware: False."""
+        return False
+
+    def allowed_clocks(self) -> tuple[Clock, ...]:
+        """The clocks this backend can run on with its parameters, the default first. A
+        device on a real link runs on the wall clock only."""
+        return (Clock.REALTIME,)
+
+    def use_clock(self, asked: str | None, where: str = "[transport] clock") -> Clock:
+        """Run on ``asked`` (a name of framework/clock.py; None: the default), if this backend
+        allows it; else a one-line ConfigError at ``where``. Called once, before ``open``."""
+        allowed = self.allowed_clocks()
+        if asked is not None:
+            if asked not in CLOCKS or Clock(asked) not in allowed:
+                why = "" if asked not in CLOCKS else f" for this backend ({self.clock_note()})"
+                raise ConfigError(f"{asked!r} is not allowed{why}; allowed: "
+                                  + ", ".join(f"'{c}'" for c in allowed), where)
+            self.clock = Clock(asked)
+        return self.clock
+
+    def clock_note(self) -> str:
+        """Why the allowed clocks are what they are, for the error that refuses another."""
+        return "a real device runs on the wall clock"
+
+    @property
+    def free_running(self) -> bool:
+        """Deprecated (API 1.0): ``clock is Clock.FREE``."""
+        warnings.warn("Transport.free_running is deprecated: read Transport.clock", DeprecationWarning, stacklevel=2)
+        return self.clock is Clock.FREE
 
     @property
     def period(self) -> float:
@@ -157,14 +208,18 @@ class Transport(ABC):
         self.close()
 
     def wait_limit(self, until: float) -> float:
-        """``until``, or ``read_by`` if that comes first: how long a read may wait."""
-        by = self.read_by
-        return until if by is None or until < by else by
+        """Deprecated (API 1.0): a read's deadline is now its argument. Returns ``until``."""
+        warnings.warn("Transport.wait_limit is deprecated: a paced read gets its deadline as read(deadline)",
+                      DeprecationWarning, stacklevel=2)
+        return until
 
     # --- data -------------------------------------------------------------------------
     @abstractmethod
-    def read(self) -> Measurement:
-        """The newest measurement. Raises LinkLost when the robot cannot be reached."""
+    def read(self, deadline: float | None = None) -> Measurement:
+        """The newest measurement, at t = k T for the k-th read since activation. A paced
+        loop gives the ``deadline`` (``time.perf_counter``) by which to return: an answer
+        not in by then is a missing sample (NaN). Raises LinkLost when the robot cannot be
+        reached."""
 
     @abstractmethod
     def write(self, u: np.ndarray) -> None:

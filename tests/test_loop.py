@@ -1,4 +1,5 @@
 import numpy as np
+import pytest
 
 from biped_adrc import loop, metrics
 from biped_adrc.runlog import FLAG_NAN_MEASUREMENT
@@ -15,8 +16,8 @@ def _run_with_missing(bad_ticks, coordinate=3):
     real_read = exp.transport.read
     count = {"k": 0}
 
-    def faulty_read():
-        m = real_read()
+    def faulty_read(deadline=None):
+        m = real_read(deadline)
         if count["k"] in bad_ticks:
             m.q = m.q.copy()
             m.q[coordinate] = np.nan
@@ -63,34 +64,80 @@ def test_runs_are_deterministic():
 def test_a_paced_run_keeps_the_cyclic_garbage_collector_off_and_restores_it():
     import gc
 
-    class Recorder:                       # a pacer that only notes what the loop runs with
-        def __init__(self):
+    from biped_adrc.realtime import Pacer
+
+    class Recorder(Pacer):                # the loop's Pacer, noting what the loop runs with
+        def __init__(self, period):
+            super().__init__(period)
             self.enabled = []
 
         def wait(self, k):
             self.enabled.append(gc.isenabled())
-            return 0.0
+            return super().wait(k)
 
     assert gc.isenabled()
-    pacer = Recorder()
-    loop.run(_exp(duration=0.1), pacer=pacer)
+    exp = _exp(duration=0.1, **{"transport.clock": "realtime"})
+    pacer = Recorder(exp.context.period)
+    loop.run(exp, pacer=pacer)
     assert len(pacer.enabled) == 21 and not any(pacer.enabled)
     assert gc.isenabled()
 
 
-def test_a_paced_loop_tells_the_transport_when_each_read_must_return():
+def test_a_paced_loop_gives_each_read_its_deadline():
     from biped_adrc.realtime import READ_SHARE, Pacer
 
-    exp = _exp(duration=0.02)
+    exp = _exp(duration=0.02, **{"transport.clock": "realtime"})
     pacer = Pacer(exp.context.period)
     seen = []
     read = exp.transport.read
 
-    def recording_read():
-        seen.append(exp.transport.read_by)
-        return read()
+    def recording_read(deadline=None):
+        seen.append(deadline)
+        return read(deadline)
     exp.transport.read = recording_read
     loop.run(exp, pacer=pacer)
     T = exp.context.period
     assert len(seen) == 5
     assert np.allclose(np.array(seen) - pacer.t0, (np.arange(5) + READ_SHARE) * T, atol=1e-12)
+
+
+def test_the_loop_paces_a_realtime_transport_and_only_that():
+    """Nothing can run a realtime transport unpaced: unpaced, the loop makes its own Pacer;
+    a pacer given for a free transport is refused."""
+    import time
+
+    from biped_adrc.clock import Clock
+    from biped_adrc.realtime import Pacer
+
+    exp = _exp(duration=0.1, **{"transport.clock": "realtime"})
+    assert exp.transport.clock is Clock.REALTIME
+    start = time.perf_counter()
+    loop.run(exp)
+    assert time.perf_counter() - start >= 0.1 - 1e-3          # 21 ticks 5 ms apart: at least 100 ms
+    free = _exp(duration=0.1)
+    assert free.transport.clock is Clock.FREE
+    with pytest.raises(ValueError, match="free transport is not paced"):
+        loop.run(free, pacer=Pacer(free.context.period))
+
+
+def test_a_transport_says_its_clock_and_refuses_another():
+    from biped_adrc.errors import ConfigError
+
+    with pytest.raises(ConfigError, match=r"\[transport\] clock: 'lockstep' is not allowed for this backend .*allowed: "
+                                          r"'free', 'realtime'"):
+        _exp(**{"transport.clock": "lockstep"})
+    with pytest.raises(ConfigError, match=r"'fast' is not allowed; allowed: 'free', 'realtime'"):
+        _exp(**{"transport.clock": "fast"})
+
+
+def test_replay_predicts_a_missing_sample_as_the_loop_did():
+    """The one Tick: replaying a run that had NaN measurements through the same observer
+    gives back the loop's own estimates, NaN ticks included."""
+    from biped_adrc import replay
+
+    exp, log = _run_with_missing({40, 41, 42})
+    fresh = build(Scenario.load(None, {"duration": 0.5}))
+    q_hat, v_hat = replay.replay(fresh.observer, log, fresh.context)
+    assert np.isnan(log["y"][40:43, 3]).all()
+    np.testing.assert_array_equal(q_hat, log["q_hat"])
+    np.testing.assert_array_equal(v_hat, log["v_hat"])

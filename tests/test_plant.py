@@ -188,7 +188,7 @@ def test_paper_initial_state(biped, paper_state):
 # --- the MuJoCo twin -------------------------------------------------------------------
 def test_mujoco_twin_has_the_same_rigid_body_dynamics(biped):
     import mujoco   # installed by tests/run.sh (the bench extra); a missing one is a failure
-    from biped_adrc import mujoco_twin
+    from biped_adrc.bench import mujoco_twin
 
     model, data = mujoco_twin.load(biped, 0.005)
     assert [model.joint(i).name for i in range(model.njnt)] == [biped.model.names[j] for j in range(1, 8)]
@@ -220,8 +220,8 @@ def _sim(biped, paper_state, seed=0, contact=None, **params):
     plant = Plant(biped, make_contact(contact or {}, biped), np.arange(7))
     plant.reset(q0, v0)
     ctx = Context(nominal=biped, actuated=np.arange(7), input_gain=InputGain(biped, np.arange(7)),
-                  period=0.005, seed=seed, plant=plant)
-    return SimTransport(build(SimTransport.Params, params, "[transport]"), ctx)
+                  period=0.005, seed=seed)
+    return SimTransport(build(SimTransport.Params, params, "[transport]"), ctx, plant=plant)
 
 
 def _readings(transport, ticks=5):

@@ -3,7 +3,9 @@
 ``read`` samples the plant (joint positions only, eq. 12's output y = q, with optional
 seeded Gaussian noise and quantisation, like an encoder); ``write`` holds u over one
 control period while the plant integrates (RK4 sub-steps of ``physics_dt``, the paper's
-fixed-step scheme of section 8). Free-running: no clock is read, runs are deterministic.
+fixed-step scheme of section 8). Its clock is ``free`` (no clock is read, runs are
+deterministic) or, to watch a run as it happens (``simulate --meshcat``), ``realtime``:
+paced by the loop, which changes when a tick runs, never what it computes.
 """
 
 from __future__ import annotations
@@ -13,6 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from biped_adrc.clock import Clock
 from biped_adrc.transport import State, Transport, TransportError
 from biped_adrc.types import Measurement
 
@@ -36,14 +39,23 @@ class SimParams:
 
 
 class SimTransport(Transport):
-    """The plant of ``context.plant`` (a :class:`biped_adrc.plant.Plant`, already reset)."""
+    """The scenario's plant (a :class:`biped_adrc.plant.Plant`, already reset)."""
 
     Params = SimParams
-    free_running = True
 
-    def __init__(self, params: SimParams, context):
-        super().__init__(params, context)
-        self.plant = context.plant
+    @classmethod
+    def needs_plant(cls, params) -> bool:
+        return True
+
+    def allowed_clocks(self) -> tuple[Clock, ...]:
+        return (Clock.FREE, Clock.REALTIME)
+
+    def clock_note(self) -> str:
+        return "the simulator runs free, or paced to watch it"
+
+    def __init__(self, params: SimParams, context, plant=None):
+        super().__init__(params, context, plant)
+        self._k = 0
         self.physics_dt = float(params.physics_dt) if params.physics_dt is not None else float(context.period)
         self._rng = np.random.default_rng(context.seed)
         self._hold = self.period             # each command is held one control period
@@ -60,7 +72,10 @@ class SimTransport(Transport):
                                  "physics_dt below it or soften [contact] stiffness/damping")
         self._rng = np.random.default_rng(self.context.seed)   # same seed, same noise, every run
 
-    def read(self) -> Measurement:
+    def on_activate(self) -> None:
+        self._k = 0
+
+    def read(self, deadline: float | None = None) -> Measurement:
         if self.state is not State.ACTIVE:
             raise self._inactive()
         plant = self.plant
@@ -72,7 +87,9 @@ class SimTransport(Transport):
         if p.quantization > 0.0:
             y = np.round(y / p.quantization) * p.quantization
         self.counters.frames_received += 1
-        return Measurement(plant.t, y if y is not q else q.copy(), q, plant.v, plant.tip_forces)
+        t = self._k * self.period
+        self._k += 1
+        return Measurement(t, y if y is not q else q.copy(), q, plant.v, plant.tip_forces)
 
     def write(self, u: np.ndarray) -> None:
         if self.state is not State.ACTIVE:
