@@ -3,6 +3,13 @@ simulator, the serial board emulated in Python, the real firmware on simavr, and
 actuators. Swapping the transport must not change how well the loop (eq. 12 observer, eq. 13
 controller) tracks, beyond what the backend itself explains.
 
+The emulated backends run in lockstep (framework/clock.py): each emulator advances its plant
+(simavr its AVR cycles) one control period per command and the host waits for every answer,
+so a run depends on nothing but the scenario -- the same on any machine, under any load,
+and two runs give the same log to the last bit. The bytes and frames are those of the real
+links (the serial protocol through a pty, the firmware on simavr, MIT frames through
+python-can); only the waiting differs from a real-time run.
+
 Metrics: ``pos`` = RMS over t >= 1 s of the joint position tracking error ||q - q*|| (the
 reference is 0.81 rad RMS), ``bound`` = the tracking bound of framework/metrics.py (max of
 ||(q - q*, q' - q'*)|| over the last second; the velocity error dominates it).
@@ -15,29 +22,21 @@ so that the tolerance only has to cover what the model leaves out:
   a pure torque on the simulator), its duties in 1/1000 (COMMAND), its positions read as
   10-bit ADC counts through the calibration (4.6 mrad a count: round(q / 0.004602)), and one
   period old (a STATE answers the previous COMMAND, so y_k = q((k-1)T)). Left out: the
-  sample is not exactly one period old (the COMMAND arrives 0.1-1 ms after the tick, the
-  STATE is assembled then, from a plant stepped in 1 ms steps), and the pacing jitter. With
-  a quantised, delayed measurement the loop limit-cycles on the ADC steps (plain simulator
-  0.0004 rad, with ADC steps 0.0023, with the delay as well ~0.008): a limit cycle whose
-  amplitude is a few counts and whose phase depends on sub-millisecond timing, so run to run
-  ``pos`` varies by +-10 % and ``bound`` by +-15 % (measured). Tolerance: ``pos`` and
-  ``bound`` within a factor 1.5 of the model.
+  COMMAND's byte time (0.19 ms at 1 Mbaud: its duty acts that much after the tick, and its
+  STATE samples then) and the board's 1-ms physics steps. Measured: ``pos`` 0.00820 against
+  the model's 0.00817, ``bound`` 0.403 against 0.438. Tolerance: both within a factor 1.15.
 - serial (firmware on simavr) vs ``board model`` with 8-bit PWM (OCR = |d| 255 / 1000, one
-  step of 1.6 mN m instead of 0.4): also left out, the harness steps board and plant in
-  1.024-ms lockstep (one PWM period), so a COMMAND acts up to 1 ms later than on the Python
-  board -- measured, ``pos`` 0.0094-0.0100 and ``bound`` 0.70-0.73 rad against the Python
-  board's 0.0072-0.0084 and 0.40-0.44. Tolerance: ``pos`` within a factor 1.5 of the model,
-  ``bound`` within a factor 2.
+  step of 1.6 mN m instead of 0.4): also left out, the PWM itself (the plant is driven by the
+  pins' average over each step of at most 1.024 ms, not by a constant duty) and the
+  firmware's own latency. Measured: ``pos`` 0.00942 against 0.00848, ``bound`` 0.573 against
+  0.525. Tolerance: both within a factor 1.3.
 - CAN (``sample = "poll"``: the position at the tick, torque actuators, no back-EMF) vs
   ``CAN model``: the simulator with the motors' position resolution (16 bits over 25 rad:
   0.38 mrad), their 12-bit torques (5.9 mN m) and each command acting 1 ms after its sample
   (the poll round trip plus the computation, docs/can.md); model ``pos`` 0.00062, ``bound``
-  0.054. Left out: the joints sampled one after another, the latency's spread. Measured on
-  runs without a missed reply: ``pos`` 0.00069-0.00073, ``bound`` 0.064-0.087 (the bound is
-  a velocity peak, sensitive to the latency: 0.5 ms gives 0.041, 1.5 ms 0.082). One motor
-  silenced for one tick (three timeouts: the wait for its reply delays two commands) costs
-  1.3 times ``pos`` and 2.9 times ``bound``: such a run counts as starved. Tolerance:
-  ``pos`` within a factor 1.5 of the model, ``bound`` within a factor 2.
+  0.054. Left out: the joints sampled one after another on the modelled bus (each frame
+  queues behind the others), so each joint's latency differs. Measured: ``pos`` 0.00070,
+  ``bound`` 0.064. Tolerance: ``pos`` within a factor 1.25, ``bound`` within 1.4.
 
 A real break is far outside these: a stale measurement of three periods, or one joint's
 calibration sign flipped, multiplies ``pos`` by more than 3 (and a wrong sign makes the loop
@@ -45,10 +44,10 @@ unstable: ~8 rad); test_the_tolerances_catch_a_stale_or_mis_signed_measurement c
 the model. (On the emulated boards a wrong sign must be the host's alone: the emulator reads
 the same calibration file, so a sign flipped in that file is consistent at both ends.)
 
-Wall clock on a shared 2-core machine: a paced run whose pacer missed more than
-``STARVED_MISSES`` deadlines or whose transport timed out more than ``STARVED_TIMEOUTS``
-times was starved of the processor, not broken; it is repeated, at most ``ATTEMPTS`` runs in
-all, and the last one is judged whatever its report. The tolerances are never widened.
+On the realtime clock, each emulated backend must run the scenario at 200 Hz to the end
+with no safe stop when its link may miss many periods (``max_missed`` = 100: half a second);
+what it tracks then depends on the machine, so nothing else is asserted (its rate, misses
+and jitter are benchmarks: ``biped-adrc bench --transport``).
 """
 
 from __future__ import annotations
@@ -62,12 +61,12 @@ import numpy as np
 import pytest
 
 from biped_adrc import loop, metrics
+from biped_adrc.clock import Clock
 from biped_adrc.motor import DCMotor, DCMotorParams
 from biped_adrc.plugins.transports.arduino import protocol
 from biped_adrc.plugins.transports.arduino.board_model import BoardPlant
 from biped_adrc.plugins.transports.arduino.calibration import Calibration
 from biped_adrc.plugins.transports.arduino.simavr_board import ToolchainMissing, build_firmware, build_harness
-from biped_adrc.realtime import Pacer
 from biped_adrc.scenario import Scenario, build
 from biped_adrc.types import Measurement
 
@@ -79,10 +78,11 @@ ADC_STEP = 0.004602              # rad a count (plugins/transports/arduino/brat_
 CAN_STEP = 25.0 / 65535          # rad: the AK80-6's 16-bit position over +-12.5 rad
 CAN_TORQUE_STEP = 24.0 / 4095    # N m: its 12-bit torque over +-12 N m
 CAN_LATENCY = 0.001              # s from the poll's sample to the command acting (docs/can.md)
-ATTEMPTS = 3
-STARVED_MISSES = 5               # deadlines missed by more than half a period, of 401
-STARVED_TIMEOUTS = 1             # late or missing replies (CAN: per joint), of 401 ticks
+PATIENT = 100                    # max_missed on the realtime clock: half a second of silence
 _channels = itertools.count()
+BACKENDS = {"serial/python": {"name": "serial", "emulate": "python"},
+            "serial/simavr": {"name": "serial", "emulate": "simavr"},
+            "can/poll": {"name": "can", "emulate": True}}
 
 
 def scenario(**transport):
@@ -153,19 +153,21 @@ def run_can_model(latency: float = CAN_LATENCY) -> dict:
     return measured(loop.run(exp))
 
 
-def run_paced(**transport) -> tuple[dict, list]:
-    """A paced run, repeated (at most ATTEMPTS in all) while the machine starves it; the
-    last run's metrics and every run's (missed deadlines, timeouts)."""
-    reports = []
-    for _ in range(ATTEMPTS):
-        exp = scenario(**transport)
-        pacer = Pacer(exp.context.period)
-        log = loop.run(exp, pacer=pacer)
-        missed, timeouts = pacer.report()["missed_deadlines"], exp.transport.counters.timeouts
-        reports.append((missed, timeouts))
-        if missed <= STARVED_MISSES and timeouts <= STARVED_TIMEOUTS:
-            break
-    return measured(log), reports
+def transport_of(backend: str) -> dict:
+    table = dict(BACKENDS[backend])
+    if table["name"] == "can":
+        table["channel"] = f"swap-{next(_channels)}"
+    return table
+
+
+def run_emulated(backend: str, **more):
+    """One run of the scenario on an emulated backend (lockstep unless ``clock`` is given):
+    (metrics, log, transport)."""
+    if backend == "serial/simavr":
+        need_simavr()
+    exp = scenario(**transport_of(backend), **more)
+    log = loop.run(exp)
+    return measured(log), log, exp.transport
 
 
 def need_simavr() -> None:
@@ -178,9 +180,9 @@ def need_simavr() -> None:
         pytest.skip(str(exc))
 
 
-def assert_close(name: str, got: dict, model: dict, pos_factor: float, bound_factor: float, reports=()) -> None:
+def assert_close(name: str, got: dict, model: dict, pos_factor: float, bound_factor: float) -> None:
     why = (f"{name}: pos {got['pos']:.5f} rad, bound {got['bound']:.4f} (model pos {model['pos']:.5f}, "
-           f"bound {model['bound']:.4f}); (missed deadlines, timeouts) per attempt {list(reports)}")
+           f"bound {model['bound']:.4f})")
     assert got["status"] == "completed" and got["ticks"] == TICKS, why
     assert model["pos"] / pos_factor < got["pos"] < model["pos"] * pos_factor, why
     assert model["bound"] / bound_factor < got["bound"] < model["bound"] * bound_factor, why
@@ -217,19 +219,39 @@ def test_the_tolerances_catch_a_stale_or_mis_signed_measurement():
     assert flipped["status"] != "completed" or not flipped["pos"] < 1.5 * board["pos"], flipped
 
 
-# --- the backends, paced ----------------------------------------------------------------------
+# --- the backends, in lockstep -------------------------------------------------------------------
 
 def test_serial_python_board_tracks_like_its_model():
-    got, reports = run_paced(name="serial", emulate="python")
-    assert_close("serial/python", got, run_board_model(), 1.5, 1.5, reports)
+    got, _, tr = run_emulated("serial/python")
+    assert tr.clock is Clock.LOCKSTEP and tr.counters.timeouts == 0 and tr.counters.crc_errors == 0
+    assert_close("serial/python", got, run_board_model(), 1.15, 1.15)
 
 
 def test_serial_simavr_firmware_tracks_like_its_model():
-    need_simavr()
-    got, reports = run_paced(name="serial", emulate="simavr")
-    assert_close("serial/simavr", got, run_board_model(pwm_levels=255), 1.5, 2.0, reports)
+    got, _, tr = run_emulated("serial/simavr")
+    assert tr.clock is Clock.LOCKSTEP and tr.counters.timeouts == 0 and tr.counters.crc_errors == 0
+    assert_close("serial/simavr", got, run_board_model(pwm_levels=255), 1.3, 1.3)
 
 
 def test_can_emulated_actuators_track_like_their_model():
-    got, reports = run_paced(name="can", emulate=True, channel=f"swap-{next(_channels)}")
-    assert_close("can/poll", got, run_can_model(), 1.5, 2.0, reports)
+    got, _, tr = run_emulated("can/poll")
+    assert tr.clock is Clock.LOCKSTEP and tr.counters.timeouts == 0 and tr.counters.crc_errors == 0
+    assert_close("can/poll", got, run_can_model(), 1.25, 1.4)
+
+
+@pytest.mark.parametrize("backend", list(BACKENDS))
+def test_two_lockstep_runs_give_the_same_log(backend):
+    _, a, _ = run_emulated(backend)
+    _, b, _ = run_emulated(backend)
+    for key in ("t", "y", "q_true", "v_true", "q_hat", "v_hat", "rho_hat", "u_cmd", "u", "flags"):
+        np.testing.assert_array_equal(a[key], b[key], err_msg=key)
+    assert a.events == b.events
+
+
+# --- the backends, paced to the wall clock ------------------------------------------------------
+
+@pytest.mark.parametrize("backend", list(BACKENDS))
+def test_each_backend_runs_to_the_end_on_the_realtime_clock(backend):
+    got, log, tr = run_emulated(backend, clock="realtime", max_missed=PATIENT)
+    assert tr.clock is Clock.REALTIME
+    assert got["status"] == "completed" and got["ticks"] == TICKS, log.events

@@ -1,5 +1,11 @@
-"""The CAN backend on python-can's real virtual bus: MIT frame codec, the transport's
-lifecycle and faults, and closed loops against emulated actuators driving the real Plant."""
+"""The CAN backend: MIT frame codec, the transport's lifecycle and faults, and closed loops
+against emulated actuators driving the real Plant.
+
+The emulated motors run in lockstep (framework/clock.py): the host stamps its frames with
+its tick's time, the emulator serves them on that clock, and a read waits until every frame
+sent has been served, so every count below -- frames, replies, timeouts, the tick a link is
+lost at -- is exact, on any machine. Faults are injected between a tick's read and its write,
+when the motors are idle. On the wall clock only a deadline's bound on a read is checked."""
 
 import itertools
 import math
@@ -12,10 +18,12 @@ import can
 import numpy as np
 import pytest
 
-from biped_adrc import loop, realtime
+from biped_adrc import loop
+from biped_adrc.clock import Clock
 from biped_adrc.errors import ConfigError
 from biped_adrc.plugins.transports.can import mit
 from biped_adrc.plugins.transports.can.emulator import ActuatorEmulator
+from biped_adrc.plugins.transports.can.pipe_bus import PipeBus, socket_pair
 from biped_adrc.plugins.transports.can.transport import (BusLoadWarning, CanTransport, bus_load,
                                                          frame_bits)
 from biped_adrc.scenario import Scenario, build
@@ -36,18 +44,18 @@ def _experiment(duration=1.0, transport=None, **over):
     return build(Scenario.load(None, cfg))
 
 
-class Pacer(realtime.Pacer):
-    """The loop's Pacer; ``faults`` maps a tick to a callable run at its deadline."""
+def faults_before_write(exp, faults: dict) -> None:
+    """``faults[k](transport)`` runs between tick k's read and its write: the motors are idle."""
+    tr = exp.transport
+    write, count = tr.write, {"k": 0}
 
-    def __init__(self, period, faults=None):
-        super().__init__(period)
-        self.faults = faults or {}
-
-    def wait(self, k):
-        lateness = super().wait(k)
-        if k in self.faults:
-            self.faults[k]()
-        return lateness
+    def faulty(u):
+        action = faults.get(count["k"])
+        count["k"] += 1
+        if action is not None:
+            action(tr)
+        write(u)
+    tr.write = faulty
 
 
 class Listener:
@@ -60,23 +68,6 @@ class Listener:
     def frames(self):
         out = [msg for link in self.transport.links for msg in link.history]
         return sorted(out, key=lambda msg: msg.timestamp)
-
-
-def _late_ticks(transport) -> list:
-    """Ticks whose read met a timeout or a late reply (filled as the transport is read)."""
-    late, read = [], transport.read
-
-    def counted():
-        before = transport.counters.timeouts + transport.counters.overruns
-        try:
-            return read()
-        finally:
-            if transport.counters.timeouts + transport.counters.overruns != before:
-                late.append(counted.k)
-            counted.k += 1
-    counted.k = 0
-    transport.read = counted
-    return late
 
 
 def _tracking(log, actuated, after=0.5):
@@ -179,7 +170,7 @@ def test_bus_load_formula():
 def test_scenario_builds_the_transport_and_rejects_bad_keys():
     exp = _experiment(transport={"ids": [11, 12, 13, 14], "torque_limit": 20.0})
     tr = exp.transport
-    assert isinstance(tr, CanTransport) and not tr.free_running
+    assert isinstance(tr, CanTransport) and tr.clock is Clock.LOCKSTEP
     assert tr.ids == (11, 12, 13, 14) and tr.torque_limit == 20.0
     assert tr.reply_timeout == pytest.approx(0.5 * exp.context.period)
     assert tr.max_missed == 2                             # 10 ms at 200 Hz (framework/transport.py)
@@ -229,115 +220,131 @@ def test_an_overloaded_bus_warns_and_reports_its_load():
 
 
 # --- the emulator on its own ----------------------------------------------------------------
+class Rounds:
+    """A host end of an emulator in lockstep, by hand: one frame for each motor (a round),
+    stamped with the virtual time ``t``, and the replies once the round is served."""
+
+    def __init__(self, emulator_buses: list, ids):
+        self.ids = ids
+        self.t = 0.0
+        host_end, emu_end = socket_pair()
+        self.bus = PipeBus(host_end.detach(), channel="host", clock=lambda: self.t)
+        emulator_buses.append(PipeBus(emu_end.detach(), channel="motors", history=0))
+        self.served = [0, 0]
+
+    def on_served(self, consumed, written):
+        self.served[0] += consumed
+        self.served[1] += written
+
+    def __call__(self, frames: list, L) -> dict:
+        """Send ``frames`` (one per motor, in id order); motor id -> its decoded reply."""
+        for cid, data in zip(self.ids, frames):
+            self.bus.send(can.Message(arbitration_id=cid, data=data, is_extended_id=False))
+        sent = len(frames) * (1 + self.rounds())
+        self._rounds = self.rounds() + 1
+        replies = {}
+        give_up = time.monotonic() + 10.0
+        while self.served[0] < sent or self.bus.received < self.served[1]:
+            msg = self.bus.recv(0.01)
+            if msg is not None:
+                r = mit.decode_reply(msg.data, L)
+                replies[r.motor_id] = r
+            assert time.monotonic() < give_up, "the emulator did not serve the round"
+        while (msg := self.bus.recv(0.0)) is not None:
+            r = mit.decode_reply(msg.data, L)
+            replies[r.motor_id] = r
+        return replies
+
+    def rounds(self) -> int:
+        return getattr(self, "_rounds", 0)
+
+
 def test_emulator_modes_zero_and_impedance_law():
-    exp = _experiment()
-    plant, L, ch = exp.context.plant, mit.MODELS["ak10-9"], _channel()
+    exp = _experiment(transport={})
+    plant, L = exp.plant, mit.MODELS["ak10-9"]
     step = mit.resolution(L)
-    host = can.Bus(interface="virtual", channel=ch)
-
-    def ask(cid, data):
-        host.send(can.Message(arbitration_id=cid, data=data, is_extended_id=False))
-        msg = host.recv(0.5)
-        assert msg is not None and msg.arbitration_id == 0
-        return mit.decode_reply(msg.data, L)
-
-    with ActuatorEmulator(plant, [1, 2, 3, 4], L, channel=ch) as em:
+    buses: list = []
+    ask = Rounds(buses, [1, 2, 3, 4])
+    zero = mit.encode_command(0.0, 0.0, 0.0, 0.0, 0.0, L)
+    with ActuatorEmulator(plant, [1, 2, 3, 4], L, buses=buses, lockstep=True, on_served=ask.on_served) as em:
         q0 = plant.q.copy()
-        r = ask(1, mit.encode_command(0.0, 0.0, 0.0, 0.0, 30.0, L))        # rest mode: ignored
-        assert r.motor_id == 1 and r.position == pytest.approx(q0[0], abs=step["position"])
-        time.sleep(0.01)
-        assert plant.t == 0.0 and not em.enabled.any()                       # still on its stand
-        for cid in (1, 2, 3, 4):
-            assert ask(cid, mit.ENTER_MOTOR_MODE).motor_id == cid
+        r = ask([mit.encode_command(0.0, 0.0, 0.0, 0.0, 30.0, L)] * 4, L)     # rest mode: ignored
+        assert sorted(r) == [1, 2, 3, 4] and r[1].position == pytest.approx(q0[0], abs=step["position"])
+        assert plant.t == 0.0 and not em.enabled.any()                         # still on its stand
+        assert sorted(ask([mit.ENTER_MOTOR_MODE] * 4, L)) == [1, 2, 3, 4]
         assert em.enabled.all()
-        assert ask(3, mit.SET_ZERO).position == pytest.approx(0.0, abs=step["position"])
+        assert ask([zero, zero, mit.SET_ZERO, zero], L)[3].position == pytest.approx(0.0, abs=step["position"])
         assert em.zero[2] == pytest.approx(plant.q[2], abs=0.01)
         # joint 1: kp (p_des - p) with p_des 0.1 rad ahead; joint 2: a law asking for 500 N m
-        p1 = ask(1, mit.encode_command(0.0, 0.0, 0.0, 0.0, 0.0, L)).position
-        p2 = ask(2, mit.encode_command(0.0, 0.0, 0.0, 0.0, 0.0, L)).position
+        r = ask([zero] * 4, L)
+        p1, p2 = r[1].position, r[2].position
         c1 = mit.encode_command(p1 + 0.1, 0.0, 100.0, 0.0, 0.0, L)
         c2 = mit.encode_command(p2 + 1.0, 0.0, 500.0, 0.0, 0.0, L)
-        ask(1, c1), ask(2, c2)
-        time.sleep(0.002)
-        r1, r2 = ask(1, c1), ask(2, c2)
-        assert r1.torque == pytest.approx(100.0 * (p1 + 0.1 - r1.position), abs=0.5)
-        assert r1.torque > 5.0
-        assert r2.torque == pytest.approx(L.t_max, abs=step["torque"])      # clamped to the model
+        ask([c1, c2, zero, zero], L)
+        ask.t += 0.002                                                         # 2 ms later
+        r = ask([c1, c2, zero, zero], L)
+        assert r[1].torque == pytest.approx(100.0 * (p1 + 0.1 - r[1].position), abs=0.5)
+        assert r[1].torque > 5.0
+        assert r[2].torque == pytest.approx(L.t_max, abs=step["torque"])      # clamped to the model
         assert plant.t > 0.0
-        ask(1, mit.EXIT_MOTOR_MODE)
+        ask([mit.EXIT_MOTOR_MODE, zero, zero, zero], L)
         assert not em.enabled[0] and em.applied[0] == 0.0
-    host.shutdown()
+    ask.bus.shutdown()
 
 
 # --- closed loops ------------------------------------------------------------------------
 def test_closed_loop_on_emulated_actuators_tracks_like_the_simulator():
     """gpi + adrc at 200 Hz on a supported-torso biped, 1 s: the same scenario on the
-    simulator and on four emulated AK10-9 motors over the virtual bus.
-
-    The observer runs at 60 rad/s here: at the paper's 150 rad/s the delay that a late or
-    missed reply puts on a command -- which a Python loop on a shared machine does meet --
-    makes a 0.07 rad excursion (docs/can.md). For the same reason a run that the machine starved (a lost
-    link, or the tracking off) is repeated, at most three times; one must pass."""
+    simulator and on four emulated AK10-9 motors, in lockstep. The observer runs at 60 rad/s
+    here: at the paper's 150 rad/s the sample-to-command delay of a poll (docs/can.md) costs
+    more than the comparison below allows."""
     gains = {"observer.bandwidth": 60.0, "controller.bandwidth": 10.0}
     sim = _experiment(**gains)
-    sim_log = loop.run(sim)
-    sim_err = _tracking(sim_log, sim.context.actuated)
-    attempts = []
-    for _ in range(3):
-        exp = _experiment(transport={}, **gains)
-        tr = exp.transport
-        late = _late_ticks(tr)
-        log = loop.run(exp, pacer=Pacer(exp.context.period))
-        assert tr.state is State.UNCONFIGURED and tr.bus is None and tr.emulator is None
-        assert not tr.finished_emulator.alive                  # its process has ended
-        assert tr.counters.crc_errors == tr.wrong_ids == tr.clamps == 0
-        # The measured positions are the true ones up to the 16-bit position quantisation, on
-        # every tick not within 5 of a late reply (after which a reply later than two timeouts
-        # may pass for a newer one: MIT replies carry no sequence number).
-        step = mit.resolution(tr.limits)["position"]
-        on_time = np.ones(log.size, dtype=bool)
-        for k in late:
-            on_time[k:k + 6] = False
-        assert np.nanmax(np.abs(log["y"] - log["q_true"])[on_time], initial=0.0) <= step / 2 + 1e-9
-        stopped = any(e["kind"] == "safe_stop" for e in log.events)
-        err = _tracking(log, exp.context.actuated)
-        # Close to the simulator, which has no quantisation, no sampling skew between the
-        # joints and no delay from sample to command (sim: max 0.029 rad, 90th pct 0.020 rad;
-        # on time, the emulated run is within 15 % of both).
-        close = (not stopped and log.size == 201 and on_time.mean() > 0.8 and err.max() < 3.0 * sim_err.max()
-                 and np.percentile(err, 90) < 1.5 * np.percentile(sim_err, 90))
-        attempts.append((log.size, len(late), round(float(err.max()), 4) if len(err) else None))
-        if close:
-            break
-    assert close, f"(ticks, late ticks, max error) per run: {attempts}; simulator max {sim_err.max():.4f}"
+    sim_err = _tracking(loop.run(sim), sim.context.actuated)
+    exp = _experiment(transport={}, **gains)
+    tr = exp.transport
+    log = loop.run(exp)
+    assert tr.state is State.UNCONFIGURED and tr.bus is None and tr.emulator is None
+    assert not tr.finished_emulator.alive                  # its process has ended
+    assert tr.counters.crc_errors == tr.wrong_ids == tr.clamps == tr.counters.timeouts == 0
+    assert log.size == 201 and not log.events
+    # Every measured position is the true one up to the 16-bit position quantisation.
+    step = mit.resolution(tr.limits)["position"]
+    assert np.max(np.abs(log["y"] - log["q_true"])) <= step / 2 + 1e-9
+    # Close to the simulator, which has no quantisation, no sampling skew between the joints
+    # and no delay from sample to command (sim: max 0.029 rad, 90th pct 0.020 rad).
+    err = _tracking(log, exp.context.actuated)
+    assert err.max() < 3.0 * sim_err.max() and np.percentile(err, 90) < 1.5 * np.percentile(sim_err, 90), \
+        (err.max(), sim_err.max())
     # Activation (enter, zero torque), every tick a poll and a command, safe stop (zero
     # torque, exit) and deactivation (exit).
     assert tr.counters.frames_sent == 4 * (2 + 2 * 201 + 3)
-    assert tr.counters.timeouts <= 0.05 * 4 * 201
+    # read: activation's, every poll's, every command's but the last (no read follows it) and the stop's
+    assert tr.counters.frames_received == 4 * (2 + 201 + 200)
 
 
 def test_two_missing_replies_in_a_row_are_a_lost_link():
-    exp = _experiment(transport={"reply_timeout": 0.05})       # only the silenced motor misses
+    exp = _experiment(transport={})
     tr = exp.transport
     with tr:
         assert np.all(np.isfinite(tr.read().q))
-        tr.write(np.zeros(4))
-        time.sleep(0.02)                                # the command's replies are in
         tr.emulator.silence([3])
+        tr.write(np.zeros(4))
         y = tr.read().q                                 # one miss: that joint reads NaN
         assert np.isnan(y[2]) and np.isfinite(y[[0, 1, 3]]).all()
         tr.write(np.zeros(4))
         with pytest.raises(LinkLost, match=r"motor 3 \(gamma_L\) has not replied for 2 period"):
             tr.read()
-    # the two polls, and the command and poll still owed when polling again
-    assert tr.counters.timeouts == 1 + 2 + 1
+    # the first command's reply owed at the next read, the poll, then that poll's and the
+    # second command's owed at the last read, and its poll
+    assert tr.counters.timeouts == 1 + 1 + 2 + 1
 
 
 def test_reply_sampling_sends_half_the_frames():
-    exp = _experiment(duration=0.3, transport={"sample": "reply", "max_missed": 5})
-    log = loop.run(exp, pacer=Pacer(exp.context.period))
+    exp = _experiment(duration=0.3, transport={"sample": "reply"})
+    log = loop.run(exp)
     tr = exp.transport
-    assert log.size == 61 and not any(e["kind"] == "safe_stop" for e in log.events)
+    assert log.size == 61 and not log.events and tr.counters.timeouts == 0
     assert tr.counters.frames_sent == 4 * (2 + 61 + 3)     # activation, one command a tick, stop
     assert tr.bus_load == pytest.approx(0.2)
 
@@ -357,12 +364,13 @@ def _zero_torque_then_exit(frames, limits, ids):
 
 
 def _run_with_fault(max_missed, tick, fault):
-    """A paced 0.5-s run in which ``fault(transport)`` happens at ``tick``: (transport, log,
-    the frames on the buses)."""
+    """A 0.5-s run in which ``fault(transport)`` happens before tick ``tick``'s write:
+    (transport, log, the frames on the buses)."""
     exp = _experiment(duration=0.5, transport={"max_missed": max_missed})
     tr = exp.transport
     listener = Listener(tr)
-    log = loop.run(exp, pacer=Pacer(exp.context.period, {tick: lambda: fault(tr)}))
+    faults_before_write(exp, {tick: fault})
+    log = loop.run(exp)
     return tr, log, listener.frames()
 
 
@@ -370,46 +378,47 @@ def test_missing_replies_make_a_safe_stop():
     tr, log, frames = _run_with_fault(3, 40, lambda tr: tr.emulator.silence())
     kinds = [e["kind"] for e in log.events]
     assert kinds[-1] == "safe_stop" and "has not replied for 3 period(s)" in log.events[-1]["detail"]
-    assert 41 <= log.size <= 42                 # two held ticks, then the lost link; the log is kept
-    assert tr.counters.timeouts >= 3 * 4 - 1
+    # silenced before tick 40's write: ticks 41 and 42 predicted, tick 43 lost the link; the log is kept
+    assert log.size == 43 and kinds.count("nan_measurement") == 2
+    # per motor: tick 41, the command owed and the poll; ticks 42 and 43, the poll and command
+    # before owed and the poll
+    assert tr.counters.timeouts == 4 * (2 + 3 + 3)
     assert _zero_torque_then_exit(frames, tr.limits, tr.ids)
 
 
 def test_an_error_frame_makes_a_safe_stop():
     tr, log, frames = _run_with_fault(4, 30, lambda tr: tr.emulator.send_error_frame())
     assert log.events[-1]["kind"] == "safe_stop" and "error frame" in log.events[-1]["detail"]
-    assert log.size == 30
+    assert log.size == 31                                   # tick 31's read met it
     assert _zero_torque_then_exit(frames, tr.limits, tr.ids)
 
 
 def test_a_reply_with_a_wrong_id_is_rejected_and_counted():
-    exp = _experiment(transport={"reply_timeout": 0.05})
+    exp = _experiment(transport={"sample": "reply"})
     tr = exp.transport
     listener = Listener(tr)
     with tr:
         tr.read()
+        tr.emulator.reply_with_id(2, 0x42)              # motor 2 answers the next command as 0x42
         tr.write(np.zeros(4))
-        time.sleep(0.02)                                # the command's replies are in
-        tr.emulator.reply_with_id(2, 0x42)              # motor 2 answers the next poll as 0x42
         y = tr.read().q
         assert np.isnan(y[1]) and np.isfinite(y[[0, 2, 3]]).all()   # beta_R not read from it
         assert tr.wrong_ids == 1 and tr.counters.crc_errors == 1
         tr.write(np.zeros(4))
-        assert np.all(np.isfinite(tr.read().q))          # the next poll is answered properly
+        assert np.all(np.isfinite(tr.read().q))          # the next command is answered properly
     frames = listener.frames()
     assert [f.data[0] for f in frames if f.arbitration_id == 0 and f.data[0] not in tr.ids] == [0x42]
     assert tr.counters.crc_errors == 1
 
 
 def test_directions_and_offsets_map_motor_to_robot_coordinates():
-    exp = _experiment(transport={"directions": [-1, 1, 1, 1], "offsets": [0.1, 0.0, 0.0, -0.2],
-                                 "reply_timeout": 0.05})
+    exp = _experiment(transport={"directions": [-1, 1, 1, 1], "offsets": [0.1, 0.0, 0.0, -0.2]})
     tr, L = exp.transport, mit.MODELS["ak10-9"]
     listener = Listener(tr)
     with tr:
         m = tr.read()
         tr.write(np.array([5.0, 0.0, 0.0, 5.0]))
-        time.sleep(0.02)
+        tr.read()
     frames = listener.frames()
     step = mit.resolution(L)
     assert np.max(np.abs(m.q - m.true_q)) <= step["position"] / 2 + 1e-9     # robot coordinates
@@ -467,7 +476,6 @@ def test_one_bus_a_leg_splits_the_joints_and_the_load():
     try:
         tr.read()
         tr.write(np.full(6, 0.1))
-        time.sleep(0.02)                                # the command's replies are in
         m = tr.read()
         assert np.all(np.isfinite(m.q))
     finally:
@@ -489,7 +497,8 @@ def test_the_emulator_process_ends_with_the_run_whatever_ends_it():
     # a lost link (every motor silenced)
     exp = _experiment(duration=0.3, transport={})
     tr = exp.transport
-    log = loop.run(exp, pacer=Pacer(exp.context.period, {10: lambda: tr.emulator.silence()}))
+    faults_before_write(exp, {10: lambda tr: tr.emulator.silence()})
+    log = loop.run(exp)
     assert log.events[-1]["kind"] == "safe_stop" and not tr.finished_emulator.alive
     # an exception inside the loop (a controller that fails)
     exp = _experiment(duration=0.3, transport={})
@@ -503,7 +512,7 @@ def test_the_emulator_process_ends_with_the_run_whatever_ends_it():
         return np.zeros(4)
     exp.controller.compute = failing
     with pytest.raises(RuntimeError, match="controller failed"):
-        loop.run(exp, pacer=Pacer(exp.context.period))
+        loop.run(exp)
     assert tr.finished_emulator is not None and not tr.finished_emulator.alive
     # the emulated robot dies: its replies stop, the host makes a safe stop
     exp = _experiment(duration=0.3, transport={"max_missed": 2})
@@ -513,7 +522,7 @@ def test_the_emulator_process_ends_with_the_run_whatever_ends_it():
         tr.read()
         tr.emulator.process.kill()
         tr.emulator.process.wait()
-        with pytest.raises(LinkLost, match="cannot send to motor|has not replied"):
+        with pytest.raises(LinkLost, match="cannot send to motor|the emulated motors are gone"):
             for _ in range(3):
                 tr.write(np.zeros(4))
                 tr.read()
@@ -522,10 +531,11 @@ def test_the_emulator_process_ends_with_the_run_whatever_ends_it():
         os.kill(pid, 0)
 
 
-def test_a_read_waits_for_replies_no_longer_than_read_by():
-    """A paced loop sets read_by (Pacer.read_by): a late reply then costs a sample, not the
-    next deadline; unpaced, the read waits the whole reply timeout."""
-    exp = _experiment(duration=0.3, transport={"sample": "reply", "reply_timeout": 0.2, "max_missed": 10})
+def test_a_read_waits_for_replies_no_longer_than_its_deadline():
+    """On the wall clock a paced loop gives each read a deadline: a late reply then costs a
+    sample, not the next deadline; without one, the read waits the whole reply timeout."""
+    exp = _experiment(duration=0.3, transport={"sample": "reply", "reply_timeout": 0.5, "max_missed": 10,
+                                               "clock": "realtime"})
     tr = exp.transport
     with tr:
         tr.read()
@@ -533,14 +543,12 @@ def test_a_read_waits_for_replies_no_longer_than_read_by():
         tr.write(np.zeros(4))
         before = tr.counters.timeouts
         start = time.perf_counter()
-        tr.read_by = start + 0.01
-        q = tr.read().q
+        q = tr.read(start + 0.02).q
         capped = time.perf_counter() - start
         missed = tr.counters.timeouts - before
-        tr.read_by = None
         tr.write(np.zeros(4))
         start = time.perf_counter()
         tr.read()
         full = time.perf_counter() - start
     assert np.isnan(q).all() and missed == 4
-    assert capped < 0.1 <= 0.2 <= full
+    assert capped < 0.25 < 0.5 <= full

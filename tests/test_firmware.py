@@ -3,9 +3,12 @@ avr-gcc and run on simavr by the harness, against the simulated Brat: the host s
 to it over the harness's real pty with pyserial and protocol.py (docs/protocol.md), and the
 outputs are measured on the emulated pins.
 
-Most tests step board and plant in lockstep (``paced=False``), so they do not depend on the
-machine's speed; one runs the real-time thread as ``biped-adrc emulate`` does. Without
-avr-gcc or simavr the tests skip locally and fail in CI (CI=true).
+Most tests step board and plant by hand (``paced=False``): the harness is gated, each frame
+of the host is handed to the USART when the test says and what the firmware sends reaches
+the pty when the test flushes it, so nothing depends on the machine's speed or on when the
+pty passes bytes on. One runs the real-time thread as ``biped-adrc emulate`` does and
+checks only that every COMMAND is answered, in order. Without avr-gcc or simavr the tests
+skip locally and fail in CI (CI=true).
 """
 
 from __future__ import annotations
@@ -30,6 +33,7 @@ from biped_adrc.scenario import Scenario, build
 
 BAUDS = (115_200, 1_000_000)
 IN_CI = os.environ.get("CI", "").lower() == "true"
+PATIENCE_S = 10.0                          # the most a test waits for what must come
 RESOLUTION = 1 / 255                       # one OCR count
 
 
@@ -49,19 +53,21 @@ def experiment():
 
 @pytest.fixture(scope="module")
 def calibration(experiment):
-    return Calibration.load(None, experiment.context.plant.robot.names)
+    return Calibration.load(None, experiment.plant.robot.names)
 
 
 def _board(experiment, calibration, baud, **kw) -> SimavrBoard:
     _need_toolchain(build_harness)
     elf = _need_toolchain(lambda: build_firmware(baud))
-    plant = experiment.context.plant
+    plant = experiment.plant
     plant.reset(np.zeros(plant.robot.n), np.zeros(plant.robot.n), 0.0)
     return SimavrBoard(BoardPlant(plant, calibration, DCMotor(DCMotorParams())), baud, firmware_elf=elf, **kw)
 
 
 class Host:
-    """The host end: pyserial on the harness's pty, frames through protocol.py."""
+    """The host end: pyserial on the harness's pty, frames through protocol.py. With a board
+    stepped by hand, what it writes is fed to the USART frame by frame and what the firmware
+    sent is flushed and read to the last byte."""
 
     def __init__(self, board: SimavrBoard):
         self.board = board
@@ -69,20 +75,30 @@ class Host:
         self.decoder = P.StreamDecoder()
         self.seq = 0
 
+    def write(self, wire: bytes) -> None:
+        """Raw bytes; with a board stepped by hand, each delimited piece handed to its USART."""
+        self.port.write(wire)
+        self.port.flush()
+        if not self.board.running:
+            for _ in range(wire.count(0)):
+                assert self.board.feed(PATIENCE_S) is not None, "the harness did not see the frame"
+
     def send(self, ftype, *fields) -> int:
         seq = self.seq
-        self.port.write(P.encode(seq, ftype, *fields))
-        self.port.flush()
+        self.write(P.encode(seq, ftype, *fields))
         self.seq = (self.seq + 1) & 0xFF
         return seq
 
-    def receive(self, wait: float = 0.002) -> list:
-        """Frames that have arrived; waits briefly, as the pty hands bytes on asynchronously."""
-        frames = []
-        while select.select([self.port.fileno()], [], [], wait)[0]:
-            frames += self.decoder.feed(self.port.read(4096))
-            wait = 0.0005
-        return frames
+    def receive(self) -> list:
+        """Frames the firmware has sent since the last call, every byte of them."""
+        expected = self.board.flush()
+        data = b""
+        give_up = time.monotonic() + PATIENCE_S
+        while len(data) < expected:
+            assert time.monotonic() < give_up, "the pty did not pass the harness's bytes on"
+            if select.select([self.port.fileno()], [], [], 0.01)[0]:
+                data += self.port.read(4096)
+        return self.decoder.feed(data)
 
     def receive_until(self, deadline: float) -> list:
         """Frames arriving until ``deadline`` (time.perf_counter)."""
@@ -219,7 +235,7 @@ def test_corrupt_frame_is_rejected_counted_and_changes_nothing(link):
     link.step_until(P.STATE)
     before = steady_duty(link.board)
 
-    link.port.write(_corrupt(P.encode(link.seq, P.COMMAND, *b)))
+    link.write(_corrupt(P.encode(link.seq, P.COMMAND, *b)))
     link.seq += 1
     for _ in range(8):
         link.board.step()
@@ -237,7 +253,7 @@ def test_corrupt_frame_is_rejected_counted_and_changes_nothing(link):
 
 
 def test_oversize_frame_sets_overflow_and_empty_frames_are_ignored(link):
-    link.port.write(b"\x55" * (P.MAX_FRAME + 6) + b"\x00" + b"\x00\x00")
+    link.write(b"\x55" * (P.MAX_FRAME + 6) + b"\x00" + b"\x00\x00")
     seq = link.send(P.COMMAND, *(0,) * 6)
     state, _ = link.step_until(P.STATE)
     *_, flags, crc_errors, ack = state.fields
@@ -327,14 +343,17 @@ def test_poll_is_answered_at_once_and_a_quiet_command_is_applied_unanswered(link
 
 @pytest.mark.parametrize("baud", BAUDS)
 def test_paced_board_answers_a_200_hz_host_in_real_time(baud, experiment, calibration):
+    """The harness paced to the wall clock, as `biped-adrc emulate --firmware simavr` runs it:
+    every COMMAND of a 200-Hz host is answered, in order, uncorrupted. How fast the emulation
+    runs is a benchmark's figure (`biped-adrc bench --transport serial --firmware simavr`)."""
     board = _board(experiment, calibration, baud)
     host = Host(board)
     try:
-        for _ in range(20):                          # HELLO every 100 ms until HELLO_ACK
+        acks = []
+        give_up = time.monotonic() + PATIENCE_S
+        while not acks and time.monotonic() < give_up:          # HELLO every 100 ms until HELLO_ACK
             host.send(P.HELLO, P.VERSION)
-            acks = [f for f in host.receive(0.1) if f.type == P.HELLO_ACK]
-            if acks:
-                break
+            acks = [f for f in host.receive_until(time.perf_counter() + 0.1) if f.type == P.HELLO_ACK]
         assert acks and acks[0].fields[0] == P.VERSION
         sent, states = [], []
         start = time.perf_counter()
@@ -342,14 +361,14 @@ def test_paced_board_answers_a_200_hz_host_in_real_time(baud, experiment, calibr
             duty = P.duties(0.5 * np.sin(0.1 * k + np.arange(6)))
             sent.append(host.send(P.COMMAND, *duty))
             states += [f for f in host.receive_until(start + (k + 1) * 0.005) if f.type == P.STATE]
-        states += [f for f in host.receive(0.02) if f.type == P.STATE]
+        give_up = time.perf_counter() + PATIENCE_S
+        while len(states) < len(sent) and time.perf_counter() < give_up:
+            states += [f for f in host.receive_until(time.perf_counter() + 0.05) if f.type == P.STATE]
         assert [s.fields[-1] for s in states] == sent
         assert host.decoder.rejected == 0 and all(s.fields[-2] == 0 for s in states)
         speed = board.speed()
         print(f"\n{baud} baud: simavr {speed['simavr_ratio']:.1f}x real time, lockstep harness "
               f"{speed['harness_ratio']:.1f}x, paced {speed['realtime_ratio']:.3f}x, late steps {speed['late_steps']}")
-        assert speed["simavr_ratio"] > 1.0
-        assert 0.9 < speed["realtime_ratio"] < 1.1
         assert board.error is None
     finally:
         host.close()

@@ -49,16 +49,25 @@ class EmulatorFailed(UserError):
 # --- the true state in shared memory ----------------------------------------------------------
 
 class Truth:
-    """(wall time, q, v) of the plant, written by one process and read by another.
+    """(time, q, v) of the plant, written by one process and read by another, and -- for a
+    lockstep emulator -- how far it has served the host.
 
-    Layout of the shared doubles: [seq, t, q (n), v (n)]; the writer makes seq odd while it
-    writes, so a reader that sees the same even seq before and after copying has a
-    consistent state. ``t`` is the ``time.perf_counter()`` instant the state belongs to
-    (CLOCK_MONOTONIC on Linux: the same clock in every process)."""
+    Layout of the shared doubles: [consumed, written, seq, t, q (n), v (n)]. The writer makes
+    seq odd while it writes the state, so a reader that sees the same even seq before and
+    after copying has a consistent state. ``t`` is the ``time.perf_counter()`` instant the
+    state belongs to (CLOCK_MONOTONIC on Linux: the same clock in every process), or, in
+    lockstep, the emulator's virtual time.
+
+    ``consumed`` counts what the emulator has taken from the host and finished with (bytes
+    of a serial stream, CAN frames), ``written`` what it has sent back. A lockstep host that
+    has sent ``consumed`` and received ``written`` knows no answer is still coming: an
+    answer missing then is missing, at once, whatever the machine's speed."""
+
+    HEAD = 4
 
     def __init__(self, n: int, fd: int | None = None):
         self.n = n
-        size = 8 * (2 + 2 * n)
+        size = 8 * (self.HEAD + 2 * n)
         if fd is None:
             self.file = tempfile.TemporaryFile()
             self.file.truncate(size)
@@ -68,12 +77,14 @@ class Truth:
         self.fd = fd
         self._map = mmap.mmap(fd, size)
         self._buf = np.frombuffer(self._map, dtype=np.float64)
+        self._last_progress = (0.0, 0.0)
 
     def close(self) -> None:
         """Unmap; later reads return the last state."""
         if self._buf is None:
             return
         self._last = self.read()
+        self._last_progress = self.progress()
         self._buf = None
         try:
             self._map.close()
@@ -83,23 +94,39 @@ class Truth:
             self.file.close()
 
     def publish(self, t: float, q: np.ndarray, v: np.ndarray) -> None:
-        buf, n = self._buf, self.n
-        buf[0] += 1.0
-        buf[1] = t
-        buf[2:2 + n] = q
-        buf[2 + n:] = v
-        buf[0] += 1.0
+        buf, n, h = self._buf, self.n, self.HEAD
+        buf[2] += 1.0
+        buf[3] = t
+        buf[h:h + n] = q
+        buf[h + n:] = v
+        buf[2] += 1.0
+
+    def served(self, consumed: int = 0, written: int = 0) -> None:
+        """Count ``consumed`` more of the host's traffic as finished with and ``written``
+        more as sent back (the writer's answers are out before it counts them)."""
+        buf = self._buf
+        if written:
+            buf[1] += written
+        if consumed:
+            buf[0] += consumed
+
+    def progress(self) -> tuple[float, float]:
+        """(consumed, written) so far."""
+        buf = self._buf
+        if buf is None:
+            return self._last_progress
+        return float(buf[0]), float(buf[1])
 
     def read(self) -> tuple[float, np.ndarray, np.ndarray]:
-        buf, n = self._buf, self.n
+        buf, n, h = self._buf, self.n, self.HEAD
         if buf is None:
             t, q, v = self._last
             return t, q.copy(), v.copy()
         while True:
-            seq = buf[0]
+            seq = buf[2]
             if seq % 2.0 == 0.0:
-                t, q, v = float(buf[1]), buf[2:2 + n].copy(), buf[2 + n:].copy()
-                if buf[0] == seq:
+                t, q, v = float(buf[3]), buf[h:h + n].copy(), buf[h + n:].copy()
+                if buf[2] == seq:
                     return t, q, v
             time.sleep(0)
 

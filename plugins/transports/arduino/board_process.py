@@ -4,7 +4,8 @@
 
 The control loop's process then only reads and writes the pty; the board's thread and the
 plant it steps run elsewhere. The plant's true state comes back through shared memory, for
-the run's metrics only (the host's measurement is what the STATE frames say).
+the run's metrics only (the host's measurement is what the STATE frames say); so, in
+lockstep, does how much of the host's traffic the board has served.
 """
 
 from __future__ import annotations
@@ -23,26 +24,34 @@ TARGETS = {"python": "biped_adrc.plugins.transports.arduino.python_board:serve",
 
 
 class BoardProcess(EmulatorProcess):
-    """``firmware`` 'python' or 'simavr' on a copy of ``plant`` in a child process.
+    """``firmware`` 'python' or 'simavr' on a copy of ``plant`` in a child process; in
+    lockstep with a host of control period ``period`` (None: in real time).
 
     Public attributes of the board in the child (``received``, ``sent``, ``watchdog_trips``,
     ``max_abs_output``, ...) read as attributes here (a copy, fetched on each access)."""
 
     def __init__(self, firmware: str, plant, calibration: Calibration,
-                 motor: DCMotor | DCMotorParams | None = None, baud: int = 1_000_000, **kwargs):
+                 motor: DCMotor | DCMotorParams | None = None, baud: int = 1_000_000, period: float | None = None,
+                 **kwargs):
         if firmware not in TARGETS:
             raise ValueError(f"firmware '{firmware}' is not one of {', '.join(TARGETS)}")
         params = motor.params if isinstance(motor, DCMotor) else (motor or DCMotorParams())
         super().__init__(TARGETS[firmware], plant, {"calibration": calibration, "motor": params, "baud": int(baud),
-                                                    **kwargs}, name=f"{firmware}-board")
+                                                    "period": period, **kwargs}, name=f"{firmware}-board")
         self.firmware = firmware
         self.baud = baud
+        self.lockstep = period is not None
         self.slave_path: str = self.info["slave_path"]
 
     def truth(self) -> tuple[np.ndarray, np.ndarray]:
-        """The plant's true joint positions and velocities now (for run metrics): its newest
-        published step, carried forward to this instant."""
-        return self.plant_state.at(time.perf_counter())
+        """The plant's true joint positions and velocities (for run metrics): in lockstep the
+        sample of the newest STATE; in real time its newest published step, carried forward
+        to this instant."""
+        return self.plant_state.at(None if self.lockstep else time.perf_counter())
+
+    def progress(self) -> tuple[float, float]:
+        """Lockstep: (bytes of the host's the board has finished with, bytes it has answered)."""
+        return self.plant_state.progress()
 
     def __getattr__(self, name: str):
         if name.startswith("_"):

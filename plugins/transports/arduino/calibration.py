@@ -4,18 +4,13 @@
 from __future__ import annotations
 
 import math
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from biped_adrc import toml
 from biped_adrc.errors import ConfigError
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
 
 ADC_MAX = 1023
 DEFAULT_FILE = Path(__file__).with_name("brat_calibration.toml")
@@ -39,12 +34,7 @@ class Calibration:
     def load(cls, path: str | Path | None, joints: tuple[str, ...]) -> "Calibration":
         path = Path(path) if path else DEFAULT_FILE
         where = str(path)
-        try:
-            table = tomllib.loads(path.read_text())
-        except FileNotFoundError:
-            raise ConfigError("calibration file not found", where) from None
-        except tomllib.TOMLDecodeError as exc:
-            raise ConfigError(f"TOML syntax error: {exc}", where) from None
+        table = toml.read(path, "calibration file")
         missing = [j for j in joints if j not in table]
         if missing:
             raise ConfigError(f"no table for joint '{missing[0]}'; needs one per joint: {', '.join(joints)}", where)

@@ -20,9 +20,24 @@ firmware's ADC sweep is at most 0.63 ms old). The UART's byte time (10 bits a by
 is kept in both directions: a COMMAND takes effect when its last byte would have arrived,
 and its STATE reaches the host when its own last byte would have left.
 
-``start_python_board`` (the ``serial`` transport's ``emulate = "python"``) runs it in a process
-of its own (board_process.py), stepping its plant every millisecond and publishing the true
-state after each step; the tests that inject faults hold one in their own process.
+In lockstep (``period`` given: the ``serial`` transport's ``clock = "lockstep"``) nothing
+follows the wall clock: the board's time is virtual and advances by exactly one control
+period per COMMAND (either kind). Tick c spans [c T, (c+1) T) from the first COMMAND; a
+frame arrives at max(tick start, the end of the previous frame, the end of the last
+answer, which the host waits for) plus its own byte time, the plant is stepped (1 ms
+steps) to that instant, the frame is handled, and an answer is written to the pty at once.
+A COMMAND ends the tick: the plant is stepped to its end and its state there published as
+the true state (the host's tick k is the board's tick k+1 -- the first COMMAND is the
+activation's --, so a STATE is one period old and a command acts in the tick it was
+computed for, as on the wall clock). A POLL or HELLO is answered within the tick; a piece
+that fails its CRC ends it as the COMMAND it probably was. Before the first COMMAND the
+plant waits on its stand. The bytes consumed and written are counted (``on_served``) so
+that the host knows when the board is done (emulator_process.Truth).
+
+``BoardProcess("python", ...)`` (the ``serial`` transport's ``emulate = "python"``) runs it in
+a process of its own (board_process.py): in real time it steps its plant every millisecond
+and publishes the true state after each step. The tests that inject faults hold one in
+their own process.
 
 Fault injection for tests: ``tamper_rx`` / ``tamper_tx`` (bytes -> bytes, e.g. a
 :class:`FrameTamper`) on what the board receives / sends, ``answering = False`` (the board
@@ -128,10 +143,20 @@ class PythonBoard:
 
     def __init__(self, board: BoardPlant, baud: int = 1_000_000, *, version: int = VERSION,
                  watchdog: float = WATCHDOG_S, history: int = 100_000, clock: Callable[[], float] = time.perf_counter,
-                 idle_tick: float = IDLE_TICK_S, on_state: Callable[[float, np.ndarray, np.ndarray], None] | None = None):
+                 idle_tick: float = IDLE_TICK_S, on_state: Callable[[float, np.ndarray, np.ndarray], None] | None = None,
+                 period: float | None = None, on_served: Callable[[int, int], None] | None = None):
+        """``period``: run in lockstep with a host of this control period (module docstring);
+        None: in real time on ``clock``. ``on_state(t, q, v)``: after each physics step (real
+        time) or at each STATE's sample (lockstep). ``on_served(consumed, written)``: lockstep's
+        count of the host's bytes finished with and of the bytes answered."""
         if len(board.duty) != JOINTS:
             raise ValueError(f"the board drives {JOINTS} joints, the plant has {len(board.duty)}")
+        if period is not None and not period > 0:
+            raise ValueError(f"period must be positive, got {period}")
         self.board = board
+        self.period = period
+        self.lockstep = period is not None
+        self.on_served = on_served
         self.baud = baud
         self.byte_time = BITS_PER_BYTE / baud
         self.version = version
@@ -172,6 +197,14 @@ class PythonBoard:
         self.error: BaseException | None = None
         self._tx: deque = deque()               # (time the last byte is out, bytes)
         self._rx_free = self._tx_free = 0.0
+        # lockstep: virtual time; the tick the next frame falls in; the plant frozen until released
+        self._tick_start = 0.0
+        self._ticks = 0
+        self._released = not self.lockstep
+        self._written = 0
+        self.consumed = self.answered = 0       # lockstep: the host's bytes finished with, bytes answered
+        if self.lockstep:
+            self._clock = lambda: 0.0
         self._t0 = self._clock()
         self._next_step = self._t0 + board.physics_dt
         self._stop = False
@@ -184,7 +217,8 @@ class PythonBoard:
     def start(self) -> "PythonBoard":
         self._t0 = self._clock()
         self._next_step = self._t0 + self.board.physics_dt
-        self._thread = threading.Thread(target=self._run, name="python-board", daemon=True)
+        run = self._run_lockstep if self.lockstep else self._run
+        self._thread = threading.Thread(target=run, name="python-board", daemon=True)
         _board_started()
         self._thread.start()
         return self
@@ -231,7 +265,7 @@ class PythonBoard:
     def truth(self) -> tuple[np.ndarray, np.ndarray]:
         """The plant's true joint positions and velocities now (for run metrics)."""
         with self.lock:
-            if not self._closed:
+            if not self._closed and not self.lockstep:
                 self._advance(self._clock())
             return self.board.plant.q, self.board.plant.v
 
@@ -290,6 +324,53 @@ class PythonBoard:
             self.error = exc
             self._vanished.set()
 
+    def _run_lockstep(self) -> None:
+        """Serve the host frame by frame on the virtual clock (module docstring)."""
+        try:
+            while not self._stop:
+                if self._vanish_request:
+                    self._close_pty()
+                    self.vanished_at = self._clock()
+                    self._vanished.set()
+                    return
+                ready, _, _ = select.select([self.master, self._wake_r], [], [], 0.5)
+                if self._wake_r in ready:
+                    os.read(self._wake_r, 64)
+                if self.master not in ready:
+                    continue
+                try:
+                    data = os.read(self.master, 4096)
+                except (BlockingIOError, InterruptedError, OSError):
+                    continue
+                if not data:
+                    continue
+                taken = len(data)
+                if self.tamper_rx is not None:
+                    data = self.tamper_rx(data)
+                self._receive(data, None)
+                written, self._written = self._written, 0
+                self.answered += written
+                self.consumed += taken
+                if self.on_served is not None:
+                    self.on_served(taken, written)
+        except BaseException as exc:              # the plant diverged, or a bug: the board goes silent
+            self.error = exc
+            self._vanished.set()
+
+    def _end_tick(self) -> None:
+        """Lockstep: the plant to the end of the tick, and its state there published as the true
+        state of the host's next tick (the host's tick k is the board's [kT, (k+1)T) shifted by
+        one period: its sample is one period old, its command acts in the tick it was computed
+        for, as on the wall clock)."""
+        self._ticks += 1
+        end = self._ticks * self.period
+        self._check_watchdog(end)
+        with self.lock:
+            self._advance(end)
+            if self.on_state is not None:
+                self.on_state(end, self.board.plant.q, self.board.plant.v)
+        self._tick_start = end
+
     def _read_pty(self, now: float) -> None:
         try:
             data = os.read(self.master, 4096)
@@ -318,16 +399,19 @@ class PythonBoard:
         lock). The outputs only change at events (a COMMAND, the watchdog), and the plant is
         brought up to an event's time before it, so stepping on demand gives the same
         trajectory as stepping every millisecond."""
+        if not self._released:            # lockstep, before the first COMMAND: on its stand
+            return
         dt = self.board.physics_dt
-        if t - self._next_step > 1.0:     # the process was stopped for a second: do not replay it
+        if not self.lockstep and t - self._next_step > 1.0:     # the process was stopped for a second: do not replay it
             self._next_step = t
         stepped = False
+        t += 1e-9                         # tick ends are whole physics steps: no step lost to rounding
         while self._next_step <= t:
             self.board.step(self.outputs, dt)
             self.physics_steps += 1
             self._next_step += dt
             stepped = True
-        if stepped and self.on_state is not None:
+        if stepped and self.on_state is not None and not self.lockstep:
             self.on_state(self._next_step - dt, self.board.plant.q, self.board.plant.v)
 
     def _check_watchdog(self, now: float) -> None:
@@ -340,23 +424,36 @@ class PythonBoard:
             self.watchdog_trips += 1
 
     # --- frames -------------------------------------------------------------------------------
-    def _receive(self, data: bytes, start: float) -> None:
-        """Bytes that the UART starts delivering at ``start``, one byte time each. One
-        delimited piece at a time, handled when its last byte is in, so flags follow the order
-        of the bytes as in the firmware's byte-by-byte assembly. (Handled now, as of that
-        time: the plant is stepped ahead by at most a frame's byte time.)"""
+    def _receive(self, data: bytes, start: float | None) -> None:
+        """Bytes that the UART starts delivering at ``start``, one byte time each (lockstep,
+        ``start`` None: each piece at its virtual arrival). One delimited piece at a time,
+        handled when its last byte is in, so flags follow the order of the bytes as in the
+        firmware's byte-by-byte assembly. (Handled now, as of that time: the plant is stepped
+        ahead by at most a frame's byte time.)"""
         i = 0
         while i < len(data):
             end = data.find(b"\x00", i)
             end = len(data) if end < 0 else end + 1
+            piece = data[i:end]
+            if start is None:
+                begin = max(self._tick_start, self._rx_free, self._tx_free) if self._released else 0.0
+                arrival = begin + len(piece) * self.byte_time
+                self._rx_free = arrival
+            else:
+                arrival = start + end * self.byte_time
             rejected, overflows = self.decoder.rejected, self.decoder.overflows
-            frames = self.decoder.feed(data[i:end])
+            frames = self.decoder.feed(piece)
             if self.decoder.overflows != overflows:
                 self._flags |= FLAG_OVERFLOW
             if self.decoder.rejected != rejected:
                 self._flags |= FLAG_CRC_ERROR
+            if start is None:
+                self._check_watchdog(arrival)
             for frame in frames:
-                self._handle(frame, start + end * self.byte_time)
+                self._handle(frame, arrival)
+            if start is None and self._released and piece.endswith(b"\x00") and (
+                    not frames or frames[-1].type in (COMMAND, COMMAND_QUIET)):
+                self._end_tick()                         # a COMMAND (or what probably was one) ends the tick
             i = end
 
     def _handle(self, frame, t: float) -> None:
@@ -368,6 +465,9 @@ class PythonBoard:
             self._send(t, HELLO_ACK, self.version, FW_MAJOR, FW_MINOR, JOINTS, self.time_us(t))
         elif frame.type in (COMMAND, COMMAND_QUIET):
             self.received.append((t, frame.seq, frame.fields))
+            if not self._released:                # lockstep: the first COMMAND releases the plant at t = 0
+                self._released = True
+                self._rx_free = t
             with self.lock:
                 self._advance(t)
                 self._set_outputs(frame.fields)
@@ -406,22 +506,19 @@ class PythonBoard:
             wire = self.tamper_tx(wire)
         done = max(now, self._tx_free) + len(wire) * self.byte_time
         self._tx_free = done
-        self._tx.append((done, wire))
+        if self.lockstep:                         # out at once: nobody waits on the wall clock
+            self._write_pty(wire)
+            self._written += len(wire)
+        else:
+            self._tx.append((done, wire))
 
 
-def start_python_board(plant, calibration: Calibration, motor: DCMotor | DCMotorParams | None = None,
-                       baud: int = 1_000_000):
-    """A PythonBoard driving ``plant`` (every coordinate a motor-driven joint), running in a
-    process of its own (board_process.py), and the pty path a host opens:
-    ``(board, slave_path)``. Stop it with ``board.stop()``."""
-    from .board_process import BoardProcess
-    board = BoardProcess("python", plant, calibration, motor, baud)
-    return board, board.slave_path
-
-
-def serve(plant, truth, calibration: Calibration, motor: DCMotorParams, baud: int):
-    """In the emulator's process (emulator_process.py): a running board on ``plant``, which
-    it steps every physics step (1 ms) and publishes to ``truth``."""
+def serve(plant, truth, calibration: Calibration, motor: DCMotorParams, baud: int, period: float | None = None):
+    """In the emulator's process (emulator_process.py): a running board on ``plant``. In real
+    time (``period`` None) it steps the plant every physics step (1 ms) and publishes each to
+    ``truth``; in lockstep with a host of control period ``period`` it publishes each STATE's
+    sample and counts what it served."""
     board = BoardPlant(plant, calibration, DCMotor(motor))
-    board_ = PythonBoard(board, baud, idle_tick=board.physics_dt, on_state=truth.publish).start()
+    board_ = PythonBoard(board, baud, idle_tick=board.physics_dt, on_state=truth.publish, period=period,
+                         on_served=truth.served).start()
     return board_, {"slave_path": board_.slave_path}

@@ -10,6 +10,18 @@ duty (BoardPlant.step). Board time and plant time therefore advance together; th
 only sets the pace. The default step is 1024 us, exactly one period of the 977-Hz PWM, so a
 step's time-high fraction is the PWM duty itself, whatever the phase of the timers.
 
+In lockstep (``period`` given: the ``serial`` transport's ``clock = "lockstep"``) the wall
+clock sets nothing. The harness is gated: a host's bytes reach the USART one whole frame at a
+time, when this side releases it, and what the firmware sends reaches the pty when this side
+flushes it. Tick c spans [c T, (c+1) T) of AVR time from the first COMMAND. A COMMAND (either
+kind) is released at once and the AVR and the plant run to the end of its tick, in steps of
+at most ``step_us``, where the plant's state is published as the true state (as the Python
+board does: python_board.py); a POLL or HELLO is released and run in PACE_US steps until its
+answer is out. An answer is flushed after the step it completed in; each frame finished with
+and each byte flushed is counted (emulator_process.Truth). Before the first COMMAND the plant
+waits on its stand while the AVR runs. The AVR's cycles, and so the firmware's behaviour,
+depend on nothing but the bytes and the plant.
+
 The firmware and the harness are built with make on first use, into
 ``$XDG_CACHE_HOME/biped-adrc/firmware/`` (``~/.cache/...``, framework/build_cache.py), one
 folder per version of their sources. Debian/Ubuntu packages: gcc-avr avr-libc binutils-avr (firmware), simavr
@@ -34,7 +46,7 @@ from biped_adrc.motor import DCMotor, DCMotorParams
 
 from .board_model import BoardPlant
 from .calibration import Calibration
-from .protocol import JOINTS
+from .protocol import COMMAND, COMMAND_QUIET, JOINTS, StreamDecoder
 
 HERE = Path(__file__).resolve().parent
 FIRMWARE_DIR = HERE / "firmware"
@@ -96,21 +108,33 @@ def build_harness(out: Path | None = None) -> Path:
 @dataclass(frozen=True)
 class Step:
     """One harness step: board time at its end (us since reset), the signed duty measured on
-    each joint's pins over it, and the ADC counts the board was given for it."""
+    each joint's pins over it, the ADC counts the board was given for it, and the frames the
+    firmware has sent since reset."""
     time_us: int
     duty: np.ndarray
     adc: np.ndarray
+    frames_out: int = 0
+
+
+BOOT_LIMIT_US = 200_000        # lockstep: how long the AVR may run to answer a frame before the first COMMAND
 
 
 class SimavrBoard:
     """The emulated UNO running the real firmware; the host opens :attr:`slave_path`.
 
-    ``paced`` (default): a thread steps board and plant in real time. Otherwise nothing runs
-    until the caller calls :meth:`step` (lockstep, independent of the machine's speed)."""
+    ``paced`` (default): a thread steps board and plant in real time. ``period``: a thread
+    serves a host in lockstep (module docstring). Neither: nothing runs until the caller
+    steps it by hand -- :meth:`feed` hands the USART the host's next frame, :meth:`step`
+    runs AVR and plant, :meth:`flush` writes what the firmware sent to the pty -- so that
+    what happens depends on nothing but the calls (the tests' lockstep)."""
 
     def __init__(self, plant_board: BoardPlant, baud: int, firmware_elf: str | Path | None = None,
                  step_us: int = STEP_US, history: int = 20_000, paced: bool = True,
-                 harness: str | Path | None = None, pace_us: int = PACE_US, on_state=None):
+                 harness: str | Path | None = None, pace_us: int = PACE_US, on_state=None,
+                 period: float | None = None, on_served=None):
+        """``on_state(t, q, v)``: after each paced step, or in lockstep at each tick's end;
+        ``on_served(consumed, written)``: lockstep's count of the bytes finished with and
+        answered."""
         if len(plant_board.duty) != JOINTS:
             raise ValueError(f"the board drives {JOINTS} joints, the plant has {len(plant_board.duty)}")
         if step_us < 1:
@@ -124,6 +148,8 @@ class SimavrBoard:
         harness = Path(harness) if harness else build_harness()
         self.pace_us = int(pace_us)
         self.on_state = on_state                     # called with (wall time, q, v) after each step
+        self.period_us = None if period is None else int(round(period * 1e6))
+        self.on_served = on_served
         self.lock = threading.Lock()                 # guards the plant (the host may read its truth)
         self._io = threading.Lock()                  # one exchange with the harness at a time
         self.steps: deque[Step] = deque(maxlen=history)
@@ -144,10 +170,17 @@ class SimavrBoard:
         self._stopped = False
         self._thread = threading.Thread(target=self._run, name="simavr-board", daemon=True)
         self._t0 = time.perf_counter()
-        if paced:
+        self._frames_out = 0
+        if self.period_us is not None:
+            self._exchange("gate 1")
+            self._thread = threading.Thread(target=self._lockstep, name="simavr-board", daemon=True)
+            self._thread.start()
+        elif paced:
             if self.pace_us > 0:
                 self._exchange(f"pace {self.pace_us}")
             self._thread.start()
+        else:
+            self._exchange("gate 1")
 
     # --- life -----------------------------------------------------------------------------
     @property
@@ -218,25 +251,80 @@ class SimavrBoard:
             raise RuntimeError(f"simavr harness: {' '.join(reply) or self._last_words()}")
         return reply
 
-    def step(self) -> Step:
-        """One lockstep exchange with the harness and the matching plant step."""
+    def step(self, us: int | None = None, plant: bool = True) -> Step:
+        """One exchange with the harness (``us`` microseconds of AVR time, default ``step_us``)
+        and the matching plant step (``plant`` False: the plant stays where it is)."""
+        us = self.step_us if us is None else int(us)
         with self.lock:
             counts = np.asarray(self.board.adc_counts(), dtype=int)
         t = time.perf_counter()
-        reply = self._exchange(f"step {self.step_us} {' '.join(str(int(c)) for c in counts)}")
+        reply = self._exchange(f"step {us} {' '.join(str(int(c)) for c in counts)}")
         self.harness_s += time.perf_counter() - t
-        if len(reply) != JOINTS + 2 or reply[0] != "pwm":
+        if len(reply) != JOINTS + 3 or reply[0] != "pwm":
             raise RuntimeError(f"simavr harness: unexpected reply {' '.join(reply)}")
         duty = np.array([float(x) for x in reply[1:1 + JOINTS]])
-        dt = self.step_us * 1e-6
-        with self.lock:
-            self.board.step(duty, dt)
-            if self.on_state is not None:
-                self.on_state(time.perf_counter(), self.board.plant.q, self.board.plant.v)
+        dt = us * 1e-6
+        if plant:
+            with self.lock:
+                self.board.step(duty, dt)
+                if self.on_state is not None and self.period_us is None:
+                    self.on_state(time.perf_counter(), self.board.plant.q, self.board.plant.v)
         self.sim_s += dt
-        record = Step(int(reply[-1]), duty, counts)
+        record = Step(int(reply[-2]), duty, counts, int(reply[-1]))
         self.steps.append(record)
         return record
+
+    def feed(self, timeout: float = 0.2) -> bytes | None:
+        """Gated: wait up to ``timeout`` seconds for the host's next whole frame on the pty and
+        hand it to the USART from the next step on; its bytes, or None if none came."""
+        reply = self._exchange(f"frame {max(1, int(timeout * 1e3))}")
+        return bytes.fromhex(reply[1]) if reply[0] == "frame" else None
+
+    def flush(self) -> int:
+        """Gated: write what the firmware has sent to the pty; the number of bytes."""
+        return int(self._exchange("flush")[1])
+
+    def _lockstep(self) -> None:
+        """Serve the host frame by frame on the AVR's clock (module docstring)."""
+        decoder = StreamDecoder()
+        released, tick, start_us = False, 0, 0
+        now_us = 0
+        try:
+            while not self._stop.is_set():
+                wire = self.feed()
+                if wire is None:
+                    continue
+                frames = decoder.feed(wire)
+                ends_tick = not frames or frames[-1].type in (COMMAND, COMMAND_QUIET)
+                if ends_tick and not released and frames:
+                    released, start_us = True, now_us
+                if ends_tick and released:              # run to the end of the tick
+                    end_us = start_us + (tick + 1) * self.period_us
+                    tick += 1
+                    while now_us < end_us:
+                        now_us = self._lockstep_step(min(self.step_us, end_us - now_us), True)
+                    if self.on_state is not None:
+                        with self.lock:
+                            self.on_state(self.sim_s, self.board.plant.q, self.board.plant.v)
+                else:                                   # a POLL or a HELLO: until answered
+                    limit = now_us + (self.period_us if released else BOOT_LIMIT_US)
+                    sent = self._frames_out
+                    while self._frames_out == sent and now_us < limit:
+                        now_us = self._lockstep_step(min(self.pace_us or STEP_US, limit - now_us), released)
+                if self.on_served is not None:
+                    self.on_served(len(wire), 0)
+        except BaseException as exc:                 # the harness died or the plant diverged
+            self.error = exc
+
+    def _lockstep_step(self, us: int, plant: bool) -> int:
+        """One gated step; an answer completed in it is flushed. The AVR time after it."""
+        record = self.step(us, plant)
+        if record.frames_out != self._frames_out:
+            self._frames_out = record.frames_out
+            written = self.flush()
+            if self.on_served is not None:
+                self.on_served(0, written)
+        return record.time_us
 
     def _run(self) -> None:
         """Step after step against the wall clock. With ``pace_us`` the harness paces the AVR
@@ -262,22 +350,13 @@ class SimavrBoard:
             self.error = exc
 
 
-def start_simavr_board(plant, calibration: Calibration, motor: DCMotor | DCMotorParams | None = None,
-                       baud: int = 1_000_000):
-    """A SimavrBoard driving ``plant`` (every coordinate a motor-driven joint), stepped in a
-    process of its own (board_process.py), and the pty path a host opens:
-    ``(board, slave_path)``. Stop it with ``board.stop()``. The firmware and the harness are
-    built here first, so that a missing tool is the usual one-line error."""
-    from .board_process import BoardProcess
-    board = BoardProcess("simavr", plant, calibration, motor, baud,
-                         firmware_elf=str(build_firmware(baud)), harness=str(build_harness()))
-    return board, board.slave_path
-
-
 def serve(plant, truth, calibration: Calibration, motor: DCMotorParams, baud: int,
-          firmware_elf: str | None = None, harness: str | None = None, pace_us: int = PACE_US):
-    """In the emulator's process (emulator_process.py): a paced SimavrBoard on ``plant``,
-    publishing the plant's state to ``truth`` after every step."""
+          firmware_elf: str | None = None, harness: str | None = None, pace_us: int = PACE_US,
+          period: float | None = None):
+    """In the emulator's process (emulator_process.py): a SimavrBoard on ``plant``, paced
+    (publishing the plant's state to ``truth`` after every step) or, with ``period``, in
+    lockstep with a host of that control period."""
     board = SimavrBoard(BoardPlant(plant, calibration, DCMotor(motor)), baud, firmware_elf=firmware_elf,
-                        harness=harness, pace_us=pace_us, on_state=truth.publish)
+                        harness=harness, pace_us=pace_us, on_state=truth.publish, period=period,
+                        on_served=truth.served)
     return board, {"slave_path": board.slave_path}

@@ -11,7 +11,7 @@ direction pin. Two ways of sampling the potentiometers (``sample``, as the CAN b
   the STATE that answered the previous COMMAND, converted to radians by the calibration
   (eq. 12's output y = q), so y_k is about one period old. ``read`` waits for it at most
   until one period has passed since the COMMAND was sent (0.44 ms a round trip at 1 Mbaud,
-  3.8 ms at 115200), and no later than ``read_by`` (a paced loop's limit, Pacer.read_by); a
+  3.8 ms at 115200), and no later than the read's deadline (a paced loop's, Pacer.read_by); a
   STATE that arrives late is used by the next read.
 - ``poll`` (protocol version 2): ``read()`` sends POLL and waits for the STATE answering it
   (its ``ack`` = the POLL's seq) until ``POLL_WAIT`` periods after the read began, so y_k is
@@ -25,6 +25,13 @@ the link is lost (LinkLost: the loop makes a safe stop and keeps its log). The d
 vanishing (an error on read or write) is a lost link at once. A read that gets no STATE
 returns NaN positions, which the loop predicts from the estimate.
 
+Clock: a real board runs on the wall clock (``realtime``). An emulated one runs in
+``lockstep`` by default (framework/clock.py): it advances one control period per COMMAND,
+and each read waits for its STATE -- or until the board has served every byte sent and
+every byte it answered has arrived, when no STATE is coming (a corrupt frame, a muted
+board: a missing sample at once) -- with no deadline but the liveness timeout. The bytes
+are the same; only the waiting changes.
+
 Measurement time: ``t = k T`` for the k-th read since activation -- the loop's own
 schedule (the Pacer starts tick k at t0 + k T and the reference is sampled at k T), so it
 is monotonic whatever the board's clock does. The positions are older than that: in
@@ -36,8 +43,10 @@ after the read began. The board's clock is kept, unwrapped, in ``board_status.ti
 firmware on simavr, simavr_board.py), coupled to (a copy of) the scenario's plant, in a
 process of its own (board_process.py), and opens that pty: the same bytes, termios and
 pyserial as a real board, and this process holds its interpreter alone. Its measurements
-also carry the plant's true state at the read (shared memory: the newest physics step,
-carried forward to the read with its velocity), for the run's metrics only.
+also carry the plant's true state (shared memory: in real time the newest physics step,
+carried forward to the read with its velocity; in lockstep the STATE's sample), for the
+run's metrics only. ``start_emulator()`` is that board, with this transport's calibration,
+motor, baud and clock (``biped-adrc emulate`` starts one on its own).
 """
 
 from __future__ import annotations
@@ -54,11 +63,13 @@ import numpy as np
 import serial
 
 from biped_adrc import params as params_mod
+from biped_adrc.clock import LIVENESS_TIMEOUT_S, Clock
 from biped_adrc.motor import DCMotor, DCMotorParams
 from biped_adrc.transport import LinkLost, State, Transport, TransportError, check_max_missed, missed_limit
 from biped_adrc.types import Measurement
 
 from . import protocol
+from .board_process import BoardProcess
 from .calibration import ADC_MAX, Calibration
 from .protocol import (COMMAND, COMMAND_QUIET, FLAG_WATCHDOG, HELLO, HELLO_ACK, JOINTS, OLDEST_VERSION, POLL, STATE,
                        VERSION, StreamDecoder, encode)
@@ -141,12 +152,23 @@ def _open_error(port: str, exc: Exception) -> TransportError:
 
 
 class SerialTransport(Transport):
-    """The Arduino board of docs/protocol.md, a real one or the Python emulator."""
+    """The Arduino board of docs/protocol.md, a real one or an emulated one."""
 
     Params = SerialParams
 
-    def __init__(self, params: SerialParams, context):
-        super().__init__(params, context)
+    @classmethod
+    def needs_plant(cls, params: SerialParams) -> bool:
+        return bool(params.emulate)
+
+    def allowed_clocks(self) -> tuple[Clock, ...]:
+        return (Clock.LOCKSTEP, Clock.REALTIME) if self.params.emulate else (Clock.REALTIME,)
+
+    def clock_note(self) -> str:
+        return ("an emulated board runs in lockstep or in real time" if self.params.emulate
+                else f"a board on {self.params.port} runs on the wall clock")
+
+    def __init__(self, params: SerialParams, context, plant=None):
+        super().__init__(params, context, plant)
         if context.m != JOINTS:
             raise TransportError(f"the serial board drives {JOINTS} joints; this scenario actuates {context.m} "
                                  "coordinates (the Brat on a stand: robot.torso = \"supported\")")
@@ -166,6 +188,7 @@ class SerialTransport(Transport):
         self.lost_at: float | None = None                      # clock time LinkLost was raised
         self._port: serial.Serial | None = None
         self._clock = time.perf_counter
+        self._bytes_sent = self._bytes_received = 0
         self._reset_session()
 
     def _reset_session(self) -> None:
@@ -194,20 +217,30 @@ class SerialTransport(Transport):
             raise TransportError(f"a {what} exchange takes {exchange * 1e3:.2f} ms at {self.params.baud} baud, "
                                  f"more than the control period of {self.period * 1e3:g} ms; use baud = 1000000 "
                                  "or a longer control_period")
+        self._bytes_sent = self._bytes_received = 0
         try:
             if self.params.emulate:
-                if self.context.plant is None:
-                    raise TransportError(f"emulate = \"{self.params.emulate}\" needs the scenario's plant; "
-                                         "none was built")
-                if self.params.emulate == "python":
-                    from .python_board import start_python_board as start
-                else:
-                    from .simavr_board import start_simavr_board as start
-                self.board, self.port_name = start(self.context.plant, self.calibration, self.motor, self.params.baud)
+                self.board = self.start_emulator()
+                self.port_name = self.board.slave_path
             self._port = self._open(self.port_name)
         except BaseException:
             self._release()
             raise
+
+    def start_emulator(self) -> BoardProcess:
+        """The board of ``emulate`` ('python' or 'simavr', in a process of its own) on this
+        transport's plant, with its calibration, motor and baud, on its clock; its pty is
+        ``slave_path``. The firmware and the harness are built first, so that a missing tool
+        is the usual one-line error."""
+        if not self.params.emulate or self.plant is None:
+            raise TransportError("start_emulator needs emulate = \"python\" or \"simavr\" and the scenario's plant")
+        period = self.period if self.clock is Clock.LOCKSTEP else None
+        extra = {}
+        if self.params.emulate == "simavr":
+            from .simavr_board import build_firmware, build_harness
+            extra = {"firmware_elf": str(build_firmware(self.params.baud)), "harness": str(build_harness())}
+        return BoardProcess(self.params.emulate, self.plant, self.calibration, self.motor, self.params.baud,
+                            period=period, **extra)
 
     def _open(self, port: str) -> serial.Serial:
         try:
@@ -227,7 +260,7 @@ class SerialTransport(Transport):
             self._handshake()
             self._rejected0, self._overflows0 = self._decoder.rejected, self._decoder.overflows
             self._send_command((0,) * JOINTS)
-            self._pump(self._clock() + self.params.hello_timeout)
+            self._settle(self._clock() + self.params.hello_timeout)
             if not self._answered:
                 raise TransportError(f"the board on {self.port_name} answered HELLO but no COMMAND within "
                                      f"{self.params.hello_timeout:g} s; check its firmware")
@@ -241,10 +274,13 @@ class SerialTransport(Transport):
     def _handshake(self) -> None:
         """docs/protocol.md, session step 1: HELLO every 100 ms until a HELLO_ACK, every other
         byte discarded (an UNO runs its bootloader for a while after the port resets it)."""
-        tries = max(1, int(round(self.params.hello_timeout / HELLO_EVERY)))
+        lockstep = self.clock is Clock.LOCKSTEP
+        tries = 1 if lockstep else max(1, int(round(self.params.hello_timeout / HELLO_EVERY)))
         received = 0
         for _ in range(tries):
             self._write(encode(self._next_seq(), HELLO, VERSION))
+            if lockstep:
+                self._await()
             deadline = self._clock() + HELLO_EVERY
             while self._hello_ack is None:
                 data = self._read_now()
@@ -293,7 +329,7 @@ class SerialTransport(Transport):
             try:
                 self._send_command((0,) * JOINTS)
                 self._stopped = True
-                self._pump(self._clock() + 2 * self.period)
+                self._settle(self._clock() + 2 * self.period)
             except LinkLost:
                 pass
 
@@ -308,7 +344,7 @@ class SerialTransport(Transport):
             self.board.stop()                      # idempotent; kept for inspection after the run
 
     # --- data ---------------------------------------------------------------------------------
-    def read(self) -> Measurement:
+    def read(self, deadline: float | None = None) -> Measurement:
         if self.state is not State.ACTIVE:
             raise self._inactive()
         now = self._clock()
@@ -317,9 +353,10 @@ class SerialTransport(Transport):
             seq = self._next_seq()
             self._write(encode(seq, POLL))
             self._expect(seq)
-            self._pump(self.wait_limit(now + POLL_WAIT * self.period))
+            until = now + POLL_WAIT * self.period
         else:
-            self._pump(self.wait_limit(self._await_time + self.period))
+            until = self._await_time + self.period
+        self._settle(until if deadline is None or until < deadline else deadline)
         t = self._k * self.period
         self._k += 1
         if self._answered or self._fresh:
@@ -378,6 +415,7 @@ class SerialTransport(Transport):
     def _write(self, wire: bytes) -> None:
         try:
             self._port.write(wire)
+            self._bytes_sent += len(wire)
         except serial.SerialTimeoutException:
             raise self._lost("takes no data (write timeout)") from None
         except (serial.SerialException, OSError) as exc:
@@ -386,9 +424,41 @@ class SerialTransport(Transport):
 
     def _read_now(self) -> bytes:
         try:
-            return self._port.read(4096)              # timeout = 0: what has arrived, at once
+            data = self._port.read(4096)              # timeout = 0: what has arrived, at once
         except (serial.SerialException, OSError) as exc:
             raise self._lost(f"vanished ({exc})") from None
+        self._bytes_received += len(data)
+        return data
+
+    def _settle(self, deadline: float) -> None:
+        """Wait for the STATE awaited: in lockstep until it is in or no answer is coming
+        (``_await``), else until ``deadline``."""
+        if self.clock is Clock.LOCKSTEP:
+            self._await()
+        else:
+            self._pump(deadline)
+
+    def _await(self) -> None:
+        """Lockstep: take what arrives until the emulated board has finished with every byte
+        sent (its tick included: its true state is then the tick's) and every byte it answered
+        is in (emulator_process.Truth): nothing more is coming. A board silent for
+        LIVENESS_TIMEOUT_S is a lost link."""
+        fd = self._port.fileno()
+        give_up = self._clock() + LIVENESS_TIMEOUT_S
+        while True:
+            data = self._read_now()
+            if data:
+                self._take(data)
+            consumed, written = self.board.progress()
+            if consumed >= self._bytes_sent and self._bytes_received >= written:
+                return
+            if not self.board.alive:
+                raise self._lost(f"is gone: its emulator process ended (exit code {self.board.process.poll()})")
+            if self._clock() > give_up:
+                raise LinkLost(f"the emulated board on {self.port_name} has not answered for "
+                               f"{LIVENESS_TIMEOUT_S:g} s (lockstep)")
+            if not data:
+                select.select([fd], [], [], 0.002)
 
     def _pump(self, deadline: float) -> None:
         """Take what arrives until the STATE awaited (answering the last COMMAND or POLL) is

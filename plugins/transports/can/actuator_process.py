@@ -53,3 +53,7 @@ class ActuatorProcess(EmulatorProcess):
     def sampled_truth(self) -> tuple[np.ndarray, np.ndarray]:
         """(q, v) as each motor's latest reply sampled it (emulator.py)."""
         return self.plant_state.at(None)
+
+    def progress(self) -> tuple[float, float]:
+        """Lockstep: (frames the motors have served, replies they sent)."""
+        return self.plant_state.progress()

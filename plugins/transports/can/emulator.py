@@ -22,6 +22,14 @@ come later and later, as on hardware. ``bitrate = None`` is an ideal bus (no wir
 A frame served after the physics thread moved past its instant reads the state at service
 time (``late_frames``).
 
+Lockstep (``lockstep = True``: the ``can`` transport's ``clock = "lockstep"``). The host
+stamps its frames with its virtual time (t_k = k T) instead of the wall clock, and nothing
+here follows the wall clock: no physics thread, no waiting. Frames are served a round at a
+time -- a round is one frame for each motor, as the host always addresses all its motors
+together -- in the order they would arrive on their buses, so that frames of several buses,
+which reach this process in any order, move the plant in one order only. Each served frame
+and each reply is counted (``on_served``), so the host knows when no reply is coming.
+
 The plant stays at its initial state until the first motor enters motor mode (a robot
 released from its stand at that instant). Motor j (``ids[j]``) drives the plant's actuated
 coordinate j; it reports ``direction_j * (q_j - offset_j) - zero_j`` (set-zero sets zero_j).
@@ -38,6 +46,7 @@ carrying another id) and ``send_error_frame``.
 from __future__ import annotations
 
 import math
+import select
 import threading
 import time
 from typing import Iterable, Sequence
@@ -46,6 +55,7 @@ import can
 import numpy as np
 
 from . import mit
+from .pipe_bus import PipeBus
 
 
 class ActuatorEmulator:
@@ -57,7 +67,7 @@ class ActuatorEmulator:
                  dt: float = 0.001, host_id: int = 0, directions: Sequence[float] | None = None,
                  offsets: Sequence[float] | None = None, bitrate: float | None = 1_000_000,
                  lag: float = 0.003, backlog: float = 0.002, buses: Sequence[can.BusABC] | None = None,
-                 bus_of: Sequence[int] | None = None, on_sample=None):
+                 bus_of: Sequence[int] | None = None, on_sample=None, lockstep: bool = False, on_served=None):
         m = len(plant.actuated)
         if len(ids) != m:
             raise ValueError(f"{len(ids)} motor ids for the plant's {m} actuated coordinates")
@@ -87,6 +97,8 @@ class ActuatorEmulator:
         self._threads: list[threading.Thread] = []
         self._buses: list[can.BusABC] = []
         self.on_sample = on_sample             # called (lock held) with (wall time, q, v) at each sample
+        self.lockstep = bool(lockstep)
+        self.on_served = on_served             # lockstep: called with (frames served, replies sent)
         # Motor state (motor frame): mode, held command, zero offset, applied torque.
         self.enabled = np.zeros(m, dtype=bool)
         self._p_des = np.zeros(m)
@@ -105,6 +117,7 @@ class ActuatorEmulator:
         self._tick = self.dt / self.TICKS_PER_STEP
         self._h = [k * self._tick for k in range(self.TICKS_PER_STEP + 1)]
         self._clock_offset = 0.0               # perf_counter() - time.time()
+        self._stamp = 0.0                      # lockstep: the modelled time of the reply being sent
         # Faults.
         self._silent: set[int] = set()
         self._wrong_id: dict[int, list] = {}   # id -> [id to report, replies left]
@@ -123,11 +136,18 @@ class ActuatorEmulator:
         if self._threads:
             return self
         self._buses = self._given if self._given is not None else [can.Bus(interface="virtual", channel=self.channel)]
-        self._clock_offset = time.perf_counter() - time.time()
         self._stop.clear()
-        self._threads = [threading.Thread(target=self._serve, args=(i,), name=f"can-emulator-bus-{i}", daemon=True)
-                         for i in range(len(self._buses))]
-        self._threads.append(threading.Thread(target=self._physics, name="can-emulator-physics", daemon=True))
+        if self.lockstep:
+            self._clock_offset = 0.0           # the host's stamps are virtual time already
+            for bus in self._buses:
+                if hasattr(bus, "clock"):      # a reply is stamped with its arrival on the modelled wire
+                    bus.clock = lambda: self._stamp
+            self._threads = [threading.Thread(target=self._serve_rounds, name="can-emulator-lockstep", daemon=True)]
+        else:
+            self._clock_offset = time.perf_counter() - time.time()
+            self._threads = [threading.Thread(target=self._serve, args=(i,), name=f"can-emulator-bus-{i}", daemon=True)
+                             for i in range(len(self._buses))]
+            self._threads.append(threading.Thread(target=self._physics, name="can-emulator-physics", daemon=True))
         for th in self._threads:
             th.start()
         return self
@@ -219,6 +239,79 @@ class ActuatorEmulator:
                 bus.send(can.Message(arbitration_id=self.host_id, data=reply, is_extended_id=False))
             except can.CanError:
                 return
+
+    def _serve_rounds(self) -> None:
+        """Lockstep: collect a round (one frame per motor, from whichever buses), then serve it
+        in the order of the frames' arrivals on their own wires (module docstring)."""
+        buses, index, L = self._buses, self.index, self.limits
+        wire_free = [0.0] * len(buses)
+        m = len(self.ids)
+        round_: list = []                      # (bus, joint, message), each bus's in its order
+        while not self._stop.is_set():
+            msg, which = self._next_frame(0.2)
+            if msg is None:
+                continue
+            j = index.get(msg.arbitration_id)
+            if (msg.is_error_frame or msg.is_remote_frame or j is None or len(msg.data) != mit.COMMAND_LENGTH
+                    or self.bus_of[j] != which):
+                if self.on_served is not None:
+                    self.on_served(1, 0)       # another node's frame: nothing to serve
+                continue
+            if any(jj == j for _, jj, _ in round_):
+                self._serve_round(round_, wire_free)       # a motor addressed twice: the round was short
+                round_ = []
+            round_.append((which, j, msg))
+            if len(round_) == m:
+                if not self._serve_round(round_, wire_free):
+                    return
+                round_ = []
+
+    def _next_frame(self, timeout: float):
+        """(message, bus index) of the next frame on any bus, or (None, None) after ``timeout``."""
+        buses = self._buses
+        for i, bus in enumerate(buses):
+            msg = bus.recv(0.0)
+            if msg is not None:
+                return msg, i
+        try:
+            select.select([b.fileno() for b in buses], [], [], timeout)
+        except (NotImplementedError, ValueError, OSError):
+            time.sleep(min(timeout, 1e-3))         # a bus without a descriptor (python-can virtual)
+        for i, bus in enumerate(buses):
+            msg = bus.recv(0.0)
+            if msg is not None:
+                return msg, i
+        return None, None
+
+    def _serve_round(self, round_: list, wire_free: list) -> bool:
+        """Serve one round of frames in arrival order; False when the plant failed."""
+        timed = []
+        for n, (which, j, msg) in enumerate(round_):
+            arrival = max(msg.timestamp, wire_free[which]) + self._t_cmd
+            wire_free[which] = arrival + self._t_reply
+            timed.append((arrival, which, n, j, msg))
+        timed.sort(key=lambda x: x[:3])
+        replies = 0
+        for arrival, which, _, j, msg in timed:
+            data = bytes(msg.data)
+            kind = mit.special_kind(data)
+            cmd = None if kind else mit.decode_command(data, self.limits)
+            with self._lock:
+                if not self._released and kind == "enter":
+                    self._released, self._wall = True, arrival
+                if not self._step_to(arrival):
+                    return False
+                reply = self._handle(j, kind, cmd)
+            if reply is not None:
+                self._stamp = arrival + self._t_reply
+                try:
+                    self._buses[which].send(can.Message(arbitration_id=self.host_id, data=reply, is_extended_id=False))
+                except can.CanError:
+                    return False
+                replies += 1
+        if self.on_served is not None:
+            self.on_served(len(round_), replies)
+        return True
 
     def _handle(self, j: int, kind: str | None, cmd: mit.Command | None) -> bytes | None:
         """Apply one frame to motor j (lock held); the reply, or None when silenced."""
@@ -316,9 +409,9 @@ class ActuatorEmulator:
 def serve(plant, truth, ids, limits: mit.Limits, fds: Sequence[int], bus_of: Sequence[int], **kwargs):
     """In the emulator's process (emulator_process.py): the motors on the socket-pair ends
     ``fds`` (one bus each), coupled to ``plant``; each sample is published to ``truth`` (the
-    state each motor's latest reply sampled, as :meth:`ActuatorEmulator.sampled_truth`)."""
-    from .pipe_bus import PipeBus
+    state each motor's latest reply sampled, as :meth:`ActuatorEmulator.sampled_truth`), and
+    in lockstep what was served is counted there."""
     buses = [PipeBus(fd, channel=f"bus {i}", history=0) for i, fd in enumerate(fds)]    # nobody listens here
     emulator = ActuatorEmulator(plant, ids, limits, buses=buses, bus_of=bus_of, on_sample=truth.publish,
-                                **kwargs).start()
+                                on_served=truth.served, **kwargs).start()
     return emulator, {"buses": len(buses)}

@@ -5,9 +5,10 @@ carries the same ``can.Message`` objects, with the sender's timestamp (``time.ti
 ``send``, as the virtual bus stamps them), across.
 
 Like the virtual bus it has no bit timing: a frame arrives as soon as the other process
-reads it. The emulator models the wire time itself (emulator.py). Each end keeps a bounded
-``history`` of the frames it sent and received (``is_rx``), which is what a listener on the
-bus would see.
+reads it. The emulator models the wire time itself (emulator.py), from the timestamps; a
+lockstep host stamps its frames with its virtual time instead (``clock``). Each end keeps a
+bounded ``history`` of the frames it sent and received (``is_rx``), which is what a
+listener on the bus would see, and counts the frames it received (``received``).
 """
 
 from __future__ import annotations
@@ -34,12 +35,15 @@ class PipeBus(can.BusABC):
     """One end of a :func:`socket_pair`, as a python-can bus (``fd``: the socket's descriptor,
     which the bus then owns)."""
 
-    def __init__(self, fd: int, channel: str = "pipe", history: int = HISTORY, **kwargs):
+    def __init__(self, fd: int, channel: str = "pipe", history: int = HISTORY, clock=time.time, **kwargs):
+        """``clock``: what a sent frame is stamped with (the virtual bus's ``time.time()``)."""
         self.sock = socket.socket(fileno=fd)
         self.sock.setblocking(False)
         self.channel_info = f"pipe {channel}"
         self.channel = channel
         self.history: deque = deque(maxlen=history)
+        self.clock = clock
+        self.received = 0
         super().__init__(channel=channel, **kwargs)
 
     def fileno(self) -> int:
@@ -48,7 +52,7 @@ class PipeBus(can.BusABC):
     def send(self, msg: can.Message, timeout: float | None = None) -> None:
         flags = (_ERROR if msg.is_error_frame else 0) | (_REMOTE if msg.is_remote_frame else 0) | \
                 (_EXTENDED if msg.is_extended_id else 0)
-        stamp = time.time()
+        stamp = self.clock()
         data = bytes(msg.data)
         try:
             self.sock.send(_FRAME.pack(stamp, msg.arbitration_id, flags, len(data), data))
@@ -77,6 +81,7 @@ class PipeBus(can.BusABC):
             raise can.CanOperationError(f"{self.channel}: {exc}") from None
         if not raw:                                  # the other end closed
             raise can.CanOperationError(f"{self.channel}: the other end of the link closed")
+        self.received += 1
         stamp, arbitration_id, flags, dlc, data = _FRAME.unpack(raw)
         msg = can.Message(timestamp=stamp, arbitration_id=arbitration_id, data=data[:dlc], dlc=dlc,
                           is_extended_id=bool(flags & _EXTENDED), is_error_frame=bool(flags & _ERROR),

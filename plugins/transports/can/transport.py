@@ -13,8 +13,8 @@ them). Two ways of sampling (``sample``):
   delay the observer (eq. 12) does not model: fine at 2 ms, ruinous at the paper's 5 ms
   (docs/can.md).
 
-A reply that has not arrived ``reply_timeout`` after its request (or by ``read_by``, a paced
-loop's limit, if that comes first; not in poll's wait for replies still owed) is missing: its coordinate
+A reply that has not arrived ``reply_timeout`` after its request (or by the read's deadline,
+a paced loop's, if that comes first; not in poll's wait for replies still owed) is missing: its coordinate
 reads NaN for that tick (the loop predicts it from the estimate), and
 ``max_missed`` consecutive misses of one joint, or any CAN error frame, are a lost link.
 Only a fully actuated robot can be measured this way (e.g. ``robot.torso = "supported"``):
@@ -27,7 +27,14 @@ one leg a bus), as a real robot spreads its motors over buses to fit its rate.
 ``emulate = true`` runs an :class:`ActuatorEmulator` coupled to (a copy of) the scenario's
 plant in a process of its own (actuator_process.py); the host reaches it over one socket
 pair per channel (pipe_bus.py) instead of a real interface (hardware-in-the-loop without
-hardware).
+hardware). Emulated motors run in ``lockstep`` by default (framework/clock.py): the host
+stamps every frame with its tick's time k T instead of the wall clock, the emulator moves
+its plant to each frame's arrival on that clock, and a read waits for its replies -- or
+until the motors have served every frame sent and every reply they sent is in, when no
+reply is coming -- with no deadline but the liveness timeout. The frames are the same; only
+the waiting changes. On a real interface the clock is ``realtime``.
+
+``Measurement.t`` is k T for the k-th read since activation, on either clock.
 """
 
 from __future__ import annotations
@@ -41,6 +48,7 @@ from typing import Literal
 import can
 import numpy as np
 
+from biped_adrc.clock import LIVENESS_TIMEOUT_S, Clock
 from biped_adrc.transport import LinkLost, State, Transport, TransportError, check_max_missed, missed_limit
 from biped_adrc.types import Measurement
 
@@ -147,8 +155,19 @@ class CanTransport(Transport):
 
     Params = CanParams
 
-    def __init__(self, params: CanParams, context):
-        super().__init__(params, context)
+    @classmethod
+    def needs_plant(cls, params: CanParams) -> bool:
+        return bool(params.emulate)
+
+    def allowed_clocks(self) -> tuple[Clock, ...]:
+        return (Clock.LOCKSTEP, Clock.REALTIME) if self.params.emulate else (Clock.REALTIME,)
+
+    def clock_note(self) -> str:
+        return ("emulated motors run in lockstep or in real time" if self.params.emulate
+                else f"motors on '{self.params.interface}' run on the wall clock")
+
+    def __init__(self, params: CanParams, context, plant=None):
+        super().__init__(params, context, plant)
         self.limits = params.limits()
         self.m = context.m
         self.ids = tuple(params.ids) if params.ids is not None else tuple(range(1, self.m + 1))
@@ -187,7 +206,8 @@ class CanTransport(Transport):
         self._raw_max = math.floor((self.torque_limit - L.t_min) * self._t_scale + 1e-9)
         self._held = [self._torque_frame(0.0)] * self.m
         self._sent_at = 0.0
-        self._t0: float | None = None
+        self._k = 0                            # reads since activation: tick k is at k T
+        self._vt = 0.0                         # lockstep: the host's virtual time, stamped on each frame
         self._pending_first = False
 
     # --- lifecycle ---------------------------------------------------------------------
@@ -211,11 +231,11 @@ class CanTransport(Transport):
                 raise TransportError(f"[transport] {key} needs {self.m} values (one per joint), got {len(value)}")
         if p.emulate and p.interface != "virtual":
             raise TransportError(f"emulate = true needs interface \"virtual\", got \"{p.interface}\"")
-        if p.emulate and ctx.plant is None:
+        if p.emulate and self.plant is None:
             raise TransportError("emulate = true needs a simulated plant; none was built for this scenario")
-        if p.emulate and p.emulator_dt > ctx.plant.max_stable_step():
+        if p.emulate and p.emulator_dt > self.plant.max_stable_step():
             raise TransportError(f"emulator_dt = {p.emulator_dt:g} s exceeds the stable RK4 step "
-                                 f"{ctx.plant.max_stable_step():.3g} s of the ground model; lower it")
+                                 f"{self.plant.max_stable_step():.3g} s of the ground model; lower it")
         k = len(self.channels)
         if not self.channels or self.m % k or len(set(self.channels)) != k:
             raise TransportError(f"[transport] channel lists {k} buses for {self.m} joints: give distinct channels, "
@@ -228,7 +248,7 @@ class CanTransport(Transport):
                           "sample = \"reply\" or spread the joints over more buses (channel = [...])",
                           BusLoadWarning, stacklevel=2)
         if p.emulate:
-            self._start_emulator()
+            self.emulator = self.start_emulator()
         else:
             for channel in self.channels:
                 try:
@@ -240,14 +260,17 @@ class CanTransport(Transport):
                                          f"{detail}") from None
         self.bus = self.buses[0]
 
-    def _start_emulator(self) -> None:
-        """The motors in their own process, one socket pair per channel."""
-        ctx, p = self.context, self.params
+    def start_emulator(self) -> ActuatorProcess:
+        """The motors in their own process on this transport's plant, one socket pair per
+        channel (the host's ends become ``links``, its buses), on its clock."""
+        p = self.params
+        lockstep = self.clock is Clock.LOCKSTEP
         pairs = [socket_pair() for _ in self.channels]
         try:
-            self.emulator = ActuatorProcess(ctx.plant, self.ids, self.limits, [b.fileno() for _, b in pairs],
-                                            self.bus_of, dt=p.emulator_dt, host_id=p.host_id, bitrate=p.bitrate,
-                                            directions=self.direction.tolist(), offsets=self.offset.tolist())
+            emulator = ActuatorProcess(self.plant, self.ids, self.limits, [b.fileno() for _, b in pairs],
+                                       self.bus_of, dt=p.emulator_dt, host_id=p.host_id, bitrate=p.bitrate,
+                                       directions=self.direction.tolist(), offsets=self.offset.tolist(),
+                                       lockstep=lockstep)
         except BaseException:
             for a, b in pairs:
                 a.close()
@@ -255,8 +278,10 @@ class CanTransport(Transport):
             raise
         for _, b in pairs:
             b.close()
-        self.links = [PipeBus(a.detach(), channel=channel) for (a, _), channel in zip(pairs, self.channels)]
+        stamp = (lambda: self._vt) if lockstep else time.time
+        self.links = [PipeBus(a.detach(), channel=channel, clock=stamp) for (a, _), channel in zip(pairs, self.channels)]
         self.buses = list(self.links)
+        return emulator
 
     def _shutdown_buses(self) -> None:
         for bus in self.buses:
@@ -279,7 +304,8 @@ class CanTransport(Transport):
         self._await_all(timeout, "a zero-torque command")
         self._missed[:] = 0
         self._pending[:] = 0
-        self._t0 = None
+        self._k = 0
+        self._vt = 0.0
         # 'reply' sampling: the first read returns these replies; 'poll' polls as always.
         self._pending_first = self.params.sample == "reply"
 
@@ -312,12 +338,14 @@ class CanTransport(Transport):
             self._shutdown_buses()
 
     # --- data -------------------------------------------------------------------------
-    def read(self) -> Measurement:
+    def read(self, deadline: float | None = None) -> Measurement:
         if self.state is not State.ACTIVE:
             raise self._inactive()
-        first = self._t0 is None
-        if first:
-            self._t0 = time.perf_counter()
+        first = self._k == 0
+        t = self._k * self.period
+        self._k += 1
+        self._vt = t
+        lockstep = self.clock is Clock.LOCKSTEP
         if self._pending_first:
             self._pending_first = False
         else:
@@ -329,13 +357,18 @@ class CanTransport(Transport):
                 # for the answer to the poll (MIT replies carry no sequence number).
                 owed = np.flatnonzero(self._pending > 0)
                 if owed.size:
-                    self._collect(time.perf_counter() + self.reply_timeout, owed)
+                    self._collect(None if lockstep else time.perf_counter() + self.reply_timeout, owed)
                     self.counters.timeouts += int(self._pending[owed].sum())
                     self._pending[owed] = 0
                 self._send_all(self._held)
             # The first sample has no earlier one to fall back on: it gets activation's patience.
             timeout = self.params.activate_timeout if first else self.reply_timeout
-            got = self._collect(self._sent_at + timeout if first else self.wait_limit(self._sent_at + timeout))
+            until = self._sent_at + timeout
+            if lockstep:
+                until = None
+            elif not first and deadline is not None and deadline < until:
+                until = deadline
+            got = self._collect(until)
             missing = [j for j in range(self.m) if j not in got]
             if missing:
                 if not poll:
@@ -352,7 +385,6 @@ class CanTransport(Transport):
                                    f"has not replied for {self._missed[worst]} period(s) on "
                                    f"'{self.channels[self.bus_of[worst]]}'{why}")
             self._missed[list(got)] = 0
-        t = time.perf_counter() - self._t0
         if self.emulator is None:
             return Measurement(t, self._q.copy())
         true_q, true_v = self.emulator.sampled_truth()
@@ -412,21 +444,40 @@ class CanTransport(Transport):
             return None
         return j, reply.position
 
-    def _collect(self, deadline: float, joints=None) -> set:
+    def _collect(self, deadline: float | None, joints=None) -> set:
         """Those of ``joints`` (default all) whose newest request was answered by ``deadline``;
         their positions are put in ``self._q``. A motor answers in order, so a reply answers
         the newest request when it leaves none unanswered; earlier ones are late answers to
-        older requests (counted in ``overruns``, never used)."""
+        older requests (counted in ``overruns``, never used). ``deadline`` None (lockstep):
+        until every one is in or the emulator has served everything (``_served``)."""
         want = set(range(self.m)) if joints is None else set(joints)
         got: set = set()
         buses, pending = self.buses, self._pending
+        give_up = time.perf_counter() + LIVENESS_TIMEOUT_S
         while want - got:
-            left = deadline - time.perf_counter()
-            msg = recv_any(buses, left if left > 0 else 0.0)    # past the deadline: only what is already here
-            if msg is None:
-                if left <= 0:
-                    break
-                continue
+            if deadline is None:
+                msg = recv_any(buses, 0.0)
+                if msg is None:
+                    if self._served():
+                        msg = recv_any(buses, 0.0)
+                        if msg is None:
+                            break
+                    elif not self.emulator.alive:
+                        raise LinkLost(f"the emulated motors are gone: their process ended "
+                                       f"(exit code {self.emulator.process.poll()})")
+                    elif time.perf_counter() > give_up:
+                        raise LinkLost(f"the emulated motors have not answered for {LIVENESS_TIMEOUT_S:g} s (lockstep)")
+                    else:
+                        msg = recv_any(buses, 0.002)
+                        if msg is None:
+                            continue
+            else:
+                left = deadline - time.perf_counter()
+                msg = recv_any(buses, left if left > 0 else 0.0)    # past the deadline: only what is already here
+                if msg is None:
+                    if left <= 0:
+                        break
+                    continue
             hit = self._accept(msg)
             if hit is None:
                 continue
@@ -438,6 +489,11 @@ class CanTransport(Transport):
             got.add(j)
             self._q[self._coords[j]] = self.direction[j] * p + self.offset[j]
         return got & want
+
+    def _served(self) -> bool:
+        """Lockstep: the emulator has served every frame sent, and every reply it sent is in."""
+        consumed, written = self.emulator.progress()
+        return consumed >= self.counters.frames_sent and sum(link.received for link in self.links) >= written
 
     def _drain(self) -> None:
         """Consume what has arrived (the answers to earlier requests) without waiting."""
@@ -451,7 +507,7 @@ class CanTransport(Transport):
                 msg = bus.recv(0.0)
 
     def _await_all(self, timeout: float, what: str) -> None:
-        got = self._collect(time.perf_counter() + timeout)
+        got = self._collect(None if self.clock is Clock.LOCKSTEP else time.perf_counter() + timeout)
         if len(got) < self.m:
             silent = [self.ids[j] for j in range(self.m) if j not in got]
             raise TransportError(f"motors {silent} did not answer {what} within {timeout:g} s on "

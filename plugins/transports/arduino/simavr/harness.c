@@ -10,8 +10,19 @@
  *
  *   step <us> <adc0> ... <adc5>    run the AVR for <us> microseconds of simulated time
  *                                  (16 cycles each) with A0..A5 reading these counts
- *   -> pwm <d0> ... <d5> <t_us>    signed duty of each joint measured on the emulated pins
- *                                  over that step, in [-1, 1], and the board time at its end
+ *   -> pwm <d0> ... <d5> <t_us> <frames>
+ *                                  signed duty of each joint measured on the emulated pins
+ *                                  over that step, in [-1, 1], the board time at its end and
+ *                                  the number of frames (0x00 delimiters) the firmware has
+ *                                  sent since reset
+ *   gate 1                         -> gate 1: lockstep with a host (gate 0 undoes it): the
+ *                                  pty's bytes reach the USART only through `frame`, and
+ *                                  what the USART sends reaches the pty only on `flush`
+ *   frame <ms>                     -> frame <hex>: wait up to <ms> milliseconds for the next
+ *                                  whole frame from the pty (its bytes up to and with the
+ *                                  0x00 delimiter), which the USART is then given from the
+ *                                  next step on; -> none if none came, or stdin has a line
+ *   flush                          -> flushed <n>: the bytes the USART sent, written to the pty
  *   stats                          -> stats <sim_us> <run_us>: simulated time so far and the
  *                                  host time spent running the AVR (for speed measurements)
  *   pace <chunk_us>                -> pace <chunk_us>: from now on every step follows the wall
@@ -33,6 +44,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/select.h>
 #include <termios.h>
 #include <time.h>
 #include <unistd.h>
@@ -97,6 +109,9 @@ static avr_irq_t *uart_input;
 static int uart_ready;                 /* simavr's XON/XOFF: room in the USART's receive FIFO */
 static uint8_t rx_buf[4096];           /* bytes from the pty not yet given to the USART */
 static size_t rx_len, rx_pos;
+static int gated;                      /* lockstep: rx only through `frame`, tx only on `flush` */
+static size_t rx_gate;                 /* gated: the USART may be given rx_buf[rx_pos .. rx_gate) */
+static unsigned long frames_out;       /* 0x00 bytes the USART has sent */
 static uint8_t tx_buf[4096];           /* bytes from the USART not yet written to the pty */
 static size_t tx_len;
 static unsigned long tx_dropped;
@@ -200,6 +215,8 @@ static void connect_pins(void)
 static void uart_output_hook(avr_irq_t *irq, uint32_t value, void *param)
 {
     (void)irq, (void)param;
+    if ((value & 0xFF) == 0)
+        frames_out++;
     if (tx_len < sizeof tx_buf)
         tx_buf[tx_len++] = value;
     else
@@ -223,14 +240,22 @@ static void uart_xoff_hook(avr_irq_t *irq, uint32_t value, void *param)
  * rate, and says XOFF when its FIFO is full, so nothing is dropped at any baud. */
 static void feed_uart(void)
 {
-    while (uart_ready && rx_pos < rx_len)
+    size_t limit = gated ? rx_gate : rx_len;
+    while (uart_ready && rx_pos < limit)
         avr_raise_irq(uart_input, rx_buf[rx_pos++]);
 }
 
 static void read_pty(void)
 {
-    if (rx_pos == rx_len)
+    if (rx_pos == rx_len) {
         rx_pos = rx_len = 0;
+        rx_gate = 0;
+    } else if (rx_pos > 0 && rx_len == sizeof rx_buf) {   /* make room: drop what was given */
+        memmove(rx_buf, rx_buf + rx_pos, rx_len - rx_pos);
+        rx_len -= rx_pos;
+        rx_gate -= rx_pos;
+        rx_pos = 0;
+    }
     if (rx_len == sizeof rx_buf)
         return;   /* the rest waits in the pty */
     ssize_t n = read(pty_master, rx_buf + rx_len, sizeof rx_buf - rx_len);
@@ -238,7 +263,58 @@ static void read_pty(void)
         rx_len += n;
 }
 
-static void write_pty(void)
+/* Gated: the end of the next whole frame after rx_gate in rx_buf (0 if there is none yet). */
+static size_t next_frame_end(void)
+{
+    for (size_t i = rx_gate; i < rx_len; i++)
+        if (rx_buf[i] == 0)
+            return i + 1;
+    return 0;
+}
+
+/* `frame <ms>`: wait for a whole frame from the pty, or a line on stdin, or the timeout. */
+static void await_frame(unsigned long ms)
+{
+    double until = 0;
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    until = ts.tv_sec + ts.tv_nsec * 1e-9 + ms * 1e-3;
+    size_t end;
+    while (!(end = next_frame_end())) {
+        if (rx_len == sizeof rx_buf && rx_gate == 0 && rx_pos == 0) {
+            end = rx_len;      /* a run longer than the buffer: hand it over as it is */
+            break;
+        }
+        clock_gettime(CLOCK_MONOTONIC, &ts);
+        double left = until - (ts.tv_sec + ts.tv_nsec * 1e-9);
+        if (left <= 0) {
+            fprintf(proto, "none\n");
+            fflush(proto);
+            return;
+        }
+        fd_set fds;
+        FD_ZERO(&fds);
+        FD_SET(pty_master, &fds);
+        FD_SET(STDIN_FILENO, &fds);
+        struct timeval tv = {(time_t)left, (suseconds_t)((left - (time_t)left) * 1e6)};
+        int ready = select(pty_master > STDIN_FILENO ? pty_master + 1 : STDIN_FILENO + 1, &fds, NULL, NULL, &tv);
+        if (ready > 0 && FD_ISSET(STDIN_FILENO, &fds) && !FD_ISSET(pty_master, &fds)) {
+            fprintf(proto, "none\n");      /* the caller has something to say (quit) */
+            fflush(proto);
+            return;
+        }
+        if (ready > 0 && FD_ISSET(pty_master, &fds))
+            read_pty();
+    }
+    fprintf(proto, "frame ");
+    for (size_t i = rx_gate; i < end; i++)
+        fprintf(proto, "%02x", rx_buf[i]);
+    fprintf(proto, "\n");
+    fflush(proto);
+    rx_gate = end;
+}
+
+static size_t write_pty(void)
 {
     size_t done = 0;
     while (done < tx_len) {
@@ -251,6 +327,7 @@ static void write_pty(void)
         done += n;
     }
     tx_len = 0;
+    return done;
 }
 
 static const char *open_pty(void)
@@ -393,9 +470,11 @@ static void run_step(avr_cycle_count_t target)
     }
     if (pace_cycles == 0) {
         double t0 = host_seconds();
-        read_pty();
+        if (!gated)
+            read_pty();
         run_until(target);
-        write_pty();
+        if (!gated)
+            write_pty();
         run_seconds += host_seconds() - t0;
     } else {
         while (avr->cycle < target) {
@@ -416,7 +495,7 @@ static void run_step(avr_cycle_count_t target)
         account(&joints[i], end);
         fprintf(proto, " %.6f", span > 0 ? joints[i].signed_high / span : 0.0);
     }
-    fprintf(proto, " %llu\n", (unsigned long long)(end / CYCLES_PER_US));
+    fprintf(proto, " %llu %lu\n", (unsigned long long)(end / CYCLES_PER_US), frames_out);
     fflush(proto);
 }
 
@@ -475,6 +554,16 @@ int main(int argc, char **argv)
             prctl(PR_SET_TIMERSLACK, 1000UL, 0, 0, 0);   /* wake-ups within 1 us, not 50 */
 #endif
             fprintf(proto, "pace %lu\n", us);
+            fflush(proto);
+        } else if (sscanf(line, "gate %lu", &us) == 1) {
+            gated = us != 0;
+            rx_gate = rx_pos;
+            fprintf(proto, "gate %d\n", gated);
+            fflush(proto);
+        } else if (sscanf(line, "frame %lu", &us) == 1) {
+            await_frame(us);
+        } else if (strncmp(line, "flush", 5) == 0) {
+            fprintf(proto, "flushed %zu\n", write_pty());
             fflush(proto);
         } else if (strncmp(line, "quit", 4) == 0) {
             break;
