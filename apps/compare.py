@@ -2,14 +2,12 @@
 
 from __future__ import annotations
 
-from biped_adrc import metrics, registry, replay
+from biped_adrc import registry
+from biped_adrc.comparison import RUNS, compare
 from biped_adrc.errors import ConfigError
-from biped_adrc.scenario import build
+from biped_adrc.metrics import COLUMNS
 
 from .common import Progress, add_scenario_args, format_table, load_scenario, write_json
-from .simulate import COLUMNS, actuation_note, run_one
-
-RUNS = (("gpi", "adrc"), ("st", "adrc"), ("st", "pid"), ("hosm", "adrc"))
 
 
 def add_parser(sub) -> None:
@@ -30,42 +28,26 @@ def add_parser(sub) -> None:
     p.set_defaults(func=main)
 
 
-def shared_trajectory(scenario, log, runs=RUNS) -> dict:
-    """Each observer of the comparison replayed on one closed-loop run (the paper's Fig. 2 view)."""
-    out = {}
-    for obs in dict.fromkeys(o for o, _ in runs):
-        exp = build(scenario, observer=obs)
-        q_hat, v_hat = replay.replay(exp.observer, log, exp.context.input_gain)
-        out[obs] = replay.estimation_bound(log, q_hat, v_hat)
-    return out
-
-
 def main(args) -> int:
     scenario = load_scenario(args)
-    logs, results, note = {}, {}, ""
     installed = registry.names("observer")
     for name in args.observer:
         if name not in installed:
             raise ConfigError(f"--observer {name!r}: unknown observer; installed: {', '.join(installed)}")
     runs = tuple(dict.fromkeys(RUNS + tuple((name, "adrc") for name in args.observer)))
-    for obs, ctl in runs:
-        label = f"{obs}+{ctl}"
-        log_path = f"{args.log}/{label}.{args.log_format}" if args.log else None
-        exp, log = run_one(scenario, observer=obs, controller=ctl, progress=Progress(label, not args.quiet),
-                           log_path=log_path)
-        note = actuation_note(exp)
-        logs[label], results[label] = log, metrics.summarize(log)
-    shared = shared_trajectory(scenario, logs["gpi+adrc"], runs)
+    log_path = (lambda label: f"{args.log}/{label}.{args.log_format}") if args.log else None
+    result = compare(scenario, runs, progress=lambda label: Progress(label, not args.quiet), log_path=log_path)
+    results = result.results
     if args.plots:
         from biped_adrc import report
-        report.write_report(logs, args.plots)
+        report.write_report(result.logs, args.plots)
     if not args.quiet:
-        print(f"# {scenario.source}; {note}")
+        print(f"# {scenario.source}; {result.note}")
         print(format_table(results, COLUMNS))
         g, s, sp = results["gpi+adrc"], results["st+adrc"], results["st+pid"]
         print(f"tracking bound st+pid / gpi+adrc = {sp['tracking_bound'] / g['tracking_bound']:.2f}; "
               f"estimation bound st+adrc / gpi+adrc = {s['estimation_bound'] / g['estimation_bound']:.2f}")
         print("estimation bound of each observer replayed on the gpi+adrc run (same measurements and inputs): "
-              + ", ".join(f"{k} {v:.4f}" for k, v in shared.items()))
-    write_json(args.json, {"scenario": scenario.source, "runs": results, "shared_trajectory_estimation": shared})
+              + ", ".join(f"{k} {v:.4f}" for k, v in result.shared.items()))
+    write_json(args.json, {"scenario": scenario.source, "runs": results, "shared_trajectory_estimation": result.shared})
     return 0

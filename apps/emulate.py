@@ -7,17 +7,20 @@ import signal
 import sys
 import threading
 
-from biped_adrc.motor import DCMotor, DCMotorParams
-from biped_adrc.scenario import Scenario, build
+from biped_adrc.runner import start_emulator
+from biped_adrc.scenario import Scenario
 
-from .hil import hil_scenario
+from .common import hil_scenario
 
 
 def add_parser(sub) -> None:
     p = sub.add_parser("emulate", help="emulate a robot's hardware (an Arduino board on a pty)",
-                       description="Start an emulated Arduino board coupled to the simulated Brat and print its "
-                                   "serial device; then run e.g. 'biped-adrc hil --transport serial --port DEVICE'. "
-                                   "Runs until interrupted (Ctrl-C).")
+                       description="Start an emulated Arduino board coupled to the simulated robot of the scenario "
+                                   "(default: the Brat on a stand) and print its serial device; then run e.g. "
+                                   "'biped-adrc hil --transport serial --port DEVICE'. The board uses the scenario's "
+                                   "[transport] calibration and motor settings, as 'hil --emulate' does, and runs in "
+                                   "real time (a host on a port cannot run in lockstep). Runs until interrupted "
+                                   "(Ctrl-C).")
     p.add_argument("target", choices=["arduino"], help="what to emulate")
     p.add_argument("scenario", nargs="?", help="scenario for the simulated robot (default: the Brat on a stand)")
     p.add_argument("--firmware", choices=["python", "simavr"], default="python",
@@ -28,18 +31,13 @@ def add_parser(sub) -> None:
 
 
 def main(args) -> int:
-    from biped_adrc.plugins.transports.arduino.calibration import Calibration
-    exp = build(Scenario.load(args.scenario or hil_scenario()))
-    plant = exp.context.plant
-    calibration = Calibration.load(None, plant.robot.names)
-    motor = DCMotor(DCMotorParams())
-    if args.firmware == "python":
-        from biped_adrc.plugins.transports.arduino.python_board import start_python_board as start
-    else:
-        from biped_adrc.plugins.transports.arduino.simavr_board import start_simavr_board as start
-    board, device = start(plant, calibration, motor, args.baud)
-    print(device, flush=True)
-    print(f"# {args.firmware} board at {args.baud} baud on {device}; Ctrl-C to stop", file=sys.stderr, flush=True)
+    scenario = Scenario.load(args.scenario or hil_scenario(), {
+        "transport.name": "serial", "transport.emulate": args.firmware, "transport.baud": args.baud,
+        "transport.clock": "realtime"})
+    board = start_emulator(scenario)
+    print(board.slave_path, flush=True)
+    print(f"# {args.firmware} board at {args.baud} baud on {board.slave_path}; Ctrl-C to stop",
+          file=sys.stderr, flush=True)
     stop = threading.Event()
     signal.signal(signal.SIGTERM, lambda *a: stop.set())
     try:

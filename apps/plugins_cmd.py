@@ -55,6 +55,9 @@ SCENARIO_KEYS = {
     },
     "transport": {
         "control_period": ("float", 0.005, "s", "the loop's period T (every plugin is built for it)"),
+        "clock": ("str", None, "", "the loop's clock (docs/concepts.md): `\"free\"` (the simulator's default), "
+                                   "`\"lockstep\"` (an emulator's default) or `\"realtime\"` (a real device, always); "
+                                   "none = the backend's default"),
     },
 }
 

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from biped_adrc import params, registry
 from biped_adrc.errors import ConfigError
 from biped_adrc.scenario import build
+from biped_adrc.tuner import make_tuner
 
 from .common import Progress, add_scenario_args, load_scenario, write_json
 
@@ -29,41 +29,12 @@ def add_parser(sub) -> None:
     p.set_defaults(func=main)
 
 
-def _defaults_from_scenario(cfg: dict, fields: set) -> dict:
-    """The gains being certified: the scenario's own GPI order and bandwidths."""
-    out = {}
-    obs, ctl = cfg.get("observer", {}), cfg.get("controller", {})
-    if obs.get("name") == "gpi":
-        if "order" in obs and "order" in fields:
-            out["order"] = obs["order"]
-        if isinstance(obs.get("bandwidth"), (int, float)) and "observer_bandwidth" in fields:
-            out["observer_bandwidth"] = float(obs["bandwidth"])
-    if ctl.get("name") == "adrc" and isinstance(ctl.get("bandwidth"), (int, float)) and "controller_bandwidth" in fields:
-        out["controller_bandwidth"] = float(ctl["bandwidth"])
-    return out
-
-
 def _first(value):
     """A per-system certificate entry as one number (the largest over coordinates)."""
     if isinstance(value, (list, tuple, np.ndarray)):
         arr = np.asarray(value, dtype=float)
         return float(np.max(arr)) if arr.size else None
     return None if value is None else float(value)
-
-
-def make_tuner(scenario, context, method: str | None = None, extra: dict | None = None):
-    """(tuner, its name): ``method`` (default: [tuning] name, else ackermann) with the
-    scenario's [tuning] table when it names that method, over the defaults the scenario's
-    own gains give, and ``extra`` keys on top."""
-    table = dict(scenario.config.get("tuning", {}))
-    method = method or table.get("name") or "ackermann"
-    if table.get("name", method) != method:
-        table = {}
-    table.pop("name", None)
-    cls = registry.load("tuner", method, "--method")
-    fields = {row["name"] for row in params.describe(cls.Params)}
-    table = {**_defaults_from_scenario(scenario.config, fields), **table, **(extra or {})}
-    return cls(params.build(cls.Params, table, f"{scenario.source}: [tuning]"), context), method
 
 
 def main(args) -> int:

@@ -9,6 +9,8 @@ from pathlib import Path
 
 from biped_adrc.errors import ConfigError, UserError
 
+from .common import serve
+
 
 def add_parser(sub) -> None:
     p = sub.add_parser("view", help="animate saved runs in meshcat (or write a static HTML page)",
@@ -96,59 +98,3 @@ def main(args) -> int:
         if not args.quiet:
             print(f"meshcat: {session.web_url}  ({label}; {review.frames} frames at {args.fps:g} fps)")
         return serve(session, args.quiet)
-
-
-def serve(session, quiet: bool = False) -> int:
-    """Keep a server started here (and so the page) alive until Ctrl-C; 0 at once otherwise."""
-    if not session.owns_server:
-        return 0
-    if not quiet:
-        print("serving the scene; press Ctrl-C to stop", file=sys.stderr)
-    try:
-        while session.process.poll() is None:
-            time.sleep(0.5)
-    except KeyboardInterrupt:
-        return 0
-    raise UserError("the meshcat server stopped")
-
-
-# --- simulate --meshcat --------------------------------------------------------------------
-def add_live_args(p) -> None:
-    """The options of `simulate --meshcat`."""
-    p.add_argument("--meshcat", action="store_true",
-                   help="show the run live in meshcat (in real time), then keep it for playback; with a server "
-                        "started here the run starts once a browser has opened the printed URL")
-    p.add_argument("--zmq-url", help="with --meshcat: draw into a running meshcat server (tcp://...)")
-    p.add_argument("--port", type=int, help="with --meshcat: port of the web page of the server started here")
-
-
-def run_live(args, scenario, progress=None, log_path=None):
-    """Build and run ``scenario`` drawn live in meshcat, then load the whole run for playback.
-
-    Returns (exp, log, session); the session (its server) stays open for ``serve``."""
-    from biped_adrc import loop
-    from biped_adrc.scenario import build
-    from biped_adrc.visual import server
-    from biped_adrc.visual.live import LiveView
-    from biped_adrc.visual.review import Review
-    session = server.connect(args.zmq_url, args.port)
-    try:
-        exp = build(scenario)
-        label = exp.names.get("observer", "run")
-        live = LiveView(session.viewer, exp, label)
-        quiet = getattr(args, "quiet", False)
-        if not quiet:
-            print(f"meshcat: {session.web_url}", flush=True)
-        elif session.owns_server:          # the run waits for this page: say where it is
-            print(f"meshcat: {session.web_url}", file=sys.stderr, flush=True)
-        if session.owns_server:
-            if not quiet:
-                print("open it in a browser: the run starts when the page connects (Ctrl-C to stop)",
-                      file=sys.stderr, flush=True)
-            session.wait_for_browser()
-        log = loop.run(exp, progress=progress, pacer=live, log_path=log_path)
-        Review(session.viewer, {label: log}, models=[live.model]).animate()
-    except BaseException:
-        session.__exit__(*sys.exc_info())     # stops our server; a silent server becomes a UserError
-        raise
-    return exp, log, session

@@ -291,14 +291,16 @@ def test_compare_writes_one_log_per_run(cli_cmd, tmp_path):
     assert set(read.meta["gains"]["controller"]) >= {"kp", "ki", "kd"}
 
 
-def test_hil_log_keeps_the_transport_counters(cli_cmd, tmp_path):
+@pytest.mark.parametrize("clock, every", [("lockstep", FLUSH_TICKS), ("realtime", FLUSH_TICKS_PACED)])
+def test_hil_log_keeps_the_transport_counters(cli_cmd, tmp_path, clock, every):
     path = tmp_path / "hil.npz"
-    done = subprocess.run([*cli_cmd, "hil", "--transport", "serial", "--emulate", "--duration", "0.3", "--quiet",
-                           "--log", str(path)], capture_output=True, text=True, timeout=120)
+    done = subprocess.run([*cli_cmd, "hil", "--transport", "serial", "--emulate", "--clock", clock, "--duration", "0.6",
+                           "--quiet", "--set", "transport.max_missed=100", "--log", str(path)],
+                          capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
     read = open_log(path)
     assert read.meta["plugins"]["transport"] == "serial" and read.meta["complete"]
-    # paced: a sample every FLUSH_TICKS_PACED ticks and one at the end
-    assert len(read.counters) == read.size // FLUSH_TICKS_PACED + 1
+    # a sample every FLUSH_TICKS ticks (paced: FLUSH_TICKS_PACED) and one at the end
+    assert len(read.counters) == read.size // every + 1
     assert read.counters[-1]["frames_sent"] >= read.size
-    assert [c["t"] for c in read.counters[:-1]] == read["t"][FLUSH_TICKS_PACED - 1::FLUSH_TICKS_PACED].tolist()
+    assert [c["t"] for c in read.counters[:-1]] == read["t"][every - 1::every].tolist()

@@ -53,16 +53,34 @@ def test_bench_pacing_runs_empty_ticks_at_the_rate_asked(cli, tmp_path):
     assert bad.returncode == 2 and "--duration" in bad.stderr and "Traceback" not in bad.stderr
 
 
+METRICS = ("estimation_bound", "tracking_bound", "convergence_time_s", "rms_tracking", "max_abs_u",
+           "u_total_variation", "crc_errors", "timeouts", "safe_stop", "clock")
+PACING = ("achieved_rate_hz", "period_jitter_p99_ms", "missed_deadlines", "steal_ms")
+
+
 def test_hil_json_has_the_run_metrics_and_the_real_time_figures(cli, tmp_path):
-    """Issue 3's hil JSON: simulate's metrics plus rate, jitter, misses, CRC errors, timeouts,
-    the safe stop (None: the run completed) and the steal time over the run."""
+    """hil's JSON: simulate's metrics plus CRC errors, timeouts, the safe stop (None: the run
+    completed) and the clock; on the realtime clock also rate, jitter, misses and the steal
+    time over the run (in lockstep there is no pacing to report)."""
     import json
     out = tmp_path / "hil.json"
     res = cli("hil", "--transport", "serial", "--emulate", "--duration", "0.2", "--quiet", "--json", out)
     assert res.returncode == 0, res.stderr
     run = json.loads(out.read_text())["run"]
-    for key in ("estimation_bound", "tracking_bound", "convergence_time_s", "rms_tracking", "max_abs_u",
-                "u_total_variation", "achieved_rate_hz", "period_jitter_p99_ms", "missed_deadlines", "crc_errors",
-                "timeouts", "safe_stop", "steal_ms"):
-        assert key in run, key
-    assert run["safe_stop"] is None and run["ticks"] == 41 and run["crc_errors"] == 0
+    assert set(METRICS) <= set(run) and not set(PACING) & set(run)
+    assert run["clock"] == "lockstep" and run["safe_stop"] is None and run["ticks"] == 41 and run["crc_errors"] == 0
+    assert run["timeouts"] == 0
+    res = cli("hil", "--transport", "serial", "--emulate", "--clock", "realtime", "--duration", "0.2", "--quiet",
+              "--set", "transport.max_missed=100", "--json", out)
+    assert res.returncode == 0, res.stderr
+    run = json.loads(out.read_text())["run"]
+    assert set(METRICS) <= set(run) and set(PACING) <= set(run)
+    assert run["clock"] == "realtime" and run["safe_stop"] is None and run["ticks"] == 41
+
+
+def test_lockstep_is_refused_on_a_real_port(cli):
+    res = cli("hil", "--transport", "serial", "--port", "/dev/ttyACM7", "--set", "transport.clock=\"lockstep\"")
+    assert res.returncode == 2 and "Traceback" not in res.stderr
+    assert "[transport] clock: 'lockstep' is not allowed for this backend" in res.stderr and "'realtime'" in res.stderr
+    res = cli("hil", "--transport", "can", "--interface", "socketcan", "--channel", "can9", "--clock", "lockstep")
+    assert res.returncode == 2 and "--clock lockstep needs --emulate" in res.stderr

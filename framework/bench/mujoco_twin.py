@@ -8,18 +8,24 @@ contact sphere at each tip over a ground plane, MuJoCo's RK4 integrator at the s
 The contact is MuJoCo's own soft contact (default solref/solimp, mu = 0.8): the twin matches
 the rigid-body dynamics exactly (see tests) but not the ground law, so compare its speed,
 not its trajectories in contact. ``mujoco`` is imported lazily (extra ``bench``).
+
+Only robots whose every joint is one coordinate (revolute or prismatic) have a twin; another
+robot is a :class:`NoTwin` naming its joint.
 """
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import pinocchio as pin
 
-from .robot import Robot
+from biped_adrc.errors import UserError
+from biped_adrc.robot import Robot
 
 TIP_RADIUS = 0.005   # m; the plane sits one radius low so contact starts at tip height 0
+
+
+class NoTwin(UserError):
+    """A robot the MJCF writer cannot copy (a joint of more than one coordinate)."""
 
 
 def _fmt(x) -> str:
@@ -32,6 +38,10 @@ def mjcf(robot: Robot | None = None, dt: float = 0.005, friction: float = 0.8,
     Pinocchio joint order."""
     robot = robot or Robot.from_urdf("planar_biped.urdf")
     m, d = robot.model, robot.model.createData()
+    for j in range(1, m.njoints):
+        if m.joints[j].nv != 1:
+            raise NoTwin(f"joint '{m.names[j]}' ({m.joints[j].shortname()}) has {m.joints[j].nv} coordinates; "
+                         "the MuJoCo twin copies one-coordinate joints only")
     pin.computeJointJacobians(m, d, pin.neutral(m))
     children: dict[int, list[int]] = {j: [] for j in range(m.njoints)}
     for j in range(1, m.njoints):
@@ -97,33 +107,3 @@ def load(robot: Robot | None = None, dt: float = 0.005):
 
     model = mujoco.MjModel.from_xml_string(mjcf(robot, dt))
     return model, mujoco.MjData(model)
-
-
-def time_mujoco_step(dt: float = 0.005, steps: int = 2000, repeat: int = 1, robot: Robot | None = None) -> float:
-    """Median wall time (us) of one ``mujoco.mj_step`` of the twin, standing as in
-    :func:`biped_adrc.plant.time_plant_step` with the same joint PD (only mj_step is timed)."""
-    import mujoco
-
-    from .plant import _benchmark_start
-
-    robot = robot or Robot.from_urdf("planar_biped.urdf")
-    model, data = load(robot, dt)
-    q0, v0, actuated, law = _benchmark_start(robot)
-    q0p, v0p = robot.to_pin(q0), robot.to_pin(v0)
-    motor_order = np.argsort(robot.from_pin(np.arange(robot.n))[actuated])   # motors in joint order
-    results = []
-    clock = time.perf_counter_ns
-    step = mujoco.mj_step
-    for _ in range(max(1, repeat)):
-        mujoco.mj_resetData(model, data)
-        data.qpos[:] = q0p
-        data.qvel[:] = v0p
-        total = 0
-        for _ in range(steps):
-            q, v = robot.from_pin(data.qpos.copy()), robot.from_pin(data.qvel.copy())
-            data.ctrl[:] = law(q, v)[motor_order]
-            s = clock()
-            step(model, data)
-            total += clock() - s
-        results.append(total / steps / 1e3)
-    return float(np.median(results))

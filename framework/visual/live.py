@@ -1,76 +1,69 @@
-"""A run drawn while it runs: a pacer for ``loop.run`` that shows the plant and the reference
-every few ticks, in real time.
+"""A run drawn while it runs: a per-tick hook of ``loop.run`` (loop.TickHook) that shows the
+robot and the reference every few ticks.
 
-The loop calls ``pacer.wait(k)`` before tick k; here that draws the plant's state at
-t_k = k T (every ``every`` ticks) and waits for t_k on the wall clock, so that a run
-that computes faster than real time can be watched. The simulator is free-running and
-never reads the clock: waiting changes when a tick runs, not what it computes.
+It draws what the tick measured -- the true state when the transport knows it (the
+simulator), else the measured positions -- next to the tick's reference; it never waits.
+To watch a simulation at the speed it would happen, run the simulator on the ``realtime``
+clock (``simulate --meshcat`` does): the loop then paces it, which changes when a tick
+runs, not what it computes.
 """
 
 from __future__ import annotations
-
-import time
 
 import numpy as np
 
 from .arrows import ForceArrow
 from .camera import frame_robots, light_background
 from .display_model import DisplayModel
+from .review import Review
 from .scene import REFERENCE_RGBA, Ghost, run_color
 
 DRAW_RATE_HZ = 30.0
 
 
 class LiveView:
-    def __init__(self, viewer, exp, label: str = "run", spacing: float = 0.6, force_scale: float = 0.002,
-                 real_time: bool = True, rate_hz: float = DRAW_RATE_HZ):
-        from biped_adrc.logs.meta import run_meta
-        ctx = exp.context
+    def __init__(self, viewer, label: str = "run", spacing: float = 0.6, force_scale: float = 0.002,
+                 rate_hz: float = DRAW_RATE_HZ):
         self.viewer = viewer
-        self.plant = ctx.plant
-        self.reference = exp.reference
-        self.period = ctx.period
-        self.every = max(1, int(round(1.0 / (rate_hz * ctx.period))))
-        self.real_time = real_time
+        self.label = label
+        self.spacing = spacing
         self.force_scale = force_scale
-        self.model = DisplayModel.from_meta(run_meta(exp))
+        self.rate_hz = rate_hz
+        self.model: DisplayModel | None = None
+        self.drawn = 0
+
+    def on_start(self, exp, meta: dict) -> None:
+        """The scene for ``exp`` (its run log's ``meta``): the ground, a ghost each for the
+        reference and the run, the contact-force arrows, the camera on both."""
+        viewer = self.viewer
+        self.model = DisplayModel.from_meta(meta)
+        self.every = max(1, int(round(1.0 / (self.rate_hz * exp.context.period))))
         viewer.delete()
         light_background(viewer)
         self.ref_ghost = Ghost(viewer, self.model, "reference", REFERENCE_RGBA, 0.0)
-        self.run_ghost = Ghost(viewer, self.model, label.replace("/", "_"), run_color(0), -spacing)
+        self.run_ghost = Ghost(viewer, self.model, self.label.replace("/", "_"), run_color(0), -self.spacing)
         self.arrows = [ForceArrow(viewer, f"forces/{self.run_ghost.name}/{k}") for k in range(len(self.model.tip_frames))]
-        q0 = self._run_q()
-        points = np.vstack([self.ref_ghost.world_points(self._reference_q(0.0)), self.run_ghost.world_points(q0)])
+        q0 = self.model.pin_q(np.asarray(exp.q0, dtype=float))
+        ref0 = self.model.pin_q(np.asarray(exp.reference.at(0.0).q, dtype=float))
+        points = np.vstack([self.ref_ghost.world_points(ref0), self.run_ghost.world_points(q0)])
         frame_robots(viewer, points, self.model.ground_height)
-        self.t0: float | None = None
-        self.drawn = 0
 
-    def _run_q(self) -> np.ndarray:
-        return self.model.pin_q(self.plant.q) if self.plant is not None else self.model.q_rest
-
-    def _reference_q(self, t: float) -> np.ndarray:
-        return self.model.pin_q(np.array(self.reference.at(t).q, dtype=float))
-
-    def draw(self, t: float) -> None:
-        q = self._run_q()
+    def on_tick(self, k: int, meas, tick) -> None:
+        if k % self.every:
+            return
+        seen = meas.true_q if meas.true_q is not None else meas.q
+        if not np.all(np.isfinite(seen)):
+            return
+        q = self.model.pin_q(np.asarray(seen, dtype=float))
         self.run_ghost.display(self.viewer, q)
-        self.ref_ghost.display(self.viewer, self._reference_q(t))
-        if self.plant is not None and len(self.arrows):
-            forces = np.asarray(self.plant.tip_forces, dtype=float).reshape(-1, 3)
+        self.ref_ghost.display(self.viewer, self.model.pin_q(np.asarray(tick.ref.q, dtype=float)))
+        if meas.tip_forces is not None and len(self.arrows):
+            forces = np.asarray(meas.tip_forces, dtype=float).reshape(-1, 3)
             for arrow, origin, force in zip(self.arrows, self.run_ghost.tip_positions(q), forces):
                 arrow.show(self.viewer, origin, force, self.force_scale)
         self.drawn += 1
 
-    def wait(self, k: int) -> float:
-        """Draw every ``every`` ticks; then wait for tick k's time. Returns the lateness, s."""
-        if k % self.every == 0:
-            self.draw(k * self.period)
-        now = time.perf_counter()
-        if self.t0 is None:
-            self.t0 = now
-        if not self.real_time:
-            return 0.0
-        ahead = self.t0 + k * self.period - now
-        if ahead > 0:
-            time.sleep(ahead)
-        return max(0.0, -ahead)
+
+def review(session, run, live: LiveView) -> None:
+    """After a live run: the whole run loaded into the same page for playback."""
+    Review(session.viewer, {run.label: run.log}, models=[live.model]).animate()

@@ -1,0 +1,87 @@
+"""One physics step timed: the Plant's (Python, or compiled with ``[contact] step =
+"native"``) and MuJoCo's mj_step of the same robot (mujoco_twin.py), from the same start."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from biped_adrc.contact import make_contact
+from biped_adrc.plant import Plant
+from biped_adrc.robot import Robot
+
+from . import mujoco_twin
+
+BIPED = ("x0", "y0", "alpha", "beta_L", "beta_R", "gamma_L", "gamma_R")
+
+
+def benchmark_start(robot: Robot):
+    """(q0, v0, actuated, law) of the benchmarks: the free biped standing on both tips
+    (legs spread +-0.3 rad, tips 1 mm deep; zeros for other robots), its joints actuated and
+    held by a PD (the stand-in controller). Two loaded tips: the costly case of a step."""
+    q0, v0 = np.zeros(robot.n), np.zeros(robot.n)
+    if robot.names == BIPED:
+        q0[3], q0[4] = 0.3, -0.3
+        q0[1] = -robot.tip_positions(q0)[0, 2] - 0.001
+    actuated = robot.joint_index if len(robot.joint_index) else np.arange(robot.n)
+    kp, kd = 300.0, 5.0
+
+    def law(q, v):
+        return -kp * (q[actuated] - q0[actuated]) - kd * v[actuated]
+    return q0, v0, actuated, law
+
+
+def time_plant_step(robot: Robot | None = None, dt: float = 0.005, steps: int = 2000,
+                    repeat: int = 1, contact: str = "compliant", duration: float | None = None,
+                    native: bool = False) -> float:
+    """Median wall time (us) of one ``Plant.step(u, duration, dt)`` (duration = dt: one RK4
+    step per call) of the planar biped (or ``robot``) standing on the given ground, its
+    joints held by a PD; only the step itself is timed. ``native``: the compliant ground's
+    compiled step (``[contact] step = "native"``)."""
+    robot = robot or Robot.from_urdf("planar_biped.urdf")
+    duration = dt if duration is None else duration
+    q0, v0, actuated, law = benchmark_start(robot)
+    table = {"model": contact, **({"step": "native"} if native else {})}
+    results = []
+    clock = time.perf_counter_ns
+    for _ in range(max(1, repeat)):
+        plant = Plant(robot, make_contact(table, robot), actuated)
+        plant.reset(q0, v0)
+        total = 0
+        for _ in range(steps):
+            u = law(plant.q, plant.v)
+            s = clock()
+            plant.step(u, duration, dt)
+            total += clock() - s
+        results.append(total / steps / 1e3)
+    return float(np.median(results))
+
+
+def time_mujoco_step(dt: float = 0.005, steps: int = 2000, repeat: int = 1, robot: Robot | None = None) -> float:
+    """Median wall time (us) of one ``mujoco.mj_step`` of the twin of ``robot`` (default the
+    planar biped), standing as in :func:`time_plant_step` with the same joint PD (only
+    mj_step is timed). A robot without a twin raises mujoco_twin.NoTwin."""
+    import mujoco
+
+    robot = robot or Robot.from_urdf("planar_biped.urdf")
+    model, data = mujoco_twin.load(robot, dt)
+    q0, v0, actuated, law = benchmark_start(robot)
+    q0p, v0p = robot.to_pin(q0), robot.to_pin(v0)
+    motor_order = np.argsort(robot.from_pin(np.arange(robot.n))[actuated])   # motors in joint order
+    results = []
+    clock = time.perf_counter_ns
+    step = mujoco.mj_step
+    for _ in range(max(1, repeat)):
+        mujoco.mj_resetData(model, data)
+        data.qpos[:] = q0p
+        data.qvel[:] = v0p
+        total = 0
+        for _ in range(steps):
+            q, v = robot.from_pin(data.qpos.copy()), robot.from_pin(data.qvel.copy())
+            data.ctrl[:] = law(q, v)[motor_order]
+            s = clock()
+            step(model, data)
+            total += clock() - s
+        results.append(total / steps / 1e3)
+    return float(np.median(results))
