@@ -32,7 +32,8 @@ class Saturation:
 
     def apply(self, u: np.ndarray) -> np.ndarray:
         """A new array: u clipped to the limits, non-finite entries replaced by zero."""
-        u = np.asarray(u, dtype=float)
+        if u.__class__ is not np.ndarray:            # a list, say: a controller plugin's own business
+            u = np.asarray(u, dtype=float)
         # The sum is finite when every entry is (a rare overflow only costs the careful path).
         if not math.isfinite(sum(u.tolist())):
             u = np.where(np.isfinite(u), u, 0.0)

@@ -85,7 +85,7 @@ def _ticks(exp, log: RunLog, ticks: int, progress, pacer, flush, hooks) -> None:
     schedule = ReferenceSchedule(exp.reference, ctx.period, BLOCK_TICKS_PACED if paced else BLOCK_TICKS)
     exp.controller.reset()
     tick = Tick(ctx, exp.observer, exp.controller, schedule, exp.saturation, read=_reader(transport),
-                write=transport.write, record=log.append, event=log.event)
+                write=transport.write, record=log.append, event=log.event, keep=bool(hooks))
     run = tick.run
     every = FLUSH_TICKS_PACED if paced else FLUSH_TICKS
     with transport:

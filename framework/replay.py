@@ -52,7 +52,7 @@ def replay(observer, log: RunLog, context) -> tuple[np.ndarray, np.ndarray]:
     recorded = Recorded(log)
     n = len(log["t"])
     q_hat, v_hat = np.empty_like(recorded.y), np.empty_like(recorded.y)
-    tick = Tick(context, observer, recorded, recorded, _Identity(), read=recorded.read)
+    tick = Tick(context, observer, recorded, recorded, _Identity(), read=recorded.read, keep=True)
     for k in range(n):
         tick.run(k)
         q_hat[k], v_hat[k] = tick.est.q, tick.est.v

@@ -45,19 +45,20 @@ class Tick:
     ``read(deadline)`` gives the measurement, ``write(u)`` applies the saturated command
     (None: nothing to apply, as in a replay), ``record(t, y, est, ref, u_cmd, u, meas, flags)``
     keeps the tick (RunLog.append; None: nothing kept), ``event(t, kind, detail)`` notes a NaN
-    measurement (RunLog.event). After a tick, ``est``, ``ref``, ``u_cmd`` and ``u`` hold its
-    values (for per-tick hooks).
+    measurement (RunLog.event). With ``keep``, after a tick ``est``, ``ref``, ``u_cmd`` and
+    ``u`` hold its values (for per-tick hooks).
     """
 
     def __init__(self, context, observer, controller, schedule, saturation, read: Callable,
-                 write: Callable | None = None, record: Callable | None = None, event: Callable | None = None):
+                 write: Callable | None = None, record: Callable | None = None, event: Callable | None = None,
+                 keep: bool = False):
         self.context = context
         self.est = self.ref = self.u_cmd = None
         self.u = np.zeros(context.m)
         self.run = self._compile(observer, controller, schedule, saturation, read, write, record,
-                                 event or (lambda t, kind, detail: None))
+                                 event or (lambda t, kind, detail: None), keep)
 
-    def _compile(self, observer, controller, schedule, saturation, read, write, record, event):
+    def _compile(self, observer, controller, schedule, saturation, read, write, record, event, keep):
         """The tick as one closure over bound methods: the body runs every period, and a
         closure's cells cost less than an object's attributes."""
         gain_at = self.context.input_gain.at
@@ -93,7 +94,8 @@ class Tick:
             gu = g.dot(u)
             if record is not None:
                 record(t, meas.q, est, ref, u_cmd, u, meas, flags)
-            tick.est, tick.ref, tick.u_cmd, tick.u = est, ref, u_cmd, u
+            if keep:
+                tick.est, tick.ref, tick.u_cmd, tick.u = est, ref, u_cmd, u
             return meas
 
         return run

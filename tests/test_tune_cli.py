@@ -11,7 +11,7 @@ def test_tune_riccati_json_and_gains_round_trip(cli, tmp_path):
     for key in ("method", "gains", "certified_tracking_bound", "alpha_q", "beta", "solver_status", "solve_time_s"):
         assert key in d
     assert set(d["gains"]) == {"H", "L", "K"} and len(d["gains"]["H"]) == 7
-    assert d["certified_tracking_bound"] > 0 and d["alpha_q"] > 0
+    assert d["certified_tracking_bound"] > 0 and d["alpha_q"] > 0 and d["solve_time_s"] > 0
     # the scenario's own GPI bandwidth (150 rad/s, p = 2) is what was certified: h1 = 5 * 150
     assert abs(d["gains"]["H"][0][0] - 750.0) < 1e-6
     sim = cli("simulate", "--gains", gains, "--duration", "0.5", "--json", tmp_path / "s.json", "--quiet")

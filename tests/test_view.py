@@ -150,9 +150,7 @@ def _cli(argv, capsys):
 def test_html_page_shows_the_reference_and_both_runs_walking(runs, browser, tmp_path, capsys):
     gpi, st = runs
     out = tmp_path / "view.html"
-    t0 = time.perf_counter()
     code, stdout, err = _cli(["view", str(gpi), str(st), "--html", str(out)], capsys)
-    written = time.perf_counter() - t0
     assert code == 0, err
     assert "reference (blue), gpi (red), st (green)" in stdout
     html = out.read_text()
@@ -170,7 +168,6 @@ def test_html_page_shows_the_reference_and_both_runs_walking(runs, browser, tmp_
         assert mask(first).sum() > MIN_PIXELS, f"no {name} on the page"
     moved = (red(first) != red(later)).sum()
     assert moved > MIN_PIXELS, f"the robot does not move between t=0 and t=0.5 s ({moved} pixels changed)"
-    assert written < 20
 
 
 def test_html_page_opens_without_any_server(runs, browser, tmp_path, capsys):

@@ -17,6 +17,7 @@ compiled tick would fold into the products above.
 
 from __future__ import annotations
 
+import functools
 import time
 
 import numpy as np
@@ -55,8 +56,10 @@ def tick_samples(exp, log, repeat: int) -> np.ndarray:
     for _ in range(repeat):
         schedule = ReferenceSchedule(exp.reference, ctx.period, BLOCK_TICKS)
         exp.controller.reset()
-        source = iter(readings)
-        tick = Tick(ctx, exp.observer, exp.controller, schedule, exp.saturation, read=lambda deadline: next(source))
+        # read(deadline) is next(readings, None): the recorded measurements, one a tick, through
+        # a C call as cheap as a transport's would be.
+        tick = Tick(ctx, exp.observer, exp.controller, schedule, exp.saturation,
+                    read=functools.partial(next, iter(readings)))
         run = tick.run
         share = 0.0
         for k in range(len(readings)):

@@ -18,6 +18,7 @@ The paper's R of eq. (17) carries the f1 terms; they multiply z, not P z, so the
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -186,6 +187,7 @@ def ackermann_gains(order: int, observer_bandwidth: float, controller_bandwidth:
 def certify(H, L, K, params: RiccatiParams, names=None, progress=None) -> dict:
     """Theorem 1 certificates for given per-coordinate gains: {'form', 'systems': [...],
     'tracking_bound'} (decoupled: the root sum of squares of the coordinates' bounds)."""
+    start = time.perf_counter()
     systems = error_systems(H, L, K, params.form, names)
     certs = []
     for s in systems:
@@ -203,7 +205,8 @@ def certify(H, L, K, params: RiccatiParams, names=None, progress=None) -> dict:
             progress(len(certs) / len(systems))
     total = float(np.sqrt(sum(c["tracking_bound"] ** 2 for c in certs)))
     return {"form": params.form, "systems": certs, "tracking_bound": total,
-            "alpha_Q": [c["alpha_Q"] for c in certs], "beta": [c["beta"] for c in certs]}
+            "alpha_Q": [c["alpha_Q"] for c in certs], "beta": [c["beta"] for c in certs],
+            "solve_time": time.perf_counter() - start}
 
 
 class RiccatiTuner(Tuner):
