@@ -24,7 +24,8 @@ class Calibration:
     sign: np.ndarray
 
     def to_radians(self, counts: np.ndarray) -> np.ndarray:
-        return self.sign * (np.asarray(counts, dtype=float) - self.offset) * self.scale
+        # sign is +-1: (c - offset) (sign scale) is sign (c - offset) scale to the last bit
+        return (np.asarray(counts, dtype=float) - self.offset) * (self.sign * self.scale)
 
     def to_counts(self, q: np.ndarray) -> np.ndarray:
         """What an ideal 10-bit converter reads at angles q (rounded, clipped to 0..1023)."""

@@ -147,6 +147,12 @@ def wire_length(ftype: int) -> int:
 
 
 def duties(u_over_full: np.ndarray) -> tuple[int, ...]:
-    """-1..1 -> six int16 duties in 1/1000 (clamped; NaN -> 0, +-inf -> +-full scale)."""
-    d = np.nan_to_num(np.asarray(u_over_full, dtype=float), nan=0.0, posinf=1.0, neginf=-1.0)
-    return tuple(int(x) for x in np.clip(np.rint(d * DUTY_FULL), -DUTY_FULL, DUTY_FULL))
+    """-1..1 -> six int16 duties in 1/1000 (clamped; NaN -> 0, +-inf -> +-full scale; halves
+    round to even, as numpy's rint). Plain Python: six numbers cost less than numpy's calls."""
+    out = []
+    for x in np.asarray(u_over_full, dtype=float).tolist():
+        if x != x:
+            out.append(0)
+        else:
+            out.append(round(DUTY_FULL * (1.0 if x > 1.0 else -1.0 if x < -1.0 else x)))
+    return tuple(out)

@@ -55,7 +55,9 @@ import can
 import numpy as np
 
 from . import mit
-from .pipe_bus import PipeBus
+from .pipe_bus import ERROR_FRAME, Frame, PipeBus
+
+REMOTE_FRAME = 2
 
 
 class ActuatorEmulator:
@@ -136,6 +138,7 @@ class ActuatorEmulator:
         if self._threads:
             return self
         self._buses = self._given if self._given is not None else [can.Bus(interface="virtual", channel=self.channel)]
+        self._io = [_frame_io(bus, self.host_id) for bus in self._buses]
         self._stop.clear()
         if self.lockstep:
             self._clock_offset = 0.0           # the host's stamps are virtual time already
@@ -202,20 +205,20 @@ class ActuatorEmulator:
 
     # --- the motors' CAN side --------------------------------------------------------------
     def _serve(self, which: int) -> None:
-        bus, stop, clock = self._buses[which], self._stop, time.perf_counter
+        (recv, send), stop, clock = self._io[which], self._stop, time.perf_counter
         index, L = self.index, self.limits
         wire_free = 0.0                        # this bus's own wire
         while not stop.is_set():
             try:
-                msg = bus.recv(timeout=0.02)
+                msg = recv(0.02)
             except can.CanError:
                 return
-            if msg is None or msg.is_error_frame or msg.is_remote_frame:
+            if msg is None or msg.flags & (ERROR_FRAME | REMOTE_FRAME):
                 continue
             j = index.get(msg.arbitration_id)
-            if j is None or len(msg.data) != mit.COMMAND_LENGTH or self.bus_of[j] != which:
+            data = msg.data
+            if j is None or len(data) != mit.COMMAND_LENGTH or self.bus_of[j] != which:
                 continue                       # another node's frame
-            data = bytes(msg.data)
             kind = mit.special_kind(data)
             cmd = None if kind else mit.decode_command(data, L)
             # The bus: this frame reaches the motor after those before it, then its reply
@@ -236,7 +239,7 @@ class ActuatorEmulator:
             if reply is None:
                 continue
             try:
-                bus.send(can.Message(arbitration_id=self.host_id, data=reply, is_extended_id=False))
+                send(reply)
             except can.CanError:
                 return
 
@@ -252,7 +255,7 @@ class ActuatorEmulator:
             if msg is None:
                 continue
             j = index.get(msg.arbitration_id)
-            if (msg.is_error_frame or msg.is_remote_frame or j is None or len(msg.data) != mit.COMMAND_LENGTH
+            if (msg.flags & (ERROR_FRAME | REMOTE_FRAME) or j is None or len(msg.data) != mit.COMMAND_LENGTH
                     or self.bus_of[j] != which):
                 if self.on_served is not None:
                     self.on_served(1, 0)       # another node's frame: nothing to serve
@@ -267,20 +270,16 @@ class ActuatorEmulator:
                 round_ = []
 
     def _next_frame(self, timeout: float):
-        """(message, bus index) of the next frame on any bus, or (None, None) after ``timeout``."""
-        buses = self._buses
-        for i, bus in enumerate(buses):
-            msg = bus.recv(0.0)
-            if msg is not None:
-                return msg, i
-        try:
-            select.select([b.fileno() for b in buses], [], [], timeout)
-        except (NotImplementedError, ValueError, OSError):
-            time.sleep(min(timeout, 1e-3))         # a bus without a descriptor (python-can virtual)
-        for i, bus in enumerate(buses):
-            msg = bus.recv(0.0)
-            if msg is not None:
-                return msg, i
+        """(frame, bus index) of the next frame on any bus, or (None, None) after ``timeout``."""
+        for _ in range(2):
+            for i, (recv, _) in enumerate(self._io):
+                msg = recv(0.0)
+                if msg is not None:
+                    return msg, i
+            try:
+                select.select([b.fileno() for b in self._buses], [], [], timeout)
+            except (NotImplementedError, ValueError, OSError):
+                time.sleep(min(timeout, 1e-3))     # a bus without a descriptor (python-can virtual)
         return None, None
 
     def _serve_round(self, round_: list, wire_free: list) -> bool:
@@ -293,7 +292,7 @@ class ActuatorEmulator:
         timed.sort(key=lambda x: x[:3])
         replies = 0
         for arrival, which, _, j, msg in timed:
-            data = bytes(msg.data)
+            data = msg.data
             kind = mit.special_kind(data)
             cmd = None if kind else mit.decode_command(data, self.limits)
             with self._lock:
@@ -305,7 +304,7 @@ class ActuatorEmulator:
             if reply is not None:
                 self._stamp = arrival + self._t_reply
                 try:
-                    self._buses[which].send(can.Message(arbitration_id=self.host_id, data=reply, is_extended_id=False))
+                    self._io[which][1](reply)
                 except can.CanError:
                     return False
                 replies += 1
@@ -329,9 +328,16 @@ class ActuatorEmulator:
             p = 0.0
         elif self.enabled[j]:                  # commands in rest mode are ignored, as in the firmware
             self._p_des[j], self._v_des[j] = cmd.position, cmd.velocity
-            self._kp[j], self._kd[j], self._t_ff[j] = cmd.kp, cmd.kd, cmd.torque
-        self._impedance = bool(self._kp.any() or self._kd.any())
-        self._update_torque()
+            if cmd.kp or cmd.kd or self._impedance:
+                self._kp[j], self._kd[j] = cmd.kp, cmd.kd
+                self._impedance = bool(self._kp.any() or self._kd.any())
+            self._t_ff[j] = cmd.torque
+        if self._impedance:
+            self._update_torque()
+        else:                                  # pure torques: only this motor's changes
+            tau = min(max(self._t_ff[j], self.limits.t_min), self.limits.t_max) if self.enabled[j] else 0.0
+            self.applied[j] = tau
+            self._u[j] = self.direction[j] * tau
         motor = self.ids[j]
         if motor in self._silent:
             return None
@@ -386,10 +392,10 @@ class ActuatorEmulator:
         L, coords, direction = self.limits, self._coords, self.direction
         p = direction * (self.plant.q[coords] - self.offset) - self.zero
         tau = self._kp * (self._p_des - p) + self._kd * (self._v_des - direction * self.plant.v[coords]) + self._t_ff
-        np.clip(tau, L.t_min, L.t_max, out=tau)
+        np.minimum(np.maximum(tau, L.t_min, out=tau), L.t_max, out=tau)
         tau[~self.enabled] = 0.0
         self.applied[:] = tau
-        self._u = direction * tau
+        np.multiply(direction, tau, out=self._u)
 
     def _physics(self) -> None:
         dt, stop, clock = self.dt, self._stop, time.perf_counter
@@ -404,6 +410,21 @@ class ActuatorEmulator:
             with self._lock:
                 if not self._step_to(clock() - self.lag):
                     return
+
+
+def _frame_io(bus, host_id: int):
+    """(recv(timeout) -> Frame | None, send(reply bytes)) on ``bus``: a PipeBus's own frames,
+    or any python-can bus through ``can.Message``."""
+    if isinstance(bus, PipeBus):
+        return bus.recv_frame, lambda data: bus.send_frame(host_id, data)
+
+    def recv(timeout):
+        msg = bus.recv(timeout)
+        if msg is None:
+            return None
+        flags = (ERROR_FRAME if msg.is_error_frame else 0) | (REMOTE_FRAME if msg.is_remote_frame else 0)
+        return Frame(msg.timestamp, msg.arbitration_id, flags, bytes(msg.data))
+    return recv, lambda data: bus.send(can.Message(arbitration_id=host_id, data=data, is_extended_id=False))
 
 
 def serve(plant, truth, ids, limits: mit.Limits, fds: Sequence[int], bus_of: Sequence[int], **kwargs):
