@@ -84,6 +84,8 @@ class Transport(ABC):
     """One robot link. Subclasses set ``Params`` and implement ``read``/``write``."""
 
     Params: type
+    #: Deprecated (API 1.0): never set now; a paced read gets its deadline as read(deadline).
+    read_by: float | None = None
 
     def __init__(self, params, context: Context, plant=None):
         self.params = params
