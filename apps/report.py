@@ -23,10 +23,7 @@ def add_parser(sub) -> None:
 
 def main(args) -> int:
     from biped_adrc import report
-    from biped_adrc.logs import open_log
-    loaded = [(path, open_log(path)) for path in args.runs]
-    logs = report.labelled(log for _, log in loaded)
-    sources = {label: path for label, (path, _) in zip(logs, loaded)}
+    logs, sources = report.open_runs(args.runs)
     written = report.write_report(logs, args.out, sources)
     results = {label: metrics.summarize(log) for label, log in logs.items()}
     if not args.quiet:

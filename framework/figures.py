@@ -8,9 +8,10 @@ fig4_coordinates:       every coordinate's position and velocity: reference and 
 fig5_posture:           stick-figure postures at the paper's instants, reference and each run
                         (framework/stick_figure.py: Pinocchio forward kinematics).
 
-Colours follow the paper's Figs. 2-4: the reference (or the truth) green, GPI blue, ST red.
-In Fig. 2 each run is drawn against its own truth: in a comparison every closed loop moves
-the robot differently, so there is no one true velocity to draw the estimates against.
+Colours are biped_adrc.palette's, as in the meshcat view: the reference (in Fig. 2, the
+truth) blue, the runs red, green, orange, ... in their order. In Fig. 2 each run is drawn
+against its own truth: in a comparison every closed loop moves the robot differently, so
+there is no one true velocity to draw the estimates against.
 """
 
 from __future__ import annotations
@@ -20,13 +21,11 @@ from pathlib import Path
 
 import numpy as np
 
-from . import stick_figure
+from . import palette, stick_figure
 from .errors import ConfigError
 from .metrics import error_norms, ultimate_bound
 
-REFERENCE_COLOR = "tab:green"
-COLORS = {"gpi+adrc": "tab:blue", "st+adrc": "tab:red", "st+pid": "tab:orange", "hosm+adrc": "tab:purple"}
-SPARE_COLORS = ("tab:brown", "tab:pink", "tab:cyan", "tab:olive", "tab:gray", "black")
+REFERENCE_COLOR = palette.REFERENCE
 ZOOM_S = 0.6                                                   # the paper's zoom window
 PAPER_INSTANTS = (0.17, 0.41, 0.65, 1.05, 2.01, 2.97, 3.29, 3.53)  # Fig. 5's snapshots, s
 NAMES = ("fig2_velocity_estimate", "fig3_tracking", "fig4_coordinates", "fig5_posture")
@@ -89,9 +88,9 @@ def _pyplot():
     return plt
 
 
-def run_colors(labels: list[str]) -> dict[str, str]:
-    spare = iter(c for c in SPARE_COLORS if c not in COLORS.values())
-    return {label: COLORS.get(label) or next(spare, "black") for label in labels}
+def run_colors(labels: list[str]) -> dict[str, tuple[float, float, float]]:
+    """Each run's colour: the palette's, by its place among the runs (as in the view)."""
+    return {label: palette.run_color(i) for i, label in enumerate(labels)}
 
 
 def coordinate_units(robot, names) -> list[str]:
@@ -191,7 +190,7 @@ def fig4_coordinates(plt, logs, colors, units):
 
 def fig5_posture(plt, logs, colors, sketch, q_fill, index, ground):
     """Fig. 5: postures at the paper's instants, one row per run, each drawn over the
-    reference's posture (thick green) at the same instant."""
+    reference's posture (thick, translucent) at the same instant."""
     first = next(iter(logs.values()))
     t = first["t"]
     instants = posture_instants(float(t[-1]) if len(t) else 0.0)
@@ -212,8 +211,8 @@ def fig5_posture(plt, logs, colors, sketch, q_fill, index, ground):
             if ground is not None:
                 a.axhline(ground, color="0.4", lw=1)
             for k, seg in enumerate(ref):
-                a.plot(seg[:, 0], seg[:, 1], color=REFERENCE_COLOR, lw=5, alpha=0.45, solid_capstyle="round",
-                       label="reference" if k == 0 else None)
+                a.plot(seg[:, 0], seg[:, 1], color=REFERENCE_COLOR, lw=5, alpha=palette.GHOST_OPACITY,
+                       solid_capstyle="round", label="reference" if k == 0 else None)
             if run is None:
                 a.text(0.5, 0.5, "run ended", transform=a.transAxes, ha="center", fontsize=8, color="0.3")
             else:

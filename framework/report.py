@@ -11,19 +11,21 @@ import html
 import re
 from pathlib import Path
 
-from . import figures, metrics
+from . import figures, metrics, palette, runner
 from .errors import ConfigError
 
+_REF = palette.REFERENCE_NAME
+_RUNS = f"each run in its colour ({', '.join(palette.RUN_NAMES[:2])}, ... in the order of the runs)"
 CAPTIONS = {
-    "fig2_velocity_estimate": "Fig. 2 — velocity of the left knee: each run's truth (green) and its "
-                              "estimate (dashed), whole run and zoom on the start; bottom: norm of the "
-                              "whole estimation error ||Delta|| (the paper's MSE) on a log scale.",
-    "fig3_tracking": "Fig. 3 — angle of the left knee: the reference (green) and each closed loop (dashed), "
-                     "whole run and zoom; bottom: norm of the whole tracking error ||Delta + sigma|| "
+    "fig2_velocity_estimate": f"Fig. 2 — velocity of the left knee: each run's truth ({_REF}) and its "
+                              "estimate (dashed, in the run's colour), whole run and zoom on the start; bottom: "
+                              "norm of the whole estimation error ||Delta|| (the paper's MSE) on a log scale.",
+    "fig3_tracking": f"Fig. 3 — angle of the left knee: the reference ({_REF}) and {_RUNS}, dashed, whole run "
+                     "and zoom; bottom: norm of the whole tracking error ||Delta + sigma|| "
                      "(the paper's MSE_tr) on a log scale.",
-    "fig4_coordinates": "Fig. 4 — every coordinate, position and velocity: the reference (green) and each run.",
+    "fig4_coordinates": f"Fig. 4 — every coordinate, position and velocity: the reference ({_REF}) and {_RUNS}.",
     "fig5_posture": "Fig. 5 — postures at the paper's instants, from Pinocchio forward kinematics of the "
-                    "scenario's robot: the reference (thick green) and each run.",
+                    f"scenario's robot: the reference (thick, {_REF}) and {_RUNS}.",
 }
 METRICS_NOTE = ("Ultimate bound = max of the error norm over the last second; estimation error over all "
                 "states, tracking error over the driven coordinates' positions and velocities; convergence "
@@ -31,23 +33,46 @@ METRICS_NOTE = ("Ultimate bound = max of the error norm over the last second; es
                 "TV(u) = total variation of the applied command (chattering).")
 
 
-def run_label(meta: dict) -> str:
-    """'observer+controller' from the run's plugins ('gpi+adrc')."""
+def run_label(meta: dict, fallback: str = "run") -> str:
+    """'observer+controller' from the run's plugins ('gpi+adrc', runner.run_label);
+    ``fallback`` for a run whose meta does not name both."""
     plugins = meta.get("plugins") or {}
-    return f"{plugins.get('observer', '?')}+{plugins.get('controller', '?')}"
+    observer, controller = plugins.get("observer"), plugins.get("controller")
+    if not (isinstance(observer, str) and observer and isinstance(controller, str) and controller):
+        return fallback
+    return runner.run_label(observer, controller)
 
 
-def labelled(logs) -> dict:
-    """Runs keyed by their label, a repeated label numbered: 'gpi+adrc', 'gpi+adrc (2)'."""
+def labelled(logs, fallbacks=None) -> dict:
+    """Runs keyed by their label, a repeated label numbered: 'gpi+adrc', 'gpi+adrc (2)'.
+    How `report` and `view` name runs; ``fallbacks`` (one per log, e.g. the file names)
+    label the runs whose meta names no plugins."""
     out = {}
-    for log in logs:
-        base = run_label(log.meta)
+    logs = list(logs)
+    fallbacks = list(fallbacks) if fallbacks is not None else ["run"] * len(logs)
+    for log, fallback in zip(logs, fallbacks):
+        base = run_label(log.meta, fallback)
         label, k = base, 1
         while label in out:
             k += 1
             label = f"{base} ({k})"
         out[label] = log
     return out
+
+
+def open_runs(paths) -> tuple[dict, dict]:
+    """The run logs at ``paths``, labelled (``labelled``, the file names as fallbacks), and
+    each label's file. A log without samples is a one-line error naming its file."""
+    from .logs import open_log
+    paths = [str(p) for p in paths]
+    logs = []
+    for path in paths:
+        log = open_log(path)
+        if log.size == 0:
+            raise ConfigError("has no samples: the run never started", path)
+        logs.append(log)
+    runs = labelled(logs, [Path(p).stem for p in paths])
+    return runs, dict(zip(runs, paths))
 
 
 def markdown_table(results: dict[str, dict]) -> str:

@@ -9,8 +9,9 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pytest
 
-from biped_adrc import figures, loop, metrics, report, stick_figure
+from biped_adrc import figures, loop, metrics, palette, report, stick_figure
 from biped_adrc.apps import cli
+from biped_adrc.runlog import RunLog
 from biped_adrc.scenario import Scenario, build
 
 RUNS = (("gpi", "adrc"), ("st", "pid"))
@@ -103,6 +104,16 @@ def test_repeated_labels_are_numbered(runs):
     assert list(report.labelled([log, runs["st+pid"], log])) == ["gpi+adrc", "st+pid", "gpi+adrc (2)"]
 
 
+def test_figures_draw_in_the_palette_of_the_view(runs, written):
+    """Reference blue, then the runs red, green in their order (biped_adrc.palette, as `view`)."""
+    out, _ = written
+    assert figures.run_colors(list(runs)) == {"gpi+adrc": palette.run_color(0), "st+pid": palette.run_color(1)}
+    for name in ("fig3_tracking", "fig4_coordinates", "fig5_posture"):
+        strokes = set(re.findall(r"stroke: (#[0-9a-f]{6})", (out / f"{name}.svg").read_text()))
+        drawn = {palette.hex_color(c) for c in (palette.REFERENCE, palette.run_color(0), palette.run_color(1))}
+        assert drawn <= strokes, name
+
+
 def test_stick_figure_is_the_robots_forward_kinematics(runs):
     log = runs["gpi+adrc"]
     sketch, q_fill, index = stick_figure.figure_of_run(log.meta)
@@ -168,3 +179,13 @@ def test_a_file_that_is_not_a_run_is_one_line_and_exit_2(tmp_path, capsys):
     assert cli.main(["report", str(bad), "--out", str(tmp_path / "out")]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "Traceback" not in err and str(bad) in err
+
+
+def test_a_log_without_samples_is_one_line_and_exit_2(runs, tmp_path, capsys):
+    log = runs["gpi+adrc"]
+    empty = tmp_path / "empty.npz"
+    RunLog(1, log["q_true"].shape[1], log["u"].shape[1], log["tip_forces"].shape[1], log.meta).save(empty)
+    assert cli.main(["report", str(empty), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err
+    assert f"{empty}: has no samples: the run never started" in err
