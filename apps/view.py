@@ -14,14 +14,15 @@ from .common import serve
 
 def add_parser(sub) -> None:
     p = sub.add_parser("view", help="animate saved runs in meshcat (or write a static HTML page)",
-                       description="Animate saved runs (simulate --log) in meshcat: the reference gait as a blue "
-                                   "ghost, the first run in red, further runs in green, orange, ... side by side "
-                                   "(the paper's Fig. 5), on the ground, with the contact forces as arrows. "
-                                   "The page's control panel has the playback controls (Animations).")
+                       description="Animate saved runs (simulate --log) in meshcat: the reference gait as a "
+                                   "translucent blue ghost, the first run in red, further runs in green, orange, "
+                                   "... side by side (the paper's Fig. 5; the colours of 'report'), on the ground, "
+                                   "with the contact forces as arrows. Runs are named observer+controller. The "
+                                   "page's control panel has the playback controls (Animations).")
     p.add_argument("runs", nargs="+", metavar="RUN", help="run log (.mcap or .npz); further runs are compared")
     p.add_argument("--html", metavar="OUT.html",
-                   help="write a self-contained static page (meshcat's static export; opens in any browser "
-                        "without a server) and exit")
+                   help="write a self-contained static page (meshcat's static export, with a legend; opens in "
+                        "any browser without a server) and exit")
     p.add_argument("--zmq-url", help="draw into a running meshcat server (e.g. tcp://127.0.0.1:6000, printed by "
                                      "meshcat-server) instead of starting one")
     p.add_argument("--port", type=int, help="port of the web page of the meshcat server started here "
@@ -50,51 +51,46 @@ def _check(args) -> None:
 
 
 def load_runs(paths: list[str]) -> dict:
-    """label -> RunLog; the label is the run's observer (as in Fig. 5), or its file name when
-    two runs share an observer."""
-    from biped_adrc.logs import open_log
-    logs = []
+    """label -> RunLog, labelled as `report` labels them ('gpi+adrc', 'gpi+adrc (2)'; the
+    file name for a run whose meta names no plugins)."""
+    from biped_adrc.report import open_runs
     for path in paths:
         if not Path(path).is_file():
             raise ConfigError("run log not found (write one with 'biped-adrc simulate --log RUN.npz')", path)
-        logs.append((path, open_log(path)))
-    observers = [str(log.meta.get("plugins", {}).get("observer") or Path(p).stem) for p, log in logs]
-    labels = observers if len(set(observers)) == len(observers) else [Path(p).stem for p, _ in logs]
-    if len(set(labels)) != len(labels):
-        labels = [f"{i + 1}_{label}" for i, label in enumerate(labels)]
-    return dict(zip(labels, (log for _, log in logs)))
+    return open_runs(paths)[0]
 
 
 def main(args) -> int:
     _check(args)
     runs = load_runs(args.runs)
+    from biped_adrc import palette
     from biped_adrc.visual import server
     from biped_adrc.visual.display_model import DisplayModel
+    from biped_adrc.visual.page import page_title, static_page
     from biped_adrc.visual.review import Review
-    from biped_adrc.visual.scene import RUN_COLOR_NAMES
     models = []
     for path, log in zip(args.runs, runs.values()):
         try:
             models.append(DisplayModel.from_meta(log.meta))
         except UserError as exc:
             raise UserError(f"{path}: the run's robot: {exc}") from None
-    label = ", ".join(["reference (blue)"] * (not args.no_reference)
-                      + [f"{name} ({RUN_COLOR_NAMES[i % len(RUN_COLOR_NAMES)]})" for i, name in enumerate(runs)])
+    label = ", ".join([f"reference ({palette.REFERENCE_NAME})"] * (not args.no_reference)
+                      + [f"{name} ({palette.run_color_name(i)})" for i, name in enumerate(runs)])
     with server.connect(args.zmq_url, args.port) as session:
         review = Review(session.viewer, runs, reference=not args.no_reference, forces=not args.no_forces,
                         spacing=args.spacing, force_scale=args.force_scale, fps=args.fps, models=models)
         review.animate(loop=not args.once)
+        frames = f"{review.frames} frame{'s' * (review.frames != 1)} at {args.fps:g} fps"
         if args.html:
-            html = session.viewer.static_html()
+            html = static_page(session.viewer.static_html(), page_title(list(runs)), review.legend)
             try:
                 Path(args.html).parent.mkdir(parents=True, exist_ok=True)
                 Path(args.html).write_text(html, encoding="utf-8")
             except OSError as exc:
                 raise ConfigError(f"cannot write the page ({exc.strerror})", args.html) from None
             if not args.quiet:
-                print(f"wrote {args.html} ({len(html) // 1024} KiB): {label}; "
-                      f"{review.frames} frames at {args.fps:g} fps")
+                print(f"wrote {args.html} ({len(html) // 1024} KiB): {label}; {frames}")
             return 0
         if not args.quiet:
-            print(f"meshcat: {session.web_url}  ({label}; {review.frames} frames at {args.fps:g} fps)")
+            print(f"meshcat: {session.web_url}  ({label}; {frames})")
         return serve(session, args.quiet)

@@ -1,8 +1,10 @@
 """`biped-adrc view` and `simulate --meshcat`: real meshcat servers, real headless Chromium.
 
 The page is looked at, not parsed: a screenshot must show the robots in their colours
-(reference blue, first run red, second run green) and two instants of the animation must
-differ. Chromium is Debian's `chromium`, driven through the playwright package.
+(biped_adrc.palette: reference blue, first run red, second run green), two instants of the
+animation must differ, the whole robot must be inside the window and the reference ghost
+must let what is behind it show through. Chromium is Debian's `chromium`, driven through
+the playwright package.
 """
 
 from __future__ import annotations
@@ -21,17 +23,20 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from biped_adrc import loop
+from biped_adrc import figures, loop, palette, report
 from biped_adrc.apps import cli
+from biped_adrc.apps.view import load_runs
 from biped_adrc.logs import open_log
+from biped_adrc.runlog import RunLog
 from biped_adrc.scenario import Scenario, build
-from biped_adrc.visual import animation, server
+from biped_adrc.visual import animation, scene, server
 from biped_adrc.visual.display_model import DisplayModel
 from biped_adrc.visual.geometry import visual_geometry
 
 CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking", "--disable-component-update",
                  "--disable-sync", "--no-first-run", "--disable-quic"]
 VIEWPORT = {"width": 800, "height": 600}
+WIDE = {"width": 1280, "height": 800}      # the window of the issue where the torso was cut off
 MIN_PIXELS = 300        # robot-coloured pixels a view of the robot has (thousands at 800 x 600)
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -79,8 +84,8 @@ def meshcat_server():
 class Page:
     """A Chromium page that records console errors and page errors."""
 
-    def __init__(self, browser, url: str):
-        self.page = browser.new_page(viewport=VIEWPORT)
+    def __init__(self, browser, url: str, viewport: dict = VIEWPORT):
+        self.page = browser.new_page(viewport=viewport)
         self.errors: list[str] = []
         self.page.on("console", self._console)
         self.page.on("pageerror", lambda e: self.errors.append(f"page error: {e}"))
@@ -152,7 +157,7 @@ def test_html_page_shows_the_reference_and_both_runs_walking(runs, browser, tmp_
     out = tmp_path / "view.html"
     code, stdout, err = _cli(["view", str(gpi), str(st), "--html", str(out)], capsys)
     assert code == 0, err
-    assert "reference (blue), gpi (red), st (green)" in stdout
+    assert "reference (blue), gpi+adrc (red), st+pid (green)" in stdout
     html = out.read_text()
     assert re.search(r"<script[^>]*\bsrc=|<link[^>]*\bhref=", html) is None       # nothing fetched
     page = Page(browser, out.as_uri())
@@ -179,6 +184,121 @@ def test_html_page_opens_without_any_server(runs, browser, tmp_path, capsys):
     img, errors = loaded_frame(page, 0.25)
     assert errors == []
     assert red(img).sum() > MIN_PIXELS and blue(img).sum() < MIN_PIXELS      # the axes' z line is blue too
+
+
+def _css_rgb(rgb) -> str:
+    """A palette colour as the browser's computed style writes it."""
+    return "rgb({}, {}, {})".format(*(int(round(255 * c)) for c in rgb))
+
+
+def test_html_page_has_a_legend_and_a_title_naming_the_runs(runs, browser, tmp_path, capsys):
+    gpi, st = runs
+    out = tmp_path / "legend.html"
+    assert _cli(["view", str(gpi), str(st), "--html", str(out), "--quiet"], capsys)[0] == 0
+    page = Page(browser, out.as_uri())              # from disk: the legend is in the file itself
+    title = page.page.title()
+    labels = page.page.locator("#legend .label").all_inner_texts()
+    swatches = page.page.eval_on_selector_all("#legend .entry > span:first-child",
+                                              "els => els.map(e => getComputedStyle(e).backgroundColor)")
+    box = page.page.locator("#legend").bounding_box()
+    errors = page.errors
+    page.close()
+    assert errors == []
+    assert title == "biped-adrc view: gpi+adrc, st+pid"
+    assert labels == ["reference", "gpi+adrc", "st+pid"]
+    assert swatches == [_css_rgb(c) for c in (palette.REFERENCE, palette.run_color(0), palette.run_color(1))]
+    assert box is not None and box["width"] > 50 and box["height"] > 40
+
+
+def test_runs_are_named_observer_plus_controller_as_in_the_report(runs, tmp_path):
+    gpi, st = runs
+    log = open_log(gpi)
+    bare = tmp_path / "bare_meta.npz"           # a log whose meta names no plugins: its file name
+    RunLog.from_arrays(log.arrays, {k: v for k, v in log.meta.items() if k != "plugins"}, []).save(bare)
+    paths = [str(gpi), str(st), str(gpi), str(bare)]
+    assert list(load_runs(paths)) == ["gpi+adrc", "st+pid", "gpi+adrc (2)", "bare_meta"]
+    assert list(load_runs(paths)) == list(report.open_runs(paths)[0])
+
+
+def test_view_and_report_draw_with_one_palette():
+    labels = ["gpi+adrc", "st+adrc", "st+pid", "hosm+adrc"]
+    assert figures.run_colors(labels) == {label: scene.run_color(i)[:3] for i, label in enumerate(labels)}
+    assert tuple(figures.REFERENCE_COLOR) == scene.REFERENCE_RGBA[:3] == palette.REFERENCE
+    assert scene.REFERENCE_RGBA[3] == palette.GHOST_OPACITY < 1
+
+
+def _robot_pixels(img):
+    return red(img) | green(img) | blue(img)
+
+
+@pytest.mark.parametrize("count", [1, 2])
+def test_the_whole_robot_is_inside_a_1280x800_window(runs, browser, tmp_path, capsys, count):
+    out = tmp_path / "wide.html"
+    assert _cli(["view", *map(str, runs[:count]), "--html", str(out), "--quiet"], capsys)[0] == 0
+    page = Page(browser, out.as_uri(), WIDE)
+    page.page.wait_for_function("() => viewer.animator.duration > 0.9")
+    page.page.evaluate("() => document.getElementById('legend').remove()")     # its swatches are robot-coloured
+    shots = [page.at(t) for t in (0.0, 0.5, 1.0)]
+    page.close()
+    edge = 4
+    for img in shots:
+        rows = np.nonzero(_robot_pixels(img).any(axis=1))[0]
+        cols = np.nonzero(_robot_pixels(img).any(axis=0))[0]
+        assert rows.size and cols.size, "no robot on the page"
+        # The torso's top is the robots' highest point: the topmost robot-coloured row.
+        assert rows.min() >= edge, f"the torso is cut off at the top (robot pixels in row {rows.min()})"
+        assert rows.max() < WIDE["height"] - edge and cols.min() >= edge and cols.max() < WIDE["width"] - edge
+
+
+_IN_GHOST = """o => {
+    for (let p = o; p; p = p.parent)
+        if (p.name === "reference" && p.parent && p.parent.name === "runs") return !!o.material;
+    return false;
+}"""
+
+
+def _change_ghost(page: Page, change: str) -> None:
+    """Run ``change`` (JavaScript on ``o``) on every mesh of the reference ghost, and redraw."""
+    page.page.evaluate(f"() => {{ const inGhost = {_IN_GHOST};"
+                       f" viewer.scene.traverse(o => {{ if (inGhost(o)) {{ {change} }} }}); viewer.set_dirty(); }}")
+
+
+def test_the_reference_ghost_lets_what_is_behind_it_show_through(runs, browser, tmp_path, capsys):
+    out = tmp_path / "ghost.html"
+    assert _cli(["view", str(runs[0]), "--html", str(out), "--no-forces", "--quiet"], capsys)[0] == 0
+    page = Page(browser, out.as_uri())
+    page.page.wait_for_function("() => viewer.animator.duration > 0.9")
+    page.page.evaluate("() => document.getElementById('legend').remove()")
+    ghost = page.at(0.3)
+    _change_ghost(page, "o.material.opacity = 1; o.material.transparent = false;")
+    opaque = page.at(0.3)
+    _change_ghost(page, "o.visible = false;")
+    behind = page.at(0.3)
+    page.close()
+    # Where the ghost is drawn, its pixel is opacity * (the opaque ghost) + (1 - opacity) * (what is behind).
+    covered = np.abs(opaque - behind) >= 60
+    alpha = (ghost - behind)[covered] / (opaque - behind)[covered]
+    assert alpha.size > MIN_PIXELS
+    assert np.median(alpha) == pytest.approx(palette.GHOST_OPACITY, abs=0.1)
+    r, g, b = behind[..., 0], behind[..., 1], behind[..., 2]
+    ground = (r - b > 8) & (r > 140) & (r < 225)             # the slab's warm grey, not the bluish background
+    over_ground = covered & ground[..., None]
+    assert over_ground.sum() > MIN_PIXELS, "the ghost does not overlap the ground"
+    blended = (ghost - behind)[over_ground] / (opaque - behind)[over_ground]
+    assert np.median(blended) == pytest.approx(palette.GHOST_OPACITY, abs=0.1)
+
+
+def _rows_of(source: Path, path: Path, rows: int) -> Path:
+    log = open_log(source)
+    RunLog.from_arrays({k: v[:rows] for k, v in log.arrays.items()}, log.meta, []).save(path)
+    return path
+
+
+def test_one_frame_is_said_in_the_singular(runs, tmp_path, capsys):
+    one = _rows_of(runs[0], tmp_path / "one_row.npz", 1)
+    code, out, err = _cli(["view", str(one), "--html", str(tmp_path / "one.html")], capsys)
+    assert code == 0, err
+    assert "; 1 frame at 50 fps" in out and "frames" not in out
 
 
 # --- a running meshcat server ---------------------------------------------------------------
@@ -277,6 +397,18 @@ def test_a_busy_port_is_one_line_saying_what_to_do(runs, tmp_path, capsys):
     assert code == 2
     assert err.count("\n") == 1 and "Traceback" not in err
     assert f"--port {port}: the port is busy" in err and "pick another --port" in err
+    assert not (tmp_path / "x.html").exists()
+
+
+def test_a_log_without_samples_is_one_line_and_exit_2(runs, tmp_path, capsys):
+    log = open_log(runs[0])
+    empty = tmp_path / "empty.npz"
+    RunLog(1, log["q_true"].shape[1], log["u"].shape[1], log["tip_forces"].shape[1], log.meta).save(empty)
+    for argv in ([str(empty)], [str(runs[0]), str(empty)]):
+        code, out, err = _cli(["view", *argv, "--html", str(tmp_path / "x.html")], capsys)
+        assert code == 2, err
+        assert err.count("\n") == 1 and "Traceback" not in err
+        assert f"{empty}: has no samples: the run never started" in err
     assert not (tmp_path / "x.html").exists()
 
 

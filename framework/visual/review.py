@@ -1,9 +1,11 @@
-"""Saved runs side by side in meshcat, as the paper's Fig. 5: the reference gait (blue
-ghost), then each run (red, green, ...), on the ground, with the contact forces as arrows.
+"""Saved runs side by side in meshcat, as the paper's Fig. 5: the reference gait (a
+translucent blue ghost), then each run (red, green, ...: biped_adrc.palette), on the
+ground, with the contact forces as arrows.
 
 The first run's clock is the timeline; another run is shown at its own row for the same
 time and holds its last pose once it has ended (a diverged or stopped run). The reference
-ghost follows the first run's q_ref (the reference of eq. 13).
+ghost follows the first run's q_ref (the reference of eq. 13). The camera frames every
+robot over the whole run, a run that flies off (diverges) only as far as camera.within_reach.
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ import numpy as np
 
 from . import animation
 from .arrows import ForceArrow
-from .camera import frame_robots, light_background
+from .camera import frame_robots, light_background, within_reach
 from .display_model import DisplayModel
 from .scene import REFERENCE_RGBA, Ghost, run_color
 
@@ -25,8 +27,9 @@ FPS = 50.0
 
 @dataclass
 class Track:
-    """One robot over the timeline: Pinocchio q per frame, tip forces per frame (or None)."""
+    """One robot over the timeline: its label, Pinocchio q per frame, tip forces per frame (or None)."""
 
+    label: str
     ghost: Ghost
     q: np.ndarray
     forces: np.ndarray | None = None
@@ -56,12 +59,12 @@ class Review:
         lane = 0
         if reference:
             ghost = Ghost(viewer, models[0], "reference", REFERENCE_RGBA, 0.0)
-            self.tracks.append(Track(ghost, self._pin_rows(models[0], first["q_ref"], self.rows)))
+            self.tracks.append(Track("reference", ghost, self._pin_rows(models[0], first["q_ref"], self.rows)))
             lane += 1
         for i, (label, log) in enumerate(runs.items()):
             rows = _rows_at(np.asarray(log["t"], dtype=float), t[self.rows]) if i else self.rows
             ghost = Ghost(viewer, models[i], _node_name(label), run_color(i), -lane * spacing)
-            track = Track(ghost, self._pin_rows(models[i], log["q_true"], rows))
+            track = Track(label, ghost, self._pin_rows(models[i], log["q_true"], rows))
             if forces and "tip_forces" in log.arrays and len(models[i].tip_frames):
                 f = np.asarray(log["tip_forces"], dtype=float)[rows]
                 if f.shape[1] == len(models[i].tip_frames):
@@ -70,12 +73,27 @@ class Review:
                                     for k in range(f.shape[1])]
             self.tracks.append(track)
             lane += 1
-        frame_robots(viewer, np.vstack([tr.ghost.world_points(tr.q[0]) for tr in self.tracks]), models[0].ground_height)
+        frame_robots(viewer, self._framed(reference), models[0].ground_height)
         self.show(viewer, 0)
+
+    def _framed(self, reference: bool) -> np.ndarray:
+        """What the camera takes in: every robot over the whole run, as far as it stays
+        within reach of the anchor (every robot's first pose and the reference's every pose)."""
+        every = [np.vstack([tr.ghost.world_points(q) for q in tr.q]) for tr in self.tracks]
+        anchor = [tr.ghost.world_points(tr.q[0]) for tr in self.tracks]
+        if reference:
+            anchor.append(every[0])
+        anchor = np.vstack(anchor)
+        return np.vstack([anchor, within_reach(np.vstack(every), anchor)])
 
     @property
     def frames(self) -> int:
         return len(self.rows)
+
+    @property
+    def legend(self) -> list[tuple[str, tuple]]:
+        """(label, rgba) of each robot on the page, the reference first when it is shown."""
+        return [(tr.label, tr.ghost.rgba) for tr in self.tracks]
 
     @staticmethod
     def _pin_rows(model: DisplayModel, q_logged: np.ndarray, rows: np.ndarray) -> np.ndarray:
