@@ -42,10 +42,12 @@ def run(exp, duration: float | None = None, progress: Callable[[float], None] | 
     A realtime transport is paced by ``pacer`` (a realtime.Pacer, e.g. to read its report
     afterwards) or by one made here at SCHED_FIFO ``priority`` (None: the normal policy);
     giving a pacer for a free or lockstep transport is an error. ``log_path`` (.mcap or
-    .npz) also writes the log to a file as the run goes, flushed every logs.FLUSH_TICKS
+    .npz) also writes the log to a file as the run goes, from the moment the transport is
+    active (a transport that cannot start leaves no file), flushed every logs.FLUSH_TICKS
     ticks (paced: every FLUSH_TICKS_PACED, so that a flush fits in the slack of one period)
     and closed however the run ends (an exception is recorded as an 'aborted' event, then
-    raised).
+    raised). ``progress(fraction)`` is told how far the run is every 50 ticks and, last, how
+    far it got (1.0 when it completed); then, however the run ends, its ``close()`` if it has one.
     """
     ctx = exp.context
     clock = exp.transport.clock
@@ -56,30 +58,33 @@ def run(exp, duration: float | None = None, progress: Callable[[float], None] | 
     duration = ctx.extras["duration"] if duration is None else duration
     ticks = int(round(duration / ctx.period))
     log = RunLog(ticks + 1, ctx.n, ctx.m, len(ctx.nominal.tip_names), meta=run_meta(exp))
-    flush = None
-    if log_path is not None:
-        counters = getattr(exp.transport, "counters", None)
-        log.stream_to(open_writer(log_path, log.meta, log.columns),
-                      counters.as_dict if counters is not None else None)
-        flush = log.flush
     hooks = tuple(hooks)
     try:
         for hook in hooks:
             if hasattr(hook, "on_start"):
                 hook.on_start(exp, log.meta)
-        with collector_paused() if pacer is not None else nullcontext():
+        with collector_paused() if pacer is not None else nullcontext(), exp.transport:
+            flush = None
+            if log_path is not None:
+                counters = getattr(exp.transport, "counters", None)
+                log.stream_to(open_writer(log_path, log.meta, log.columns),
+                              counters.as_dict if counters is not None else None)
+                flush = log.flush
             _ticks(exp, log, ticks, progress, pacer, flush, hooks)
+        if progress is not None:
+            progress(log.size / (ticks + 1))
     except BaseException as exc:
         log.event(log["t"][-1] if log.size else 0.0, "aborted", f"{type(exc).__name__}: {exc}")
         raise
     finally:
         log.close()
-    if progress is not None:
-        progress(1.0)
+        if hasattr(progress, "close"):
+            progress.close()
     return log
 
 
 def _ticks(exp, log: RunLog, ticks: int, progress, pacer, flush, hooks) -> None:
+    """The ticks, the transport open."""
     ctx, transport = exp.context, exp.transport
     paced = pacer is not None
     schedule = ReferenceSchedule(exp.reference, ctx.period, BLOCK_TICKS_PACED if paced else BLOCK_TICKS)
@@ -88,24 +93,24 @@ def _ticks(exp, log: RunLog, ticks: int, progress, pacer, flush, hooks) -> None:
                 write=transport.write, record=log.append, event=log.event, keep=bool(hooks))
     run = tick.run
     every = FLUSH_TICKS_PACED if paced else FLUSH_TICKS
-    with transport:
-        try:
-            for k in range(ticks + 1):
-                deadline = None
-                if paced:
-                    pacer.wait(k)
-                    deadline = pacer.read_by(k)
-                meas = run(k, deadline)
-                for hook in hooks:
-                    hook.on_tick(k, meas, tick)
-                if flush is not None and k % every == every - 1:
-                    flush()
-                if progress is not None and k % 50 == 0:
-                    progress(k / ticks if ticks else 1.0)
-        except RunEnded as exc:
-            if exc.safe_stop:
-                transport.safe_stop()
-            log.event(log["t"][-1] if log.size else 0.0, exc.status, str(exc))
+    k = 0
+    try:
+        for k in range(ticks + 1):
+            deadline = None
+            if paced:
+                pacer.wait(k)
+                deadline = pacer.read_by(k)
+            meas = run(k, deadline)
+            for hook in hooks:
+                hook.on_tick(k, meas, tick)
+            if flush is not None and k % every == every - 1:
+                flush()
+            if progress is not None and k % 50 == 0:
+                progress(k / (ticks + 1))
+    except RunEnded as exc:
+        if exc.safe_stop:
+            transport.safe_stop()
+        log.event(k * ctx.period, exc.status, str(exc))           # at the tick it ended in
 
 
 def _reader(transport) -> Callable:

@@ -2,7 +2,8 @@
 
 Estimation error Delta = x - x-hat over all coordinates (the paper's MSE = ||Delta||);
 tracking error x - x* = Delta + sigma over the driven coordinates (MSE_tr = ||Delta + sigma||),
-with x = (q, q'). For each: the ultimate bound (max of the norm over the last second),
+with x = (q, q') the true state -- or, for a run on a real robot, which has none, the measured
+positions (velocities unknown): the summary's ``against`` says which. For each: the ultimate bound (max of the norm over the last second),
 and for tracking the convergence time (first time after which the norm stays within twice
 its ultimate bound) and the RMS. Effort: peak |u| and its total variation (chattering).
 """
@@ -21,10 +22,16 @@ COLUMNS = [("estimation_bound", "est.bound", ".4f"), ("tracking_bound", "trk.bou
            ("max_abs_u", "max|u|", ".1f"), ("u_total_variation", "TV(u)", ".1f")]
 
 
+def has_truth(log: RunLog) -> bool:
+    """Whether the log knows the true state (a simulator or an emulator), else only what
+    was measured (a real robot)."""
+    return not np.isnan(log["q_true"]).all()
+
+
 def error_norms(log: RunLog) -> tuple[np.ndarray, np.ndarray]:
     act = np.asarray(log.meta["actuated"])
     qt, vt = log["q_true"], log["v_true"]
-    if np.isnan(qt).all():          # hardware: no truth; track the measured positions
+    if not has_truth(log):          # hardware: no truth; track the measured positions
         qt, vt = log["y"], np.full_like(log["y"], np.nan)
     est = np.hstack([qt - log["q_hat"], vt - log["v_hat"]])
     trk = np.hstack([(qt - log["q_ref"])[:, act], (vt - log["v_ref"])[:, act]])
@@ -63,9 +70,10 @@ def summarize(log: RunLog) -> dict:
         est_bound, trk_bound = ultimate_bound(t, est), ultimate_bound(t, trk)
         conv = convergence_time(t, trk, trk_bound)
         rms = float(np.sqrt(np.mean(trk ** 2))) if len(trk) else float("nan")
+    ending = [ev for ev in log.events if ev["kind"] == ended]
     return {
         "status": ended,
-        "ended_at_s": float(t[-1]) if len(t) else 0.0,
+        "ended_at_s": float(ending[-1]["t"]) if ending else (float(t[-1]) if len(t) else 0.0),
         "estimation_bound": est_bound,
         "tracking_bound": trk_bound,
         "convergence_time_s": conv,
@@ -75,4 +83,7 @@ def summarize(log: RunLog) -> dict:
         "duration_s": float(t[-1] - t[0]) if len(t) else 0.0,
         "ticks": int(log.size),
         "nan_measurements": int(np.count_nonzero(log["flags"] & 1)),
+        # What the errors are against: the true state, or (a real robot) the measured positions,
+        # against which the estimation error is the observer's output error alone.
+        "against": "true state" if has_truth(log) else "measured positions",
     }

@@ -1,17 +1,31 @@
 """Plugin parameters: a frozen dataclass per plugin, filled from a TOML table.
 
 An unknown key or a value of the wrong type is a ConfigError that names the table, the
-key and what is allowed.
+key and what is allowed, as every error about a scenario reads: ``FILE: [table] key: what``.
+A ``validate()`` that raises ``ValueError("key 'name' ...")`` is reported the same way.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
+import re
 import typing
 from typing import Any
 
 from .errors import ConfigError
+
+_ABOUT_KEY = re.compile(r"^keys? '([^']+)' (.*)$", re.S)
+
+
+def key_error(message: str, where: str) -> ConfigError:
+    """``message`` at ``where`` (``FILE: [table]``), moved to ``FILE: [table] key`` when it
+    starts with "key 'key' ...": one way of naming a place for every error."""
+    m = _ABOUT_KEY.match(message)
+    if m and " and " not in m.group(1):
+        rest = m.group(2)
+        return ConfigError(rest[2:] if rest.startswith("= ") else rest, f"{where} {m.group(1)}")
+    return ConfigError(message, where)
 
 
 def _kind(tp) -> str:
@@ -32,33 +46,33 @@ def _coerce(value: Any, tp, where: str, key: str):
                 return _coerce(value, a, where, key)
             except ConfigError as exc:
                 errors.append(str(exc))
-        raise ConfigError(f"key '{key}' = {value!r} must be one of: {' | '.join(_kind(a) for a in args)}", where)
+        raise ConfigError(f"{value!r} must be one of: {' | '.join(_kind(a) for a in args)}", f"{where} {key}")
     if origin is typing.Literal:
         if value not in args:
-            raise ConfigError(f"key '{key}' = {value!r} is not allowed; allowed: {', '.join(map(repr, args))}", where)
+            raise ConfigError(f"{value!r} is not allowed; allowed: {', '.join(map(repr, args))}", f"{where} {key}")
         return value
     if origin in (tuple, list):
         if not isinstance(value, (list, tuple)):
-            raise ConfigError(f"key '{key}' must be a list, got {value!r}", where)
+            raise ConfigError(f"must be a list, got {value!r}", f"{where} {key}")
         inner = args[0] if args else float
         return tuple(_coerce(v, inner, where, key) for v in value)
     if tp is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ConfigError(f"key '{key}' must be a number, got {value!r}", where)
+            raise ConfigError(f"must be a number, got {value!r}", f"{where} {key}")
         if math.isnan(value):
-            raise ConfigError(f"key '{key}' is NaN", where)
+            raise ConfigError("is NaN", f"{where} {key}")
         return float(value)
     if tp is int:
         if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError(f"key '{key}' must be an integer, got {value!r}", where)
+            raise ConfigError(f"must be an integer, got {value!r}", f"{where} {key}")
         return value
     if tp is bool:
         if not isinstance(value, bool):
-            raise ConfigError(f"key '{key}' must be true or false, got {value!r}", where)
+            raise ConfigError(f"must be true or false, got {value!r}", f"{where} {key}")
         return value
     if tp is str:
         if not isinstance(value, str):
-            raise ConfigError(f"key '{key}' must be a string, got {value!r}", where)
+            raise ConfigError(f"must be a string, got {value!r}", f"{where} {key}")
         return value
     return value
 
@@ -70,18 +84,18 @@ def build(cls, table: dict | None, where: str):
     hints = typing.get_type_hints(cls)
     unknown = sorted(set(table) - set(fields))
     if unknown:
-        raise ConfigError(f"unknown key '{unknown[0]}'; allowed: {', '.join(sorted(fields)) or '(none)'}", where)
+        raise ConfigError(f"unknown key; allowed: {', '.join(sorted(fields)) or '(none)'}", f"{where} {unknown[0]}")
     values = {k: _coerce(v, hints[k], where, k) for k, v in table.items()}
     try:
         obj = cls(**values)
     except (TypeError, ValueError) as exc:
-        raise ConfigError(str(exc), where) from None
+        raise key_error(str(exc), where) from None
     check = getattr(obj, "validate", None)
     if check is not None:
         try:
             check()
         except ValueError as exc:
-            raise ConfigError(str(exc), where) from None
+            raise key_error(str(exc), where) from None
     return obj
 
 

@@ -142,8 +142,8 @@ class Plant:
         self.t += duration
 
     def _diverged(self, duration: float) -> PlantDiverged:
-        return PlantDiverged(f"simulation diverged before t = {self.t + duration:.4f} s; "
-                             "use a smaller physics_dt or a softer ground")
+        return PlantDiverged(f"the simulated robot blew up in the step from t = {self.t:.3f} s to "
+                             f"{self.t + duration:.3f} s; use a smaller physics_dt or a softer ground")
 
     def _schedule(self, duration: float, dt: float):
         """(number of sub-steps, their size, RK4 coefficients) of a step; the last one is kept."""

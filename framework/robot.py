@@ -46,7 +46,8 @@ def resolve_urdf(spec: str, base_dir: Path | None = None) -> Path:
     for c in candidates:
         if c.is_file():
             return c
-    raise ModelError(f"{spec}: URDF file not found (looked in {', '.join(str(c.parent) for c in candidates)})")
+    folders = dict.fromkeys(str(c.parent) for c in candidates)        # each once, in order
+    raise ModelError(f"{spec}: URDF file not found (looked in {', '.join(folders)})")
 
 
 def _package_urdf_dir() -> Path:

@@ -3,9 +3,11 @@ transport, duration, seed. The built-in paper scenario fills whatever a file lea
 so every command runs with no file at all.
 
 A plugin table ([observer], [controller], [reference], [transport]) keeps the built-in
-parameters only while it names the built-in plugin; naming another plugin starts from that
-plugin's own defaults. Parameters of plugins that are not the main one (used by
-``compare``) live in ``[observers.NAME]`` / ``[controllers.NAME]``.
+parameters only while it names the built-in plugin; naming another plugin starts from the
+scenario's ``[observers.NAME]`` / ``[controllers.NAME]`` table for it, if there is one, else
+from that plugin's own defaults. Those tables hold the parameters of the plugins that are
+not the main one (``compare`` runs them), so ``--set observer.name=st`` and ``--observer st``
+both run the super-twisting observer as ``compare`` does; keys of the main table win.
 """
 
 from __future__ import annotations
@@ -43,6 +45,13 @@ def builtin_text() -> str:
     return (ir.files("biped_adrc") / "scenarios" / "paper.toml").read_text()
 
 
+def shipped() -> dict:
+    """The scenarios shipped in framework/scenarios/, by name ('brat-hil' for brat_hil.toml)."""
+    folder = ir.files("biped_adrc") / "scenarios"
+    return {p.name[:-5].replace("_", "-"): p for p in sorted(folder.iterdir(), key=lambda p: p.name)
+            if p.name.endswith(".toml")}
+
+
 def _merge(base: dict, over: dict) -> dict:
     out = copy.deepcopy(base)
     for key, value in over.items():
@@ -63,17 +72,20 @@ def set_key(config: dict, dotted: str, value) -> None:
     for k in keys[:-1]:
         node = node.setdefault(k, {})
         if not isinstance(node, dict):
-            raise ConfigError(f"'{dotted}': '{k}' is not a table")
+            raise ConfigError(f"'{k}' is not a table", f"--set {dotted}")
     if len(keys) == 2 and PLUGIN_TABLES.get(keys[0]) == keys[1] and node.get(keys[1]) != value:
         node.clear()
     node[keys[-1]] = value
 
 
-def parse_value(text: str):
-    """A command-line value in TOML syntax (numbers, true/false, [lists], "strings"); bare words are strings."""
+def parse_value(text: str, key: str = ""):
+    """A command-line value in TOML syntax (numbers, true/false, [lists], {tables}, "strings");
+    bare words are strings. What starts as a list, a table or a quoted string must parse."""
     try:
         return toml.value(text)
-    except toml.DecodeError:
+    except toml.DecodeError as exc:
+        if text[:1] in "[{\"'":
+            raise ConfigError(f"TOML syntax error in the value {text!r}: {exc}", f"--set {key}" if key else "--set") from None
         return text
 
 
@@ -85,18 +97,24 @@ class Scenario:
 
     @classmethod
     def load(cls, path: str | None = None, overrides: dict | None = None) -> "Scenario":
+        """``path``: a scenario file, or the name of a shipped one (a file of that name wins);
+        None: the built-in paper scenario, which fills whatever a file leaves out."""
         config = toml.loads(builtin_text(), "built-in paper scenario")
         source, base_dir = "built-in paper scenario", None
         if path is not None:
-            p = Path(path)
-            if not p.is_file():
-                raise ConfigError("scenario file not found", str(path))
+            p, names = Path(path), shipped()
+            if not p.is_file() and str(path) in names:
+                p, source = Path(str(names[str(path)])), f"built-in scenario '{path}'"
+            elif not p.is_file():
+                raise ConfigError(f"scenario file not found (nor a shipped scenario: {', '.join(names)})", str(path))
+            else:
+                source = str(path)
             try:
                 text = p.read_text()
             except (OSError, UnicodeDecodeError) as exc:
                 raise ConfigError(f"cannot be read ({exc})", str(path)) from None
-            config = _merge(config, toml.loads(text, str(path)))
-            source, base_dir = str(path), p.resolve().parent
+            config = _merge(config, toml.loads(text, source))
+            base_dir = p.resolve().parent
         for key, value in (overrides or {}).items():
             set_key(config, key, value)
         scenario = cls(config, source, base_dir)
@@ -109,20 +127,20 @@ class Scenario:
     def check_keys(self) -> None:
         unknown = sorted(set(self.config) - TOP_KEYS)
         if unknown:
-            raise ConfigError(f"unknown key '{unknown[0]}'; allowed: {', '.join(sorted(TOP_KEYS))}", self.source)
+            raise ConfigError(f"unknown key; allowed: {', '.join(sorted(TOP_KEYS))}", f"{self.source}: {unknown[0]}")
         for table, allowed in TABLE_KEYS.items():
             got = self.config.get(table, {})
             if not isinstance(got, dict):
-                raise ConfigError(f"'{table}' must be a table", self.source)
+                raise ConfigError("must be a table", f"{self.source}: [{table}]")
             bad = sorted(set(got) - allowed)
             if bad:
-                raise ConfigError(f"unknown key '{bad[0]}'; allowed: {', '.join(sorted(allowed))}", self.where(table))
+                raise ConfigError(f"unknown key; allowed: {', '.join(sorted(allowed))}", self.where(table, bad[0]))
 
     # --- scalar settings ------------------------------------------------------------------
     def number(self, key: str, positive: bool = True) -> float:
         value = self.config.get(key)
         if isinstance(value, bool) or not isinstance(value, (int, float)) or math.isnan(value) or (positive and value <= 0):
-            raise ConfigError(f"'{key}' must be a positive number, got {value!r}", self.source)
+            raise ConfigError(f"must be a positive number, got {value!r}", f"{self.source}: {key}")
         return float(value)
 
     @property
@@ -132,8 +150,8 @@ class Scenario:
     @property
     def seed(self) -> int:
         seed = self.config.get("seed", 0)
-        if isinstance(seed, bool) or not isinstance(seed, int):
-            raise ConfigError(f"'seed' must be an integer, got {seed!r}", self.source)
+        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+            raise ConfigError(f"must be a non-negative integer, got {seed!r}", f"{self.source}: seed")
         return seed
 
     @property
@@ -147,8 +165,10 @@ class Scenario:
         """(name, table, where) for the main plugin of ``kind`` or for a named one (compare)."""
         main = self.config.get(kind, {})
         if name is None or name == main.get("name"):
-            table, where = dict(main), self.where(kind)
-            name = table.get("name")
+            name = main.get("name")
+            others = self.config.get(kind + "s", {})
+            table = {**(others.get(name, {}) if isinstance(others, dict) and isinstance(name, str) else {}), **main}
+            where = self.where(kind)
         else:
             table = dict(self.config.get(kind + "s", {}).get(name, {}))
             where = f"{self.source}: [{kind}s.{name}]"

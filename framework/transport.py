@@ -36,7 +36,7 @@ import numpy as np
 from .clock import CLOCKS, Clock
 from .context import Context
 from .errors import ConfigError, UserError
-from .outcomes import LinkLost
+from .outcomes import LinkLost  # noqa: F401  (re-exported: transports raise it from here)
 from .types import Measurement
 
 

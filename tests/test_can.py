@@ -179,11 +179,11 @@ def test_scenario_builds_the_transport_and_rejects_bad_keys():
         _experiment(transport={"max_missed": 0})
     with pytest.raises(ConfigError, match="unknown motor model"):
         _experiment(transport={"model": "ak99"})
-    with pytest.raises(ConfigError, match="'sample'"):
+    with pytest.raises(ConfigError, match=r"\[transport\] sample: 'sometimes' is not allowed"):
         _experiment(transport={"sample": "sometimes"})
     with pytest.raises(ConfigError, match="must contain zero"):
         _experiment(transport={"t_min": 1.0})
-    with pytest.raises(ConfigError, match="'directions' takes"):
+    with pytest.raises(ConfigError, match=r"\[transport\] directions: takes \+1 or -1 per joint"):
         _experiment(transport={"directions": [1, 2, 1, 1]})
 
 

@@ -76,7 +76,7 @@ def test_make_contact_defaults_and_models(biped):
     ({"friction": "high"}, ["[contact]", "friction", "number"]),
     ({"model": "rigid", "restitution": 1.5}, ["[contact]", "restitution"]),
     ({"name": "compliant"}, ["[contact]", "'name'", "allowed: model"]),
-    ({"step": "fast"}, ["[contact]", "'step'", "'python'", "'native'"]),
+    ({"step": "fast"}, ["[contact] step:", "'fast'", "'python'", "'native'"]),
 ])
 def test_make_contact_errors_name_the_table_and_key(biped, table, words):
     with pytest.raises(ConfigError) as err:

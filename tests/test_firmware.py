@@ -344,8 +344,11 @@ def test_poll_is_answered_at_once_and_a_quiet_command_is_applied_unanswered(link
 @pytest.mark.parametrize("baud", BAUDS)
 def test_paced_board_answers_a_200_hz_host_in_real_time(baud, experiment, calibration):
     """The harness paced to the wall clock, as `biped-adrc emulate --firmware simavr` runs it:
-    every COMMAND of a 200-Hz host is answered, in order, uncorrupted. How fast the emulation
-    runs is a benchmark's figure (`biped-adrc bench --transport serial --firmware simavr`)."""
+    every COMMAND of a 200-Hz host is answered, in order, uncorrupted. The host keeps one
+    COMMAND in flight (it sends the next at its slot or once the last is answered, whichever
+    is later), so a stall of the machine delays the exchange instead of making a burst the
+    board's 64-byte buffers would drop. How fast the emulation runs is a benchmark's figure
+    (`biped-adrc bench --transport serial --firmware simavr`)."""
     board = _board(experiment, calibration, baud)
     host = Host(board)
     try:
@@ -360,10 +363,10 @@ def test_paced_board_answers_a_200_hz_host_in_real_time(baud, experiment, calibr
         for k in range(100):
             duty = P.duties(0.5 * np.sin(0.1 * k + np.arange(6)))
             sent.append(host.send(P.COMMAND, *duty))
-            states += [f for f in host.receive_until(start + (k + 1) * 0.005) if f.type == P.STATE]
-        give_up = time.perf_counter() + PATIENCE_S
-        while len(states) < len(sent) and time.perf_counter() < give_up:
-            states += [f for f in host.receive_until(time.perf_counter() + 0.05) if f.type == P.STATE]
+            give_up = time.perf_counter() + PATIENCE_S
+            while len(states) < len(sent) and time.perf_counter() < give_up:
+                until = max(start + (k + 1) * 0.005, time.perf_counter() + 0.001)
+                states += [f for f in host.receive_until(until) if f.type == P.STATE]
         assert [s.fields[-1] for s in states] == sent
         assert host.decoder.rejected == 0 and all(s.fields[-2] == 0 for s in states)
         speed = board.speed()

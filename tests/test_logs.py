@@ -135,7 +135,7 @@ def test_a_safe_stop_mid_run_closes_a_complete_log(tmp_path, fmt):
 @pytest.mark.parametrize("fmt", FORMATS)
 def test_an_exception_in_the_run_is_logged_as_aborted(tmp_path, fmt):
     def progress(fraction):
-        if fraction >= 0.5:
+        if fraction >= 0.45:                       # told at tick 100 of 201: 0.4975
             raise KeyboardInterrupt
     with pytest.raises(KeyboardInterrupt):
         loop.run(_exp(duration=1.0), progress=progress, log_path=tmp_path / f"abort.{fmt}")

@@ -429,7 +429,7 @@ def test_a_lost_link_is_declared_after_10_ms_of_silence_unless_max_missed_is_set
 
 @pytest.mark.parametrize("fault", ["vanish", "mute"])
 def test_on_the_wall_clock_a_lost_link_is_a_safe_stop_within_a_second(fault):
-    exp = brat(3.0, clock="realtime", max_missed=40)          # 200 ms of silence: a lost link
+    exp = brat(3.0, clock="realtime", max_missed=100)         # half a second of silence: a lost link
     tr = exp.transport
     when = {}
 

@@ -68,7 +68,7 @@ def test_tune_check_and_synthesised_gains_on_the_paper_scenario(cli, tmp_path):
     assert synth["certified_tracking_bound"] < default["certified_tracking_bound"]
     assert synth["check"]["measured_tracking_bound"] <= default["check"]["measured_tracking_bound"]
     # the check simulated the designed gains: the default design is the scenario's own
-    sim = cli("simulate", "--json", tmp_path / "s.json", "--quiet")
+    assert cli("simulate", "--json", tmp_path / "s.json", "--quiet").returncode == 0
     assert json.loads((tmp_path / "s.json").read_text())["run"]["tracking_bound"] == default["check"]["measured_tracking_bound"]
     res = cli("tune", "--method", "ackermann", "--check", "--quiet")
     assert res.returncode == 2 and "no certificate" in res.stderr and "Traceback" not in res.stderr

@@ -61,11 +61,11 @@ class GaitParams:
 
     def validate(self):
         if not (self.period > 0.0 and math.isfinite(self.period)):
-            raise ValueError(f"period = {self.period} must be a positive number of seconds")
+            raise ValueError(f"key 'period' must be a positive number of seconds, got {self.period}")
         if not (self.amplitude >= 0.0 and math.isfinite(self.amplitude)):
-            raise ValueError(f"amplitude = {self.amplitude} must be >= 0")
+            raise ValueError(f"key 'amplitude' must be >= 0, got {self.amplitude}")
         if not (self.ground_blend > 0.0 and math.isfinite(self.ground_blend)):
-            raise ValueError(f"ground_blend = {self.ground_blend} must be > 0 m")
+            raise ValueError(f"key 'ground_blend' must be > 0 m, got {self.ground_blend}")
 
 
 class GaitReference(Reference):

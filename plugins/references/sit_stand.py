@@ -56,14 +56,14 @@ class SitStandParams:
     def validate(self):
         for name in ("period", "depth", "hip", "hold", "stand"):
             if not math.isfinite(getattr(self, name)):
-                raise ValueError(f"{name} must be finite")
+                raise ValueError(f"key '{name}' must be finite, got {getattr(self, name)}")
         if self.hold < 0.0 or self.stand < 0.0:
             raise ValueError(f"hold = {self.hold} and stand = {self.stand} must be >= 0 s")
         if self.move_time <= 0.0:
-            raise ValueError(f"period = {self.period} s leaves no time to move after hold + stand = "
+            raise ValueError(f"key 'period' = {self.period} s leaves no time to move after hold + stand = "
                              f"{self.hold + self.stand} s")
         if self.cycles < 0:
-            raise ValueError(f"cycles = {self.cycles} must be >= 0")
+            raise ValueError(f"key 'cycles' must be >= 0, got {self.cycles}")
 
 
 class SitStandReference(Reference):

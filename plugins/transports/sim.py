@@ -64,12 +64,15 @@ class SimTransport(Transport):
         if self.plant is None:
             raise TransportError("the sim transport needs a plant; none was built for this scenario")
         if self.physics_dt > self.period * (1 + 1e-9):
-            raise TransportError(f"physics_dt = {self.physics_dt} s is longer than the control period {self.period} s")
+            raise TransportError(f"[transport] physics_dt = {self.physics_dt:g} s is longer than the control period "
+                                 f"{self.period:g} s")
         if not self.plant.stable_at(self.physics_dt):
             limit = self.plant.max_stable_step()
-            raise TransportError(f"physics_dt = {self.physics_dt:g} s exceeds the stable RK4 step {limit:.3g} s "
-                                 "of the ground model for this robot (its lightest tip); set [transport] "
-                                 "physics_dt below it or soften [contact] stiffness/damping")
+            step = (f"[transport] physics_dt = {self.physics_dt:g} s" if self.params.physics_dt is not None else
+                    f"the plant's RK4 step, one control period ([transport] control_period = {self.period:g} s),")
+            raise TransportError(f"{step} exceeds the stable RK4 step {limit:.3g} s of the ground model for this "
+                                 "robot (its lightest tip); set [transport] physics_dt below it or soften [contact] "
+                                 "stiffness/damping")
         self._rng = np.random.default_rng(self.context.seed)   # same seed, same noise, every run
 
     def on_activate(self) -> None:

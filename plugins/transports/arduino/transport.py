@@ -113,7 +113,9 @@ class SerialParams:
         if self.emulate not in EMULATORS:
             raise ValueError(f"key 'emulate' = {self.emulate!r} is not allowed; allowed: '', 'python', 'simavr'")
         if not self.emulate and not self.port:
-            raise ValueError("key 'port' is required (e.g. port = \"/dev/ttyACM0\"), or set emulate = \"python\"")
+            raise ValueError("key 'port' is required: the board's serial device (hil --port /dev/ttyACM0, or port = "
+                             "\"/dev/ttyACM0\"); without a robot, an emulated board (hil --emulate, or emulate = "
+                             "\"python\")")
         if not (self.hello_timeout > 0 and math.isfinite(self.hello_timeout)):
             raise ValueError(f"key 'hello_timeout' must be a positive number of seconds, got {self.hello_timeout!r}")
         if not isinstance(self.motor, dict):
@@ -370,7 +372,8 @@ class SerialTransport(Transport):
             if self._misses >= self.max_missed:
                 self.lost_at = self._clock()
                 raise LinkLost(f"no STATE from the board on {self.port_name} for {self._misses} periods "
-                               f"({self._misses * self.period * 1e3:g} ms)")
+                               f"({self._misses * self.period * 1e3:g} ms); [transport] max_missed sets how many "
+                               "make a lost link")
             q = np.full(JOINTS, np.nan)
         self._fresh = False
         if self.board is not None:

@@ -246,8 +246,8 @@ class ActuatorEmulator:
     def _serve_rounds(self) -> None:
         """Lockstep: collect a round (one frame per motor, from whichever buses), then serve it
         in the order of the frames' arrivals on their own wires (module docstring)."""
-        buses, index, L = self._buses, self.index, self.limits
-        wire_free = [0.0] * len(buses)
+        index = self.index
+        wire_free = [0.0] * len(self._buses)
         m = len(self.ids)
         round_: list = []                      # (bus, joint, message), each bus's in its order
         while not self._stop.is_set():

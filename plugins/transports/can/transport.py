@@ -383,7 +383,8 @@ class CanTransport(Transport):
                     why = f" (emulator: {self.emulator.fault})" if self.emulator and self.emulator.fault else ""
                     raise LinkLost(f"motor {self.ids[worst]} ({self.context.nominal.names[self._coords[worst]]}) "
                                    f"has not replied for {self._missed[worst]} period(s) on "
-                                   f"'{self.channels[self.bus_of[worst]]}'{why}")
+                                   f"'{self.channels[self.bus_of[worst]]}'{why}; [transport] max_missed sets how "
+                                   "many make a lost link")
             self._missed[list(got)] = 0
         if self.emulator is None:
             return Measurement(t, self._q.copy())
