@@ -20,8 +20,8 @@ from biped_adrc.contact.compliant_native import NativeToolchainMissing
 from biped_adrc.errors import ConfigError
 from biped_adrc.runner import run_scenario, take_realtime_priority
 
-from .common import (add_realtime_arg, add_scenario_args, format_table, hil_scenario, load_average, load_scenario,
-                     transport_overrides, write_json)
+from .common import (add_realtime_arg, add_scenario_args, check_outputs, format_table, hil_scenario, load_average,
+                     load_scenario, transport_overrides, write_json)
 
 PACING_RATE_HZ = 1000.0
 PACING_DURATION_S = 10.0
@@ -45,7 +45,11 @@ def add_parser(sub) -> None:
                                    "Pacer with empty ticks (the machine's floor). With --transport: the hil loop "
                                    "on an emulated backend in real time, its achieved rate, missed deadlines, "
                                    "period jitter, timeouts and CRC errors. With --tuners: the certificates' "
-                                   "solve times.")
+                                   "solve times.",
+                       epilog="The physics step is timed in Python and compiled ([contact] step = \"native\"; skipped "
+                              "with a note when g++ or Eigen's headers are missing) against MuJoCo's mj_step of the "
+                              "same robot (a note instead for a robot MuJoCo's twin cannot copy). --transport runs "
+                              "its backend on the realtime clock. See docs/reproduction.md and docs/backends.md.")
     add_scenario_args(p)
     p.add_argument("--repeat", type=int, default=5, help="repeats of each measurement (default 5)")
     p.add_argument("--no-mujoco", action="store_true", help="skip the MuJoCo comparison")
@@ -74,6 +78,7 @@ def add_parser(sub) -> None:
 def main(args) -> int:
     if args.repeat < 1:
         raise ConfigError(f"--repeat {args.repeat}: must be at least 1")
+    check_outputs({"--json": args.json})
     say = (lambda *a: None) if args.quiet else print
     results = {}
     if args.pacing:

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import importlib.resources as ir
 import json
 import math
 import os
@@ -11,25 +10,34 @@ import sys
 import time
 from pathlib import Path
 
+from tqdm import tqdm
+
 from biped_adrc import toml
 from biped_adrc.errors import ConfigError, UserError
+from biped_adrc.logs.formats import format_for_writing
 from biped_adrc.scenario import Scenario, parse_value
 
-HIL_SCENARIO = "brat_hil.toml"
+HIL_SCENARIO = "brat-hil"
+#: The exit status of a run by how it ended (apps/cli.py's EXIT_STATUSES).
+RUN_EXIT = {"completed": 0, "diverged": 3, "safe_stop": 4}
 
 
 def hil_scenario() -> str:
-    """The default scenario of hil, emulate and bench --transport: the Brat on a stand."""
-    return str(ir.files("biped_adrc") / "scenarios" / HIL_SCENARIO)
+    """The default scenario of hil, emulate and bench --transport: the Brat on a stand (a
+    shipped scenario's name)."""
+    return HIL_SCENARIO
 
 
 def add_scenario_args(p: argparse.ArgumentParser, default: str = "the built-in paper scenario",
                       duration: str = "simulated time, s (overrides 'duration')") -> None:
-    p.add_argument("scenario", nargs="?", help=f"scenario TOML file (default: {default})")
+    p.add_argument("scenario", nargs="?", help=f"scenario TOML file, or a shipped scenario's name (default: {default})")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
-                   help="override a scenario key, e.g. --set observer.bandwidth=60 (repeatable; TOML values)")
-    p.add_argument("--duration", type=float, help=duration)
-    p.add_argument("--seed", type=int, help="random seed (overrides 'seed')")
+                   help="override a scenario key, e.g. --set observer.bandwidth=60 or --set actuation.mode='\"joints\"' "
+                        "(repeatable; TOML values, a bare word is a string; setting a plugin's name, e.g. "
+                        "observer.name=st, starts its table from [observers.st] or its defaults: give its other "
+                        "keys after it)")
+    p.add_argument("--duration", type=float, metavar="S", help=duration)
+    p.add_argument("--seed", type=int, metavar="N", help="random seed, an integer >= 0 (overrides 'seed')")
     p.add_argument("--json", metavar="PATH", help="write the results as JSON to PATH ('-' for stdout)")
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
     p.add_argument("--gains", metavar="PATH", help="observer/controller gains from a TOML file (biped-adrc tune --gains-out)")
@@ -47,12 +55,14 @@ def load_scenario(args, extra: dict | None = None) -> Scenario:
             raise ConfigError(f"--set {item!r}: expected KEY=VALUE, e.g. observer.bandwidth=60")
         key, value = item.split("=", 1)
         overrides.pop(key.strip(), None)          # keep the user's key last
-        overrides[key.strip()] = parse_value(value.strip())
+        overrides[key.strip()] = parse_value(value.strip(), key.strip())
     if args.duration is not None:
         if not (args.duration > 0 and math.isfinite(args.duration)):
             raise ConfigError(f"--duration {args.duration}: must be a positive number of seconds")
         overrides["duration"] = args.duration
     if args.seed is not None:
+        if args.seed < 0:
+            raise ConfigError(f"--seed {args.seed}: must be a non-negative integer")
         overrides["seed"] = args.seed
     return Scenario.load(args.scenario, overrides)
 
@@ -102,20 +112,60 @@ def transport_overrides(args) -> dict:
 
 
 class Progress:
-    """A one-line progress bar on a terminal; silent when piped or --quiet."""
+    """A progress bar on stderr (tqdm), for a terminal only and not under --quiet: called with
+    the fraction done; ``close()`` leaves it at the fraction reached (a run that stopped at
+    3 % shows 3 %) on a line of its own."""
 
     def __init__(self, label: str, enabled: bool):
-        self.label = label
-        self.enabled = enabled and sys.stderr.isatty()
+        self.bar = None
+        if enabled and sys.stderr.isatty():
+            self.bar = tqdm(total=100, desc=f"{label:<12}", file=sys.stderr, leave=True,
+                            bar_format="{desc} {bar} {percentage:5.1f}% [{elapsed}<{remaining}]")
 
     def __call__(self, fraction: float) -> None:
-        if self.enabled:
-            width = 30
-            done = int(width * fraction)
-            sys.stderr.write(f"\r{self.label:<12} [{'#' * done}{'.' * (width - done)}] {100 * fraction:5.1f}%")
-            if fraction >= 1.0:
-                sys.stderr.write("\n")
-            sys.stderr.flush()
+        if self.bar is not None:
+            self.bar.n = max(0.0, min(100.0, 100.0 * fraction))
+            self.bar.refresh()
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+            self.bar = None
+
+
+def check_outputs(files: dict | None = None, folders: dict | None = None) -> None:
+    """Before any work: every output file (option -> path) can be written and every output
+    folder made. Missing parent folders are created, the same way for every option; a path
+    that is a folder where a file is wanted (or the reverse), or a folder that cannot be
+    made, is a one-line error naming the option; so is a run log (``--log``) whose
+    extension is not a log format."""
+    for option, path in (files or {}).items():
+        if not path or path == "-":
+            continue
+        p = Path(path)
+        if option == "--log":
+            format_for_writing(p)
+        if p.is_dir():
+            raise ConfigError(f"{option} {path}: is a folder; give a file name")
+        _make_folder(p.parent, option, path)
+        if not os.access(p.parent, os.W_OK) or (p.exists() and not os.access(p, os.W_OK)):
+            raise ConfigError(f"{option} {path}: cannot be written (permission denied)")
+    for option, path in (folders or {}).items():
+        if not path:
+            continue
+        p = Path(path)
+        if p.exists() and not p.is_dir():
+            raise ConfigError(f"{option} {path}: is a file; give a folder")
+        _make_folder(p, option, path)
+        if not os.access(p, os.W_OK):
+            raise ConfigError(f"{option} {path}: cannot be written (permission denied)")
+
+
+def _make_folder(folder: Path, option: str, path) -> None:
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ConfigError(f"{option} {path}: its folder cannot be made ({exc.strerror})") from None
 
 
 def write_json(path: str | None, payload: dict) -> None:
@@ -157,14 +207,27 @@ def load_average() -> list[float] | None:
     return list(os.getloadavg()) if hasattr(os, "getloadavg") else None
 
 
+def run_exit(status: str) -> int:
+    """The command's exit status for a run that ended with ``status``."""
+    return RUN_EXIT.get(status, 1)
+
+
+def print_events(events: list[dict]) -> None:
+    """A run's events on stderr, one a line: 'at t=0.400 s: diverged: ...'."""
+    for ev in events:
+        print(f"at t={ev['t']:.3f} s: {ev['kind']}: {ev['detail']}", file=sys.stderr)
+
+
 def format_table(rows: dict[str, dict], columns: list[tuple[str, str, str]]) -> str:
-    """rows: name -> metrics; columns: (key, header, format)."""
-    head = f"{'run':<11}" + "".join(f"{h:>{max(len(h), 10) + 2}}" for _, h, _ in columns)
+    """rows: name -> metrics; columns: (key, header, format). The first column is as wide as
+    the longest name; a run that did not complete says how it ended; a missing value is --."""
+    width = max([11, *(len(name) + 1 for name in rows)])
+    head = f"{'run':<{width}}" + "".join(f"{h:>{max(len(h), 10) + 2}}" for _, h, _ in columns)
     lines = [head, "-" * len(head)]
     for name, r in rows.items():
-        cells = "".join(f"{'--' if r[k] is None else format(r[k], f):>{max(len(h), 10) + 2}}" for k, h, f in columns)
+        cells = "".join(f"{'--' if r.get(k) is None else format(r[k], f):>{max(len(h), 10) + 2}}" for k, h, f in columns)
         note = "" if r.get("status", "completed") == "completed" else f"  {r['status']} at t={r['ended_at_s']:.3f} s"
-        lines.append(f"{name:<11}{cells}{note}")
+        lines.append(f"{name:<{width}}{cells}{note}")
     return "\n".join(lines)
 
 

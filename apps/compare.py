@@ -7,7 +7,7 @@ from biped_adrc.comparison import RUNS, compare
 from biped_adrc.errors import ConfigError
 from biped_adrc.metrics import COLUMNS
 
-from .common import Progress, add_scenario_args, format_table, load_scenario, write_json
+from .common import Progress, add_scenario_args, check_outputs, format_table, load_scenario, write_json
 
 
 def add_parser(sub) -> None:
@@ -16,7 +16,11 @@ def add_parser(sub) -> None:
                                    "the super-twisting differentiator with the same controller and with a PID, and "
                                    "Levant's high-order sliding-mode differentiator with ADRC, all on one scenario. "
                                    "Plugin parameters for the non-default runs come from [observers.NAME] and "
-                                   "[controllers.NAME] tables of the scenario.")
+                                   "[controllers.NAME] tables of the scenario.",
+                       epilog="Each observer is also replayed on the gpi+adrc run's measurements (the same inputs "
+                              "for every observer: the paper's Fig. 2 view). JSON: scenario, runs (label -> metrics), "
+                              "shared_trajectory_estimation (observer -> estimation bound on the shared run). The "
+                              "exit status is 0 when every run was made, even if some diverged: their status says so.")
     add_scenario_args(p)
     p.add_argument("--plots", metavar="DIR", help="write the paper's figure set (Figs. 2-5, PNG and SVG), report.md and report.html to DIR")
     p.add_argument("--log", metavar="DIR", help="save each run to DIR as it runs, one file per run named after "
@@ -29,6 +33,7 @@ def add_parser(sub) -> None:
 
 
 def main(args) -> int:
+    check_outputs({"--json": args.json}, {"--plots": args.plots, "--log": args.log})
     scenario = load_scenario(args)
     installed = registry.names("observer")
     for name in args.observer:

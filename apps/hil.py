@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import sys
-
 from biped_adrc.metrics import COLUMNS
+from biped_adrc.runlog import ENDINGS
 from biped_adrc.runner import run_scenario
 
-from .common import (Progress, add_realtime_arg, add_scenario_args, format_table, hil_scenario, load_scenario,
-                     transport_overrides, write_json)
+from .common import (Progress, add_realtime_arg, add_scenario_args, check_outputs, format_table, hil_scenario,
+                     load_scenario, print_events, run_exit, transport_overrides, write_json)
 
 
 def add_parser(sub) -> None:
@@ -20,7 +19,14 @@ def add_parser(sub) -> None:
                                    "simulated robot, in lockstep by default (the emulator advances one control "
                                    "period per command: the same result on any machine) or, with --clock "
                                    "realtime, paced to the wall clock. A lost link makes a safe stop and keeps "
-                                   "the log.")
+                                   "the log.",
+                       epilog="The table adds CRC errors and timeouts, and on the realtime clock the achieved rate, "
+                              "period jitter (p99) and missed deadlines. JSON: scenario, transport, run (metrics, "
+                              "clock, counters, safe_stop; on the realtime clock also the pacer's figures and steal_ms, "
+                              "the CPU time a virtual machine's host took from it during the run, from /proc/stat). "
+                              "With an emulator the errors are against the true state, on a real robot against the "
+                              "measured positions (run.against). Exit status 3: diverged, 4: safe stop. See "
+                              "docs/hardware.md, docs/can.md, docs/backends.md.")
     add_scenario_args(p, default="the Brat on a stand", duration="length of the run, s (overrides 'duration')")
     p.add_argument("--transport", choices=["serial", "can"], required=True, help="the backend")
     p.add_argument("--port", help="serial device, e.g. /dev/ttyACM0 (serial)")
@@ -42,20 +48,20 @@ def add_parser(sub) -> None:
 
 
 def main(args) -> int:
+    check_outputs({"--json": args.json, "--log": args.log})
     if args.scenario is None:
         args.scenario = hil_scenario()
     scenario = load_scenario(args, transport_overrides(args))
     run = run_scenario(scenario, progress=Progress(f"hil {args.transport}", not args.quiet), log_path=args.log,
                        realtime=args.realtime)
     result = run.result
-    stop = result["safe_stop"]
     if not args.quiet:
-        print(f"# {scenario.source}; transport {args.transport}, {result['rate_hz']:.0f} Hz, clock {result['clock']}")
+        print(f"# {scenario.source}; transport {args.transport}, {result['rate_hz']:.0f} Hz, clock {result['clock']}; "
+              f"errors against the {result['against']}")
         print(format_table({run.label: result}, COLUMNS))
         timing = (f"achieved {result['achieved_rate_hz']:.1f} Hz, period jitter p99 {result['period_jitter_p99_ms']:.3f} ms, "
                   f"missed deadlines {result['missed_deadlines']}, " if "achieved_rate_hz" in result else "")
         print(f"{timing}CRC errors {result['crc_errors']}, timeouts {result['timeouts']}")
-        if stop:
-            print(f"safe stop at t={stop['t']:.3f} s: {stop['why']}", file=sys.stderr)
+        print_events([e for e in run.log.events if e["kind"] in ENDINGS])
     write_json(args.json, {"scenario": scenario.source, "transport": args.transport, "run": result})
-    return 0
+    return run_exit(result["status"])

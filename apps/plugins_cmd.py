@@ -4,8 +4,11 @@ configuration reference (docs/config-reference.md) generated from the parameter 
 from __future__ import annotations
 
 import sys
+import textwrap
 
 from biped_adrc import params, registry, scenario
+
+WIDTH = 100
 from biped_adrc.contact import MODELS as CONTACT_MODELS
 from biped_adrc.errors import ConfigError
 
@@ -81,7 +84,9 @@ def add_parser(sub) -> None:
                        description="List observers, controllers, references, transports and tuners found through "
                                    "their entry-point groups (biped_adrc.observers, ...); describe one plugin's "
                                    "parameters; or print the configuration reference (markdown) generated from "
-                                   "every plugin's parameter dataclass and the scenario's own keys.")
+                                   "every plugin's parameter dataclass and the scenario's own keys.",
+                       epilog="--reference --builtin is docs/config-reference.md. An unknown --describe name is exit "
+                              "status 2 with the installed names. See docs/plugins.md.")
     what = p.add_mutually_exclusive_group()
     what.add_argument("--describe", metavar="NAME", help="show a plugin's parameters with defaults and units")
     what.add_argument("--reference", action="store_true",
@@ -130,10 +135,13 @@ def main(args) -> int:
             for kind, d in found.items():
                 print(f"{args.describe} ({kind}, {d['entry_point']})")
                 if d["summary"]:
-                    print(f"  {d['summary']}")
+                    print(textwrap.fill(d["summary"].replace("`", ""), WIDTH, initial_indent="  ",
+                                        subsequent_indent="  "))
                 for row in d["params"]:
-                    unit = f" [{row['unit']}]" if row["unit"] else ""
-                    print(f"  {row['name']:<22} {row['type']:<16} default {row['default']!r}{unit}  {row['help']}")
+                    unit = f" {row['unit']}" if row["unit"] else ""
+                    print(f"  {row['name']} = {toml(row['default'])}{unit}    ({row['type']})")
+                    if row["help"]:
+                        print(textwrap.fill(row["help"], WIDTH, initial_indent="      ", subsequent_indent="      "))
         return 0
     listing = {kind: {n: registry.entry(kind, n).value for n in plugin_names(kind, args.builtin)}
                for kind in registry.KINDS}
@@ -149,9 +157,10 @@ def main(args) -> int:
 # --- the configuration reference ---------------------------------------------------------
 
 def _summary(cls) -> str:
-    """The first paragraph of the class docstring (else of its module's), on one line."""
+    """The first paragraph of the class docstring (else of its module's), on one line, in
+    markdown (reStructuredText's double-backquoted literals as code)."""
     doc = cls.__doc__ or getattr(sys.modules.get(cls.__module__), "__doc__", None) or ""
-    return " ".join(doc.strip().split("\n\n")[0].split())
+    return " ".join(doc.strip().split("\n\n")[0].split()).replace("``", "`")
 
 
 def toml(value) -> str:

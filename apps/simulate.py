@@ -8,7 +8,8 @@ from biped_adrc import metrics
 from biped_adrc.errors import ConfigError
 from biped_adrc.runner import actuation_note, run_label, run_scenario
 
-from .common import Progress, add_live_args, add_scenario_args, format_table, live_session, load_scenario, serve, write_json
+from .common import (Progress, add_live_args, add_scenario_args, check_outputs, format_table, live_session,
+                     load_scenario, print_events, run_exit, serve, write_json)
 
 
 def add_parser(sub) -> None:
@@ -16,7 +17,11 @@ def add_parser(sub) -> None:
                        description="Run one scenario (default: the paper's simulation) on the simulator and print "
                                    "the run's metrics. --observer/--controller choose other plugins with the "
                                    "scenario's [observers.NAME]/[controllers.NAME] tables, as compare runs them. "
-                                   "For a robot over a serial or CAN link use 'biped-adrc hil'.")
+                                   "For a robot over a serial or CAN link use 'biped-adrc hil'.",
+                       epilog="The metrics: estimation and tracking ultimate bounds (the last second), convergence "
+                              "time, RMS tracking, peak |u|, total variation of u (docs/reproduction.md). JSON: "
+                              "scenario, actuation, run (the metrics, its status and what the errors are against), "
+                              "events, plugins. A run that diverges exits with 3, one ended by a safe stop with 4.")
     add_scenario_args(p)
     p.add_argument("--observer", help="observer plugin (see 'biped-adrc plugins')")
     p.add_argument("--controller", help="controller plugin")
@@ -28,6 +33,7 @@ def add_parser(sub) -> None:
 
 
 def main(args) -> int:
+    check_outputs({"--json": args.json, "--log": args.log}, {"--plots": args.plots})
     extra = {"transport.clock": "realtime"} if args.meshcat else {}
     scenario = load_scenario(args, extra)
     name = scenario.config.get("transport", {}).get("name")
@@ -59,11 +65,10 @@ def main(args) -> int:
     if not args.quiet:
         print(f"# {scenario.source}; {actuation_note(exp)}")
         print(format_table({label: result}, metrics.COLUMNS))
-        for ev in log.events:
-            print(f"event at t={ev['t']:.3f}s: {ev['kind']} {ev['detail']}", file=sys.stderr)
+        print_events(log.events)
     write_json(args.json, {"scenario": scenario.source, "actuation": exp.actuation_mode, "run": result,
                            "events": log.events, "plugins": exp.names})
     if session is not None:
         with session:
-            return serve(session, args.quiet)
-    return 0
+            serve(session, args.quiet)
+    return run_exit(result["status"])

@@ -8,7 +8,7 @@ from biped_adrc.errors import ConfigError
 from biped_adrc.scenario import build
 from biped_adrc.tuner import make_tuner
 
-from .common import Progress, add_scenario_args, load_scenario, write_json
+from .common import Progress, add_scenario_args, check_outputs, load_scenario, write_json
 
 
 def add_parser(sub) -> None:
@@ -17,7 +17,11 @@ def add_parser(sub) -> None:
                                    "certificate: pole placement (Ackermann, eq. 15), the Riccati certificate of "
                                    "Theorem 1 (eq. 16-18) or the smallest invariant ellipsoid of Lemma 3. Tuner "
                                    "parameters come from the scenario's [tuning] table; the observer order and the "
-                                   "bandwidths default to the scenario's [observer] and [controller].")
+                                   "bandwidths default to the scenario's [observer] and [controller].",
+                       epilog="JSON: method, coordinates, gains (H, L, K), certified_tracking_bound, alpha_q, beta, "
+                              "solver_status, solve_time_s, assumed_disturbance (f0, f1, x_star_max of Assumption 1), "
+                              "certificate, and with --check the measured and certified bounds. See "
+                              "docs/certificates.md.")
     add_scenario_args(p)
     p.add_argument("--method", help="tuner plugin: ackermann, riccati, ellipsoid, or an installed one "
                                     "(default: [tuning] name, else ackermann)")
@@ -38,11 +42,15 @@ def _first(value):
 
 
 def main(args) -> int:
+    check_outputs({"--json": args.json, "--gains-out": args.gains_out})
     scenario = load_scenario(args)
     exp = build(scenario)
     tuner, method = make_tuner(scenario, exp.context, args.method)
-    tuner.progress = Progress(method, not args.quiet)
-    design = tuner.design()
+    bar = tuner.progress = Progress(method, not args.quiet)
+    try:
+        design = tuner.design()
+    finally:
+        bar.close()
     cert = design.certificate
     result = {
         "method": design.method,
@@ -53,19 +61,28 @@ def main(args) -> int:
         "beta": _first(cert.get("beta")),
         "solver_status": _status(cert, method),
         "solve_time_s": cert.get("solve_time"),
+        "assumed_disturbance": _assumption(tuner.params),
         "certificate": cert,
     }
     if args.check:
         result["check"] = _check(args, tuner, design, method)
     if args.gains_out:
         _write_gains(args.gains_out, design)
+        if not args.quiet:
+            print(f"wrote the gains to {args.gains_out} (simulate or compare --gains {args.gains_out})")
     if not args.quiet:
         print(f"# {scenario.source}; tuner {method}, {len(result['coordinates'])} coordinates")
         H, L, K = (np.asarray(x) for x in (design.H, design.L, design.K))
         print(f"observer injection gains [h1 h2 | l0..lp] (first coordinate): {np.r_[H[0], L[0]].round(4).tolist()}")
         print(f"controller gains [k_p k_d] (first coordinate): {K[0].round(4).tolist()}")
         if result["certified_tracking_bound"] is not None:
-            print(f"certified ultimate bound on ||x - x*||: {result['certified_tracking_bound']:.4g}")
+            line = f"certified ultimate bound on ||x - x*||: {result['certified_tracking_bound']:.4g}"
+            a = result["assumed_disturbance"]
+            if a:
+                line += (f", assuming ||f~||^2 <= f0 + f1 ||x||^2 with f0 = {a['f0']:.4g}, f1 = {a['f1']:.4g} and "
+                         f"|x*| <= {a['x_star_max']:.4g} (Assumption 1; [tuning] f0, f1, x_star_max; --check "
+                         "measures f0 on a run)")
+            print(line)
         for key in ("alpha_q", "beta", "solve_time_s"):
             if result[key] is not None:
                 print(f"{key}: {result[key]:.4g}")
@@ -112,6 +129,13 @@ def _check(args, tuner, design, method: str) -> dict:
             "disturbance_center": bounds["center"].tolist(), "measured_tracking_bound": measured,
             "certified_tracking_bound": certified, "ratio": measured / certified, "holds": bool(measured <= certified),
             "certified_per_coordinate": [c["tracking_bound"] for c in cert["systems"]]}
+
+
+def _assumption(params) -> dict | None:
+    """The disturbance bound a certificate assumed (Assumption 1), when the tuner has one."""
+    if not all(hasattr(params, k) for k in ("f0", "f1", "x_star_max")):
+        return None
+    return {"f0": float(params.f0), "f1": float(params.f1), "x_star_max": float(params.x_star_max)}
 
 
 def _status(cert: dict, method: str) -> str:

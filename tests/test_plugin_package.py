@@ -106,8 +106,9 @@ def test_plugins_lists_leso_but_not_among_the_builtin(cli, leso_installed):
 def test_describe_shows_the_parameters_with_defaults_and_units(cli, leso_installed):
     res = cli("plugins", "--describe", "leso")
     assert res.returncode == 0, res.stderr
-    line = next(ln for ln in res.stdout.splitlines() if ln.strip().startswith("bandwidth"))
-    assert "default 150.0" in line and "[rad/s]" in line and "3w_o" in line
+    lines = res.stdout.splitlines()
+    at = next(i for i, ln in enumerate(lines) if ln.strip().startswith("bandwidth"))
+    assert lines[at].strip().startswith("bandwidth = 150.0 rad/s") and "3w_o" in lines[at + 1]
     assert "discretisation" in res.stdout and "'zoh'" in res.stdout
     described = _json(cli("plugins", "--describe", "leso", "--json", "-"))["leso"]["observer"]
     assert described["group"] == "biped_adrc.observers"
