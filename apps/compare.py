@@ -45,7 +45,12 @@ def main(args) -> int:
     results = result.results
     if args.plots:
         from biped_adrc import report
-        report.write_report(result.logs, args.plots)
+        sources = {label: log_path(label) for label in result.logs} if log_path else None
+        bar = Progress("figures", not args.quiet)
+        try:
+            report.write_report(result.logs, args.plots, sources, progress=bar)
+        finally:
+            bar.close()
     if not args.quiet:
         print(f"# {scenario.source}; {result.note}")
         print(format_table(results, COLUMNS))

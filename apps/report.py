@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from biped_adrc import metrics
 
-from .common import format_table, write_json
+from .common import Progress, check_outputs, format_table, write_json
 
 
 def add_parser(sub) -> None:
@@ -22,9 +22,14 @@ def add_parser(sub) -> None:
 
 
 def main(args) -> int:
-    from biped_adrc import report
+    from biped_adrc import report     # matplotlib: only when a report is drawn
+    check_outputs({"--json": args.json}, {"--out": args.out})
     logs, sources = report.open_runs(args.runs)
-    written = report.write_report(logs, args.out, sources)
+    bar = Progress("report", not args.quiet)
+    try:
+        written = report.write_report(logs, args.out, sources, progress=bar)
+    finally:
+        bar.close()
     results = {label: metrics.summarize(log) for label, log in logs.items()}
     if not args.quiet:
         print(format_table(results, metrics.COLUMNS))

@@ -61,7 +61,11 @@ def main(args) -> int:
     exp, log, result = run.exp, run.log, run.metrics
     if args.plots:
         from biped_adrc import report
-        report.write_report({label: log}, args.plots)
+        bar = Progress("figures", not args.quiet)
+        try:
+            report.write_report({label: log}, args.plots, {label: args.log} if args.log else None, progress=bar)
+        finally:
+            bar.close()
     if not args.quiet:
         print(f"# {scenario.source}; {actuation_note(exp)}")
         print(format_table({label: result}, metrics.COLUMNS))

@@ -3,13 +3,11 @@
 from __future__ import annotations
 
 import math
-import sys
-import time
 from pathlib import Path
 
 from biped_adrc.errors import ConfigError, UserError
 
-from .common import serve
+from .common import Progress, check_outputs, serve
 
 
 def add_parser(sub) -> None:
@@ -46,8 +44,7 @@ def _check(args) -> None:
             raise ConfigError(f"{name} {value}: must be a positive number")
     if not (math.isfinite(args.spacing) and args.spacing >= 0):
         raise ConfigError(f"--spacing {args.spacing}: must be a number >= 0 (metres)")
-    if args.html and Path(args.html).is_dir():
-        raise ConfigError("is a folder; give a file name such as run.html", args.html)
+    check_outputs({"--html": args.html})
 
 
 def load_runs(paths: list[str]) -> dict:
@@ -76,21 +73,29 @@ def main(args) -> int:
             raise UserError(f"{path}: the run's robot: {exc}") from None
     label = ", ".join([f"reference ({palette.REFERENCE_NAME})"] * (not args.no_reference)
                       + [f"{name} ({palette.run_color_name(i)})" for i, name in enumerate(runs)])
-    with server.connect(args.zmq_url, args.port) as session:
-        review = Review(session.viewer, runs, reference=not args.no_reference, forces=not args.no_forces,
-                        spacing=args.spacing, force_scale=args.force_scale, fps=args.fps, models=models)
-        review.animate(loop=not args.once)
-        frames = f"{review.frames} frame{'s' * (review.frames != 1)} at {args.fps:g} fps"
-        if args.html:
-            html = static_page(session.viewer.static_html(), page_title(list(runs)), review.legend)
-            try:
-                Path(args.html).parent.mkdir(parents=True, exist_ok=True)
-                Path(args.html).write_text(html, encoding="utf-8")
-            except OSError as exc:
-                raise ConfigError(f"cannot write the page ({exc.strerror})", args.html) from None
+    bar = Progress("view", not args.quiet and bool(args.html))     # a page: scene, animation, export
+    try:
+        with server.connect(args.zmq_url, args.port) as session:
+            bar(0.2)
+            review = Review(session.viewer, runs, reference=not args.no_reference, forces=not args.no_forces,
+                            spacing=args.spacing, force_scale=args.force_scale, fps=args.fps, models=models)
+            bar(0.4)
+            review.animate(loop=not args.once)
+            bar(0.7)
+            frames = f"{review.frames} frame{'s' * (review.frames != 1)} at {args.fps:g} fps"
+            if args.html:
+                html = static_page(session.viewer.static_html(), page_title(list(runs)), review.legend)
+                try:
+                    Path(args.html).write_text(html, encoding="utf-8")
+                except OSError as exc:
+                    raise ConfigError(f"cannot write the page ({exc.strerror})", args.html) from None
+                bar(1.0)
+                bar.close()
+                if not args.quiet:
+                    print(f"wrote {args.html} ({len(html) // 1024} KiB): {label}; {frames}")
+                return 0
             if not args.quiet:
-                print(f"wrote {args.html} ({len(html) // 1024} KiB): {label}; {frames}")
-            return 0
-        if not args.quiet:
-            print(f"meshcat: {session.web_url}  ({label}; {frames})")
-        return serve(session, args.quiet)
+                print(f"meshcat: {session.web_url}  ({label}; {frames})")
+            return serve(session, args.quiet)
+    finally:
+        bar.close()

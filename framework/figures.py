@@ -36,8 +36,9 @@ STYLE = {"svg.fonttype": "none", "svg.hashsalt": "biped-adrc", "axes.grid": True
          "legend.fontsize": 8, "axes.titlesize": 10}
 
 
-def run_figures(logs: dict, out_dir) -> list[Path]:
-    """Write Figs. 2-5 of ``logs`` (label -> RunLog) to ``out_dir`` as PNG and SVG; the paths."""
+def run_figures(logs: dict, out_dir, progress=None) -> list[Path]:
+    """Write Figs. 2-5 of ``logs`` (label -> RunLog) to ``out_dir`` as PNG and SVG; the paths.
+    ``progress(k)`` is called after the k-th figure."""
     if not logs:
         raise ConfigError("no runs to draw")
     out = Path(out_dir)
@@ -69,6 +70,8 @@ def run_figures(logs: dict, out_dir) -> list[Path]:
                     raise ConfigError(f"cannot write the figure ({exc.strerror})", str(path)) from None
                 paths.append(path)
             plt.close(fig)
+            if progress is not None:
+                progress(len(paths) // len(FORMATS))
     return paths
 
 

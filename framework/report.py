@@ -8,7 +8,10 @@ the SVG figures inline.
 from __future__ import annotations
 
 import html
+import os
 import re
+import shutil
+import tempfile
 from pathlib import Path
 
 from . import figures, metrics, palette, runner
@@ -83,17 +86,37 @@ def markdown_table(results: dict[str, dict]) -> str:
     return "\n".join(lines)
 
 
-def write_report(logs: dict, out_dir, sources: dict | None = None) -> list[Path]:
+def write_report(logs: dict, out_dir, sources: dict | None = None, progress=None) -> list[Path]:
     """Figs. 2-5 (PNG and SVG), report.md and report.html of ``logs`` (label -> RunLog) in
-    ``out_dir``; ``sources`` (label -> file) names where each run was read from. The paths."""
+    ``out_dir``; ``sources`` (label -> file) names where each run was read from. The paths.
+
+    All of it or nothing: the files are written into a folder of their own beside ``out_dir``
+    and moved in only once every one is complete. ``progress(fraction)`` is told after each
+    figure and page."""
     out = Path(out_dir)
-    paths = figures.run_figures(logs, out)
-    results = {label: metrics.summarize(log) for label, log in logs.items()}
-    sources = sources or {}
-    md, page = out / "report.md", out / "report.html"
-    _write(md, _markdown(logs, results, sources))
-    _write(page, _html(logs, results, sources, out))
-    return [*paths, md, page]
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        staging = Path(tempfile.mkdtemp(prefix=f".{out.name}-report-", dir=out.parent))
+    except OSError as exc:
+        raise ConfigError(f"cannot create the report's folder ({exc.strerror})", str(out)) from None
+    steps = len(figures.NAMES) + 2
+    done = (lambda k: progress(k / steps)) if progress is not None else (lambda k: None)
+    try:
+        written = figures.run_figures(logs, staging, progress=done)
+        results = {label: metrics.summarize(log) for label, log in logs.items()}
+        sources = sources or {}
+        md, page = staging / "report.md", staging / "report.html"
+        _write(md, _markdown(logs, results, sources))
+        done(steps - 1)
+        _write(page, _html(logs, results, sources, staging))
+        done(steps)
+        final = []
+        for path in [*written, md, page]:
+            os.replace(path, out / path.name)
+            final.append(out / path.name)
+        return final
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
 
 
 def _cells(r: dict) -> list[str]:

@@ -248,3 +248,10 @@ def test_a_run_that_ends_early_leaves_its_bar_where_it_stopped():
     with pytest.raises(KeyboardInterrupt):
         loop.run(build(Scenario.load(None, {"duration": 1.0})), progress=bar)
     assert bar.closed                                # its line ends before "interrupted" is printed
+
+
+def test_report_and_a_view_page_show_their_progress(cli, tmp_path):
+    assert cli("simulate", "--duration", "0.3", "--quiet", "--log", tmp_path / "run.npz").returncode == 0
+    for argv, name in ((["report", "run.npz", "--out", "out"], "report"), (["view", "run.npz", "--html", "v.html"], "view")):
+        bars = [line for line in on_a_terminal(argv, tmp_path).splitlines() if line.startswith(name) and "%" in line]
+        assert len(bars) == 1 and "100.0%" in bars[0], bars

@@ -189,3 +189,39 @@ def test_a_log_without_samples_is_one_line_and_exit_2(runs, tmp_path, capsys):
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "Traceback" not in err
     assert f"{empty}: has no samples: the run never started" in err
+
+
+def test_a_report_is_written_whole_or_not_at_all(runs, tmp_path, monkeypatch):
+    """A failure half way (here the third figure) leaves the folder as it was: no figures of
+    a report that was never finished, and the user's own files untouched."""
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "notes.txt").write_text("mine")
+    drawn = figures.fig4_coordinates
+
+    def failing(*args, **kwargs):
+        raise RuntimeError("the third figure fails")
+    monkeypatch.setattr(figures, "fig4_coordinates", failing)
+    with pytest.raises(RuntimeError):
+        report.write_report(runs, out)
+    assert sorted(p.name for p in out.iterdir()) == ["notes.txt"]
+    assert [p.name for p in tmp_path.iterdir()] == ["out"]            # nothing left beside it
+    monkeypatch.setattr(figures, "fig4_coordinates", drawn)
+    seen = []
+    report.write_report(runs, out, progress=seen.append)
+    assert seen == sorted(seen) and seen[-1] == 1.0 and len(seen) == len(figures.NAMES) + 2
+    assert (out / "report.html").is_file() and (out / "notes.txt").read_text() == "mine"
+
+
+def test_compare_with_logs_names_each_runs_file_in_its_report(tmp_path):
+    assert cli.main(["compare", "--duration", "0.5", "--quiet", "--plots", str(tmp_path / "plots"),
+                     "--log", str(tmp_path / "logs")]) == 0
+    md = (tmp_path / "plots" / "report.md").read_text()
+    for label in ("gpi+adrc", "st+adrc", "st+pid", "hosm+adrc"):
+        assert str(tmp_path / "logs" / f"{label}.mcap") in md, label
+
+
+def test_the_report_folder_is_checked_before_any_run_is_read(tmp_path, capsys):
+    (tmp_path / "a-file").write_text("")
+    assert cli.main(["report", str(tmp_path / "missing.mcap"), "--out", str(tmp_path / "a-file")]) == 2
+    assert "--out" in capsys.readouterr().err
