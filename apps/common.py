@@ -134,11 +134,11 @@ class Progress:
 
 
 def check_outputs(files: dict | None = None, folders: dict | None = None) -> None:
-    """Before any work: every output file (option -> path) can be written and every output
-    folder made. Missing parent folders are created, the same way for every option; a path
-    that is a folder where a file is wanted (or the reverse), or a folder that cannot be
-    made, is a one-line error naming the option; so is a run log (``--log``) whose
-    extension is not a log format."""
+    """Before any work: every output file (option -> path) and folder can be written where it
+    is asked for. A path that is a folder where a file is wanted (or the reverse), under a
+    file, or where nothing may be written, is a one-line error naming the option; so is a run
+    log (``--log``) whose extension is not a log format. Nothing is made here: each output
+    makes its missing folders when it is written, the same way for every option."""
     for option, path in (files or {}).items():
         if not path or path == "-":
             continue
@@ -147,25 +147,34 @@ def check_outputs(files: dict | None = None, folders: dict | None = None) -> Non
             format_for_writing(p)
         if p.is_dir():
             raise ConfigError(f"{option} {path}: is a folder; give a file name")
-        _make_folder(p.parent, option, path)
-        if not os.access(p.parent, os.W_OK) or (p.exists() and not os.access(p, os.W_OK)):
-            raise ConfigError(f"{option} {path}: cannot be written (permission denied)")
+        _writable(p.parent if not p.exists() else p, option, path)
     for option, path in (folders or {}).items():
         if not path:
             continue
         p = Path(path)
         if p.exists() and not p.is_dir():
             raise ConfigError(f"{option} {path}: is a file; give a folder")
-        _make_folder(p, option, path)
-        if not os.access(p, os.W_OK):
-            raise ConfigError(f"{option} {path}: cannot be written (permission denied)")
+        _writable(p, option, path)
 
 
-def _make_folder(folder: Path, option: str, path) -> None:
+def _writable(target: Path, option: str, path) -> None:
+    """``target`` (or, when it does not exist yet, the nearest folder above it that does) can
+    be written into."""
+    existing = target
+    while not existing.exists():
+        existing = existing.parent
+    if not existing.is_dir() and existing != target:
+        raise ConfigError(f"{option} {path}: {existing} is a file, not a folder")
+    if not os.access(existing, os.W_OK):
+        raise ConfigError(f"{option} {path}: cannot be written ({existing}: permission denied)")
+
+
+def make_parent(path) -> None:
+    """The folders above the output file ``path``, made as every output makes them."""
     try:
-        folder.mkdir(parents=True, exist_ok=True)
+        Path(path).parent.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
-        raise ConfigError(f"{option} {path}: its folder cannot be made ({exc.strerror})") from None
+        raise ConfigError(f"its folder cannot be made ({exc.strerror})", str(path)) from None
 
 
 def write_json(path: str | None, payload: dict) -> None:
@@ -175,8 +184,8 @@ def write_json(path: str | None, payload: dict) -> None:
     if path == "-":
         print(text)
         return
+    make_parent(path)
     try:
-        Path(path).parent.mkdir(parents=True, exist_ok=True)
         Path(path).write_text(text + "\n")
     except OSError as exc:
         raise ConfigError(f"cannot write JSON ({exc.strerror})", path) from None

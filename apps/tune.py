@@ -8,7 +8,7 @@ from biped_adrc.errors import ConfigError
 from biped_adrc.scenario import build
 from biped_adrc.tuner import make_tuner
 
-from .common import Progress, add_scenario_args, check_outputs, load_scenario, write_json
+from .common import Progress, add_scenario_args, check_outputs, load_scenario, make_parent, write_json
 
 
 def add_parser(sub) -> None:
@@ -155,6 +155,7 @@ def _write_gains(path: str, design) -> None:
     text = (f"# Gains designed by `biped-adrc tune --method {design.method}`; use with --gains {path}\n"
             f"[observer]\nname = \"gpi\"\norder = {g['observer.order']}\ngains = [\n    {rows},\n]\n\n"
             f"[controller]\nname = \"adrc\"\ngains = {numbers(g['controller.gains'])}\n")
+    make_parent(path)
     try:
         with open(path, "w") as f:
             f.write(text)

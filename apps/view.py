@@ -7,7 +7,7 @@ from pathlib import Path
 
 from biped_adrc.errors import ConfigError, UserError
 
-from .common import Progress, check_outputs, serve
+from .common import Progress, check_outputs, make_parent, serve
 
 
 def add_parser(sub) -> None:
@@ -85,6 +85,7 @@ def main(args) -> int:
             frames = f"{review.frames} frame{'s' * (review.frames != 1)} at {args.fps:g} fps"
             if args.html:
                 html = static_page(session.viewer.static_html(), page_title(list(runs)), review.legend)
+                make_parent(args.html)
                 try:
                     Path(args.html).write_text(html, encoding="utf-8")
                 except OSError as exc:
