@@ -29,6 +29,8 @@ from biped_adrc.plugins.transports.can.transport import (BusLoadWarning, CanTran
 from biped_adrc.scenario import Scenario, build
 from biped_adrc.transport import LinkLost, State, TransportError
 
+from faults import faults_before_write
+
 SUPPORTED = {"robot.torso": "supported", "contact.model": "none"}
 _channels = itertools.count()
 
@@ -42,20 +44,6 @@ def _experiment(duration=1.0, transport=None, **over):
     if transport is not None:
         cfg["transport"] = {"name": "can", "emulate": True, "model": "ak10-9", "channel": _channel(), **transport}
     return build(Scenario.load(None, cfg))
-
-
-def faults_before_write(exp, faults: dict) -> None:
-    """``faults[k](transport)`` runs between tick k's read and its write: the motors are idle."""
-    tr = exp.transport
-    write, count = tr.write, {"k": 0}
-
-    def faulty(u):
-        action = faults.get(count["k"])
-        count["k"] += 1
-        if action is not None:
-            action(tr)
-        write(u)
-    tr.write = faulty
 
 
 class Listener:

@@ -31,6 +31,8 @@ from biped_adrc.plugins.transports.arduino.python_board import FrameTamper, Pyth
 from biped_adrc.scenario import Scenario, build
 from biped_adrc.transport import State, TransportError
 
+from faults import faults_before_write
+
 BRAT = str(Path(__file__).resolve().parents[1] / "framework" / "scenarios" / "brat_hil.toml")
 JOINTS = ("hip_L", "knee_L", "ankle_L", "hip_R", "knee_R", "ankle_R")
 PERIOD = 0.005
@@ -88,20 +90,6 @@ class Link:
 def board_counts(board):
     """Every STATE's ADC counts the board sent, as tuples."""
     return {fields[:6] for _, ftype, fields in board.sent if ftype == P.STATE}
-
-
-def faults_before_write(exp, faults: dict):
-    """``faults[k](transport)`` runs between tick k's read and its write: the board is idle."""
-    tr = exp.transport
-    write, count = tr.write, {"k": 0}
-
-    def faulty(u):
-        action = faults.get(count["k"])
-        count["k"] += 1
-        if action is not None:
-            action(tr)
-        write(u)
-    tr.write = faulty
 
 
 # --- the board on its own ---------------------------------------------------------------------

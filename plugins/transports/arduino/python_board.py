@@ -293,14 +293,17 @@ class PythonBoard:
                 except OSError:
                     pass
 
+    def _vanish_now(self) -> None:
+        self._close_pty()
+        self.vanished_at = self._clock()
+        self._vanished.set()
+
     def _run(self) -> None:
         fine_timer_slack()                        # else every select() below wakes up to 50 us late
         try:
             while not self._stop:
                 if self._vanish_request:
-                    self._close_pty()
-                    self.vanished_at = self._clock()
-                    self._vanished.set()
+                    self._vanish_now()
                     return
                 now = self._clock()
                 due = now + self.idle_tick
@@ -329,9 +332,7 @@ class PythonBoard:
         try:
             while not self._stop:
                 if self._vanish_request:
-                    self._close_pty()
-                    self.vanished_at = self._clock()
-                    self._vanished.set()
+                    self._vanish_now()
                     return
                 ready, _, _ = select.select([self.master, self._wake_r], [], [], 0.5)
                 if self._wake_r in ready:
