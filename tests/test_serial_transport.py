@@ -331,6 +331,7 @@ def test_a_board_that_stops_answering_is_a_lost_link_after_two_periods():
     tr = exp.transport
     kinds = [e["kind"] for e in log.events]
     assert kinds[-2:] == ["nan_measurement", "safe_stop"] and "for 2 periods" in log.events[-1]["detail"]
+    assert "[transport] max_missed sets how many" in log.events[-1]["detail"]      # the rule's own setting
     assert log.size == 82                                     # tick 81 predicted its sample, 82 lost the link
     assert log["flags"][81] & 1 and not log["flags"][:81].any()
     assert tr.counters.timeouts == 2
