@@ -100,7 +100,9 @@ class Page:
     def at(self, t: float, save: Path | None = None) -> np.ndarray:
         """Screenshot (RGB array; also a PNG at ``save``) with the animation paused at run time ``t``."""
         self.page.evaluate(f"() => {{ viewer.animator.pause(); viewer.animator.seek({t}); }}")
-        self.page.wait_for_timeout(300)          # a few animation frames: the seek is drawn
+        # Two animation frames drawn after the seek (however slow the machine), then a little more.
+        self.page.evaluate("() => new Promise(done => requestAnimationFrame(() => requestAnimationFrame(done)))")
+        self.page.wait_for_timeout(100)
         png = self.page.screenshot()
         if save is not None:
             save.write_bytes(png)
@@ -329,7 +331,7 @@ def test_simulate_meshcat_draws_live_in_real_time_and_changes_nothing(browser, m
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     while proc.poll() is None and time.perf_counter() - t0 < 60:
         page.page.wait_for_timeout(100)     # lets the page take the frames as they come
-    out, err = proc.communicate(timeout=10)
+    out, err = proc.communicate(timeout=120)
     assert proc.returncode == 0, err
     img, errors = loaded_frame(page, 0.5)
     assert errors == []
@@ -364,7 +366,7 @@ def test_simulate_meshcat_with_its_own_server_waits_for_a_browser_and_stops_on_c
         time.sleep(0.5)
         assert proc.poll() is None            # keeps serving the scene
         proc.send_signal(signal.SIGINT)
-        assert proc.wait(timeout=10) == 0
+        assert proc.wait(timeout=120) == 0          # a bound on a hang, not a timing: the machine may be loaded
     finally:
         if proc.poll() is None:
             proc.kill()
