@@ -24,6 +24,7 @@ EXIT_STATUSES = """exit statuses:
   2  bad input (scenario, URDF, gains, arguments) or a design that fails; one line on stderr
   3  the run diverged: the simulated robot blew up (simulate, hil; the log and JSON are kept)
   4  the run ended in a safe stop: the link to the robot was lost (simulate, hil; kept too)
+  5  the simulated robot fell: a link's centre of mass went below the ground (simulate; kept too)
   130 interrupted"""
 
 

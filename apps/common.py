@@ -19,7 +19,7 @@ from biped_adrc.scenario import Scenario, parse_value
 
 HIL_SCENARIO = "brat-hil"
 #: The exit status of a run by how it ended (apps/cli.py's EXIT_STATUSES).
-RUN_EXIT = {"completed": 0, "diverged": 3, "safe_stop": 4}
+RUN_EXIT = {"completed": 0, "diverged": 3, "safe_stop": 4, "fell": 5}
 
 
 def hil_scenario() -> str:

@@ -6,13 +6,13 @@ from __future__ import annotations
 import sys
 import textwrap
 
-from biped_adrc import params, registry, scenario
-
-WIDTH = 100
+from biped_adrc import params, perturbation, push, registry, scenario
 from biped_adrc.contact import MODELS as CONTACT_MODELS
 from biped_adrc.errors import ConfigError
 
 from .common import write_json
+
+WIDTH = 100
 
 # The scenario table each kind's main plugin is configured in, and where other plugins of
 # that kind are (compare's runs).
@@ -39,6 +39,10 @@ SCENARIO_KEYS = {
         "q0": ("list[float]", None, "rad or m", "initial positions, one per coordinate in declared order; "
                                                 "replaces `initial`"),
         "v0": ("list[float]", None, "rad/s or m/s", "initial velocities, one per coordinate; replaces `initial`"),
+        "q0_spread": ("float | list[float]", 0.0, "rad or m", "random offsets of the initial positions: a standard "
+                                                              "deviation (one, or one per coordinate), drawn from `seed`"),
+        "v0_spread": ("float | list[float]", 0.0, "rad/s or m/s", "random offsets of the initial velocities, as "
+                                                                  "`q0_spread`"),
         "armature": ("float | list[float]", None, "kg m^2",
                      "rotor inertia reflected to each joint (one value, or one per joint); none = the URDF's"),
     },
@@ -76,6 +80,15 @@ TABLES = {
     "observers": "`[observers.NAME]`: parameters of observer NAME when it is not the main one (`compare`)",
     "controllers": "`[controllers.NAME]`: parameters of controller NAME when it is not the main one (`compare`)",
     "tuning": "the tuner of `biped-adrc tune`: `name` and that plugin's parameters",
+    "plant_perturbation": "the plant built otherwise than the controller's model (a robustness study's mismatch)",
+    "push": "`[[push]]`: force impulses on the simulated robot, each on a named link",
+}
+
+PUSH_KEYS = {
+    "link": ("str", None, "", "a link of the plant's URDF (a wrong name's error lists them)"),
+    "t": ("float", None, "s", "when the push starts"),
+    "duration": ("float", None, "s", "how long it lasts"),
+    "force": ("list[float]", None, "N", "[fx, fy, fz] in the world frame, at the link's centre of mass"),
 }
 
 
@@ -248,6 +261,12 @@ def reference(builtin: bool = False) -> str:
     for table in ("robot", "nominal", "actuation"):
         out += [f"### [{table}]", "", TABLES[table][0].upper() + TABLES[table][1:] + ".", ""]
         out += _table(_scenario_rows(table, paper))
+    out += ["### [plant_perturbation]", "", _summary(perturbation) + " Applied to the plant only: the nominal "
+            "model, and with it every observer, controller and tuner, never sees it.", ""]
+    out += _table(params.describe(perturbation.PlantPerturbation))
+    out += ["### [[push]]", "", _summary(push) + " The force is held over each control period it covers "
+            "(J(q)^T F at the period's start).", ""]
+    out += _table([{"name": k, "type": tp, "default": d, "unit": u, "help": h} for k, (tp, d, u, h) in PUSH_KEYS.items()])
     out += ["### [contact]", "",
             "`model` picks the contact model: " + ", ".join(f"`\"{m}\"`" for m in CONTACT_MODELS)
             + f" (default `\"compliant\"`; the built-in scenario: `{toml(paper.get('contact', {}).get('model'))}` "

@@ -28,7 +28,7 @@ deprecation first; a minor version only adds):
       backend waits for an answer at most ``LIVENESS_TIMEOUT_S`` before its link is lost; a backend that
       simulates the robot says so with the classmethod ``needs_plant(params)`` and is built
       with ``plant``. ``LinkLost`` ends a run with a safe stop, ``PlantDiverged`` as
-      'diverged' (both ``RunEnded``); ``TransportError`` is a transport that cannot start;
+      'diverged', ``PlantFell`` as 'fell' (all ``RunEnded``); ``TransportError`` is a transport that cannot start;
     * ``Tuner``: ``__init__(params, context)``, ``design() -> Design``; optionally
       ``certify(H, L, K, f0) -> dict | None`` (the method's certificate of given gains for
       per-coordinate disturbance bounds: what ``tune --check`` compares with the simulated
@@ -71,7 +71,7 @@ from .context import Context
 from .controller import Controller
 from .errors import ConfigError, DesignError, ModelError, UserError
 from .observer import Observer
-from .outcomes import PlantDiverged, RunEnded
+from .outcomes import PlantDiverged, PlantFell, RunEnded
 from .params import build as build_params
 from .params import describe as describe_params
 from .reference import Reference
@@ -91,7 +91,7 @@ __all__ = [
     # the transport's lifecycle, link and clock
     "TransportState", "Counters", "TransportError", "Clock", "LIVENESS_TIMEOUT_S",
     # what ends a run early
-    "RunEnded", "LinkLost", "PlantDiverged",
+    "RunEnded", "LinkLost", "PlantDiverged", "PlantFell",
     # the values that flow around the loop
     "Measurement", "Estimate", "ReferenceSample", "Design",
     # what every plugin is built with

@@ -5,6 +5,8 @@ the run's status (an event of that kind); the log keeps everything up to then.
   stopped); the loop commands a safe stop.
 - ``PlantDiverged`` (status ``diverged``): the simulated robot blew up (too large a physics
   step for the contact stiffness, or a closed loop driven to infinity).
+- ``PlantFell`` (status ``fell``): the simulated robot fell -- a link's centre of mass went
+  below the ground, which only the feet may touch.
 
 Outside a run (a transport opened by hand, a plant stepped by a test) each is a UserError:
 one line, exit status 2.
@@ -34,3 +36,9 @@ class PlantDiverged(RunEnded):
     """The integration blew up (too large a physics step for the contact stiffness)."""
 
     status = "diverged"
+
+
+class PlantFell(RunEnded):
+    """The simulated robot fell: a link's centre of mass is below the ground."""
+
+    status = "fell"

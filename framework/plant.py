@@ -17,23 +17,37 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from scipy.optimize import brentq
 
 from .contact.base import ContactModel
+from .fall import FallWatch
 from .outcomes import PlantDiverged
+from .push import Push, PushForces
 from .robot import Robot
 
 # Section 8's initial state, declared order; beta_R(0) (not given in the paper) is solved by
 # paper_initial_state() so that the right tip rests on the ground.
 PAPER_Q0 = (0.0, 1.3749, 0.04, -0.11, None, 0.1696, 0.1616)
 PAPER_V0 = (0.1, -0.05, -0.06, -0.6, 0.0, -0.06, 0.0)
+PAPER_BETA_R = -0.08736        # rad: the root above, on the paper's robot
+# How often a free robot is checked for a fall (fall.py), in simulated time: a fall takes
+# hundreds of milliseconds, and a check every step would cost a sixth of a tick.
+FALL_CHECK_S = 0.02
 
 
 class Plant:
     """The true robot: rigid-body dynamics (Robot: ABA/CRBA), ground contact, fixed-step RK4."""
 
-    def __init__(self, robot: Robot, contact: ContactModel, actuated: np.ndarray):
+    def __init__(self, robot: Robot, contact: ContactModel, actuated: np.ndarray, pushes: tuple[Push, ...] = (),
+                 watch_fall: bool = True):
         self.robot = robot
         self.contact = contact
+        self.pushes = tuple(pushes)
+        self._push_forces = PushForces(robot, list(pushes)) if pushes else None
+        # A free robot on a ground is watched for a fall (fall.py); a held base cannot fall.
+        watched = watch_fall and len(robot.base_index) and contact.has_ground
+        self._fall = FallWatch(robot, getattr(contact.params, "ground_height", 0.0)) if watched else None
+        self._next_fall_check = 0.0
         self.n = robot.n
         self.actuated = np.asarray(actuated, dtype=int)
         self._decl_pin = robot.from_pin(np.arange(self.n))                 # declared -> Pinocchio index
@@ -60,6 +74,7 @@ class Plant:
         if q0.shape != (self.n,) or v0.shape != (self.n,):
             raise ValueError(f"initial state needs {self.n} positions and velocities, got {q0.shape} and {v0.shape}")
         self.t = float(t0)
+        self._next_fall_check = self.t + FALL_CHECK_S
         self._B[:] = 0.0
         self._B[0] = self.robot.to_pin(q0)
         self._B[1] = self.robot.to_pin(v0)
@@ -112,11 +127,19 @@ class Plant:
         """Hold ``u`` over ``duration`` with RK4 sub-steps of duration/round(duration/dt)."""
         nsub, h, (C2, C3, C4, Cf) = self._schedule(duration, dt)
         tau = self._tau
-        tau[self._act_pin] = u                  # generalised_force(u)
+        if self._push_forces is not None:      # pushes (push.py): J^T F held over the step
+            tau[:] = 0.0
+            extra = self._push_forces.during(self._rows[0], self.t, duration)
+            if extra is not None:
+                tau += extra
+            tau[self._act_pin] += u
+        else:
+            tau[self._act_pin] = u              # generalised_force(u)
         if self._native is not None:
             if not self._native.step(h, nsub):
                 raise self._diverged(duration)
             self.t += duration
+            self._watch_fall()
             return
         contact = self.contact
         acc = contact.acceleration
@@ -140,6 +163,12 @@ class Plant:
         if not math.isfinite(v.dot(v)):
             raise self._diverged(duration)
         self.t += duration
+        self._watch_fall()
+
+    def _watch_fall(self) -> None:
+        if self._fall is not None and self.t >= self._next_fall_check - 1e-12:
+            self._next_fall_check = self.t + FALL_CHECK_S
+            self._fall.check(self._rows[0], self.t)
 
     def _diverged(self, duration: float) -> PlantDiverged:
         return PlantDiverged(f"the simulated robot blew up in the step from t = {self.t:.3f} s to "
@@ -174,10 +203,10 @@ def paper_initial_state(robot: Robot | None = None) -> tuple[np.ndarray, np.ndar
     The paper does not give beta_R(0); it is the root near -0.09 rad of tip_R(q0).z = 0
     (the other is 0.328 rad), so the right tip rests on the ground: beta_R(0) ~ -0.08736 rad,
     close to the gait reference's stance-hip angle, with zero rate. The left tip then starts
-    6.2 mm above the ground.
+    6.2 mm above the ground. A robot whose legs are too long for any such root (a plant of
+    other lengths, [plant_perturbation]) keeps that angle and its torso is raised instead, by
+    what puts the right tip on the ground.
     """
-    from scipy.optimize import brentq
-
     if robot is None:
         robot = Robot.from_urdf("planar_biped.urdf")
     i_bR = robot.names.index("beta_R")
@@ -189,5 +218,9 @@ def paper_initial_state(robot: Robot | None = None) -> tuple[np.ndarray, np.ndar
         q[i_bR] = beta_r
         return float(robot.tip_positions(q)[right, 2])
 
-    q0[i_bR] = brentq(height, -0.3, 0.0, xtol=1e-14)
+    if height(-0.3) * height(0.0) < 0.0:
+        q0[i_bR] = brentq(height, -0.3, 0.0, xtol=1e-14)
+    else:
+        q0[i_bR] = PAPER_BETA_R
+        q0[robot.names.index("y0")] -= height(PAPER_BETA_R)
     return q0, np.array(PAPER_V0)

@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 FLAG_NAN_MEASUREMENT = 1
-ENDINGS = ("safe_stop", "diverged", "aborted", "incomplete")   # event kinds that end a run
+ENDINGS = ("safe_stop", "diverged", "fell", "aborted", "incomplete")   # event kinds that end a run
 
 
 class RunLog:

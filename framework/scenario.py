@@ -27,15 +27,17 @@ from .context import Context
 from .errors import ConfigError
 from .input_gain import InputGain
 from .limits import Saturation
+from .perturbation import PlantPerturbation, perturbed
 from .plant import Plant, paper_initial_state
+from .push import pushes_from
 from .robot import Robot
 
 # Tables whose other keys belong to the thing they name: switching the name drops them.
 PLUGIN_TABLES = {"observer": "name", "controller": "name", "reference": "name", "transport": "name", "contact": "model"}
 TOP_KEYS = {"duration", "seed", "robot", "nominal", "contact", "actuation", "reference", "observer",
-            "controller", "transport", "observers", "controllers", "tuning"}
+            "controller", "transport", "observers", "controllers", "tuning", "plant_perturbation", "push"}
 TABLE_KEYS = {
-    "robot": {"urdf", "torso", "initial", "q0", "v0", "armature"},
+    "robot": {"urdf", "torso", "initial", "q0", "v0", "q0_spread", "v0_spread", "armature"},
     "nominal": {"urdf", "input_gain", "b0", "armature"},
     "actuation": {"mode", "limit"},
 }
@@ -230,6 +232,25 @@ def initial_state(scenario: Scenario, full: Robot) -> tuple[np.ndarray, np.ndarr
     raise ConfigError(f"'{initial}' is not allowed; allowed: 'paper', 'neutral', or give q0/v0", scenario.where("robot", "initial"))
 
 
+def spread_initial_state(scenario: Scenario, robot: Robot, q0: np.ndarray, v0: np.ndarray):
+    """q0 and v0 with random offsets of std ``[robot] q0_spread`` / ``v0_spread`` (one value or
+    one per coordinate), drawn from the scenario's seed (a stream of its own)."""
+    rob = scenario.config.get("robot", {})
+    if "q0_spread" not in rob and "v0_spread" not in rob:
+        return q0, v0
+    rng = np.random.default_rng([scenario.seed, 1])
+    out = []
+    for key, x in (("q0_spread", q0), ("v0_spread", v0)):
+        std = rob.get(key, 0.0)
+        std = np.full(robot.n, float(std)) if isinstance(std, (int, float)) and not isinstance(std, bool) \
+            else _vector(std, robot.n, scenario.where("robot", key))
+        if not np.all(std >= 0):
+            raise ConfigError(f"must be >= 0 (a standard deviation per coordinate), got {rob.get(key)!r}",
+                              scenario.where("robot", key))
+        out.append(x + rng.normal(0.0, 1.0, robot.n) * std)
+    return out[0], out[1]
+
+
 def build(scenario: Scenario, observer: str | None = None, controller: str | None = None,
           observer_table: dict | None = None) -> Experiment:
     """Build nominal model, plugins and transport, and the plant when the transport simulates
@@ -243,8 +264,13 @@ def build(scenario: Scenario, observer: str | None = None, controller: str | Non
         raise ConfigError(f"'{torso}' is not allowed; allowed: 'free', 'supported'", scenario.where("robot", "torso"))
     supported = torso == "supported"
     # The full (unlocked) robot gives the initial state; a supported torso locks its base there.
+    # The plant may be built otherwise than the nominal model: [plant_perturbation].
+    perturbation = params_mod.build(PlantPerturbation, cfg.get("plant_perturbation", {}),
+                                    scenario.where("plant_perturbation"))
     full = Robot.from_urdf(urdf, scenario.base_dir, supported=supported and urdf.startswith("example-robot-data:"))
+    full = perturbed(full, perturbation, scenario.where("plant_perturbation"))
     q0_full, v0_full = initial_state(scenario, full)
+    q0_full, v0_full = spread_initial_state(scenario, full, q0_full, v0_full)
     plant_robot = full.locked(full.description.base, q0_full) if supported and len(full.base_index) else full
     keep = [full.names.index(c) for c in plant_robot.names]
     q0, v0 = q0_full[keep], v0_full[keep]
@@ -309,7 +335,11 @@ def build(scenario: Scenario, observer: str | None = None, controller: str | Non
     if cls.needs_plant(p):
         # Ground truth, built only for a transport that simulates the robot (Transport.needs_plant).
         contact = make_contact(contact_table, plant_robot, where=scenario.where("contact"))
-        plant = Plant(plant_robot, contact, actuated)
+        if perturbation.friction_scale != 1.0 and hasattr(contact.params, "friction"):
+            contact = make_contact({**contact_table, "friction": contact.params.friction * perturbation.friction_scale},
+                                   plant_robot, where=scenario.where("contact"))
+        pushes = pushes_from(cfg.get("push"), plant_robot, f"{scenario.source}: [[push]]")
+        plant = Plant(plant_robot, contact, actuated, pushes)
         plant.reset(q0, v0, 0.0)
         transport = cls(p, context, plant=plant)
     else:

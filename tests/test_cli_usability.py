@@ -77,7 +77,8 @@ def test_a_run_that_never_started_leaves_no_log(cli, tmp_path):
 
 def test_a_diverged_run_exits_3_and_keeps_its_json(cli, tmp_path):
     out = tmp_path / "d.json"
-    res = cli("simulate", "--set", "controller.bandwidth=2000", "--json", out)    # poles far beyond 1 / T
+    res = cli("simulate", "--set", "controller.bandwidth=2000", "--set", 'robot.torso="supported"',  # poles far
+              "--json", out)                                                  # beyond 1 / T, on a stand: no fall
     assert res.returncode == 3, res.stderr
     run = json.loads(out.read_text())["run"]
     assert run["status"] == "diverged"
@@ -85,6 +86,18 @@ def test_a_diverged_run_exits_3_and_keeps_its_json(cli, tmp_path):
     assert line.startswith(f"at t={run['ended_at_s']:.3f} s: diverged: the simulated robot blew up in the step from "
                            f"t = {run['ended_at_s']:.3f} s"), line
     assert f"diverged at t={run['ended_at_s']:.3f} s" in res.stdout      # the table says the same time
+
+
+def test_a_fallen_robot_exits_5_and_a_held_one_does_not_fall(cli, tmp_path):
+    out = tmp_path / "f.json"
+    res = cli("simulate", "--duration", "2", "--set", "actuation.limit=0.001", "--json", out)   # nothing holds it up
+    assert res.returncode == 5, res.stderr
+    run = json.loads(out.read_text())["run"]
+    assert run["status"] == "fell" and run["ended_at_s"] < 1.0
+    assert "fell: the simulated robot fell by t = " in res.stderr and "below the ground" in res.stderr
+    held = cli("simulate", "--duration", "2", "--set", "actuation.limit=0.001", "--set", 'robot.torso="supported"',
+               "--json", out)
+    assert held.returncode == 0 and json.loads(out.read_text())["run"]["status"] == "completed", held.stderr
 
 
 def test_a_safe_stop_exits_4(monkeypatch, tmp_path, capsys):
@@ -102,7 +115,7 @@ def test_a_safe_stop_exits_4(monkeypatch, tmp_path, capsys):
 
 def test_the_exit_statuses_are_documented(cli):
     res = cli("--help")
-    for line in ("0  success", "2  bad input", "3  the run diverged", "4  the run ended in a safe stop", "130"):
+    for line in ("0  success", "2  bad input", "3  the run diverged", "4  the run ended in a safe stop", "5  the simulated robot fell", "130"):
         assert line in res.stdout, line
     assert "even if some diverged" in cli("compare", "--help").stdout.replace("\n", " ").replace("  ", " ")
 

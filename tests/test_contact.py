@@ -275,7 +275,8 @@ def test_the_native_step_is_the_python_step(biped, native, substeps):
     dropped with its legs kicked, joints held."""
     q0, _ = paper_initial_state(biped)
     v0 = np.array([0.3, 0.3, 0.0, 2.0, -1.5, 1.0, -2.0])
-    plants = [Plant(biped, make_contact({"step": step}, biped), biped.joint_index) for step in ("python", "native")]
+    plants = [Plant(biped, make_contact({"step": step}, biped), biped.joint_index, watch_fall=False)
+              for step in ("python", "native")]
     for plant in plants:
         plant.reset(q0, v0)
     py, nat = plants

@@ -12,12 +12,15 @@ def _run(over, observer=None, controller=None):
     return exp, loop.run(exp)
 
 
-def test_joints_mode_drives_only_hips_and_knees():
-    exp, log = _run({"duration": 1.0, "actuation.mode": "joints"})
+def test_joints_mode_drives_only_hips_and_knees_and_the_paper_gait_falls():
+    exp, log = _run({"duration": 1.5, "actuation.mode": "joints"})
     assert exp.context.actuated.tolist() == [3, 4, 5, 6]
     assert log["u"].shape[1] == 4
     r = metrics.summarize(log)
-    assert r["status"] == "completed" and np.isfinite(r["tracking_bound"])
+    # Without the paper's virtual base actuation nothing holds the torso up: it falls
+    # (measured: the torso's centre of mass through the floor by t = 0.8 s).
+    assert r["status"] == "fell" and 0.3 < r["ended_at_s"] < 1.5
+    assert "'torso'" in log.events[-1]["detail"]
 
 
 def test_rigid_contact_runs_the_paper_loop():

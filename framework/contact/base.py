@@ -46,6 +46,9 @@ class ContactModel(ABC):
     #: A model whose whole RK4 step is compiled (compliant_native.py) sets this; the plant then
     #: calls it once a step instead of the hooks below.
     native_step = None
+    #: Whether there is a ground at all (``ground_height`` of the params, else 0): a free robot
+    #: is then watched for a fall (fall.py).
+    has_ground = True
 
     def __init__(self, params, robot: Robot):
         self.params = params

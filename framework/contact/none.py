@@ -19,6 +19,7 @@ class NoContact(ContactModel):
 
     Params = NoContactParams
     name = "none"
+    has_ground = False
 
     def acceleration(self, q, v, tau):
         return pin.aba(self.model, self.data, q, v, tau, WORLD)

@@ -36,6 +36,7 @@ from multiprocessing.connection import Connection
 import numpy as np
 
 from biped_adrc.errors import UserError
+from biped_adrc.plant import Plant
 
 START_TIMEOUT_S = 60.0          # a cold start imports Pinocchio
 STOP_TIMEOUT_S = 5.0
@@ -144,13 +145,12 @@ class Truth:
 def plant_parts(plant) -> bytes:
     """What rebuilds ``plant`` in another process: robot, contact model, actuated coordinates
     and state (a Plant's own row views into its work space do not survive pickling)."""
-    return pickle.dumps((plant.robot, plant.contact, plant.actuated, plant.q, plant.v, plant.t))
+    return pickle.dumps((plant.robot, plant.contact, plant.actuated, plant.pushes, plant.q, plant.v, plant.t))
 
 
 def rebuild_plant(parts: bytes):
-    from biped_adrc.plant import Plant
-    robot, contact, actuated, q, v, t = pickle.loads(parts)
-    plant = Plant(robot, contact, actuated)
+    robot, contact, actuated, pushes, q, v, t = pickle.loads(parts)
+    plant = Plant(robot, contact, actuated, pushes)
     plant.reset(q, v, t)
     return plant
 

@@ -1,8 +1,10 @@
 """The simulator as a transport: the loop cannot tell it from a robot.
 
-``read`` samples the plant (joint positions only, eq. 12's output y = q, with optional
-seeded Gaussian noise and quantisation, like an encoder); ``write`` holds u over one
-control period while the plant integrates (RK4 sub-steps of ``physics_dt``, the paper's
+``read`` samples the plant (joint positions only, eq. 12's output y = q), like a sensor with
+optional seeded Gaussian noise, quantisation (an encoder's resolution), a delay of whole
+periods and dropouts (a coordinate that reads NaN: a missed reply); ``write`` holds u over
+one control period -- or, with ``command_delay_ticks``, the command of that many ticks
+before, as a link that delivers it late -- while the plant integrates (RK4 sub-steps of ``physics_dt``, the paper's
 fixed-step scheme of section 8). Its clock is ``free`` (no clock is read, runs are
 deterministic) or, to watch a run as it happens (``simulate --meshcat``), ``realtime``:
 paced by the loop, which changes when a tick runs, never what it computes.
@@ -11,6 +13,7 @@ paced by the loop, which changes when a tick runs, never what it computes.
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -28,6 +31,12 @@ class SimParams:
         "help": "standard deviation of the Gaussian noise added to each measured position", "unit": "rad or m"})
     quantization: float = field(default=0.0, metadata={
         "help": "measured positions rounded to multiples of this (encoder resolution); 0 = none", "unit": "rad or m"})
+    delay_ticks: int = field(default=0, metadata={
+        "help": "each measurement is this many control periods old (the first ones repeat the initial state)"})
+    command_delay_ticks: int = field(default=0, metadata={
+        "help": "each command acts this many control periods after it was written (zero until then)"})
+    dropout: float = field(default=0.0, metadata={
+        "help": "probability that a coordinate of a measurement reads NaN (a missed reply; seeded)"})
 
     def validate(self) -> None:
         if self.physics_dt is not None and not (self.physics_dt > 0 and math.isfinite(self.physics_dt)):
@@ -36,6 +45,11 @@ class SimParams:
             value = getattr(self, key)
             if not (value >= 0 and math.isfinite(value)):
                 raise ValueError(f"key '{key}' must be a finite number >= 0, got {value!r}")
+        for key in ("delay_ticks", "command_delay_ticks"):
+            if getattr(self, key) < 0:
+                raise ValueError(f"key '{key}' must be a whole number of periods >= 0, got {getattr(self, key)}")
+        if not 0.0 <= self.dropout < 1.0:
+            raise ValueError(f"key 'dropout' must be a probability in [0, 1), got {self.dropout!r}")
 
 
 class SimTransport(Transport):
@@ -56,6 +70,7 @@ class SimTransport(Transport):
     def __init__(self, params: SimParams, context, plant=None):
         super().__init__(params, context, plant)
         self._k = 0
+        self._measured = self._commands = None
         self.physics_dt = float(params.physics_dt) if params.physics_dt is not None else float(context.period)
         self._rng = np.random.default_rng(context.seed)
         self._hold = self.period             # each command is held one control period
@@ -74,9 +89,13 @@ class SimTransport(Transport):
                                  "robot (its lightest tip); set [transport] physics_dt below it or soften [contact] "
                                  "stiffness/damping")
         self._rng = np.random.default_rng(self.context.seed)   # same seed, same noise, every run
+        self._dropouts = np.random.default_rng([self.context.seed, 2])     # a stream of its own
 
     def on_activate(self) -> None:
         self._k = 0
+        p = self.params
+        self._measured = deque(maxlen=p.delay_ticks + 1) if p.delay_ticks else None
+        self._commands = deque([np.zeros(self.context.m)] * p.command_delay_ticks) if p.command_delay_ticks else None
 
     def read(self, deadline: float | None = None) -> Measurement:
         if self.state is not State.ACTIVE:
@@ -89,6 +108,13 @@ class SimTransport(Transport):
             y = y + self._rng.normal(0.0, p.noise_std, q.shape)
         if p.quantization > 0.0:
             y = np.round(y / p.quantization) * p.quantization
+        if self._measured is not None:             # a sample delay_ticks periods old
+            self._measured.append(y)
+            y = self._measured[0]
+        if p.dropout > 0.0:
+            lost = self._dropouts.random(q.shape) < p.dropout
+            if lost.any():
+                y = np.where(lost, np.nan, y)
         self.counters.frames_received += 1
         t = self._k * self.period
         self._k += 1
@@ -97,5 +123,8 @@ class SimTransport(Transport):
     def write(self, u: np.ndarray) -> None:
         if self.state is not State.ACTIVE:
             raise self._inactive()
+        if self._commands is not None:             # the command of command_delay_ticks ago acts now
+            self._commands.append(np.array(u, dtype=float))
+            u = self._commands.popleft()
         self.plant.step(u, self._hold, self.physics_dt)
         self.counters.frames_sent += 1
