@@ -16,7 +16,7 @@ import warnings  # noqa: E402
 from biped_adrc import __version__  # noqa: E402
 from biped_adrc.errors import UserError  # noqa: E402
 
-from . import bench, compare, emulate, hil, plugins_cmd, report, simulate, tune, view
+from . import bench, compare, emulate, hil, plugins_cmd, report, simulate, sweep, tune, view
 
 EXIT_STATUSES = """exit statuses:
   0  success
@@ -50,7 +50,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--markdown-help", action="store_true",
                    help="print every command's options as markdown (docs/cli.md) and exit")
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
-    for mod in (simulate, compare, hil, emulate, view, report, tune, plugins_cmd, bench):
+    for mod in (simulate, compare, sweep, hil, emulate, view, report, tune, plugins_cmd, bench):
         mod.add_parser(sub)
     return p
 

@@ -1,8 +1,13 @@
-"""`biped-adrc report`: the paper's Figs. 2-5 and the comparison table for recorded runs."""
+"""`biped-adrc report`: the paper's Figs. 2-5 and the comparison table for recorded runs, or
+the figures of a robustness study (a sweep's folder)."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 from biped_adrc import metrics
+from biped_adrc.errors import ConfigError
+from biped_adrc.sweep import results as sweep_results
 
 from .common import Progress, check_outputs, format_table, write_json
 
@@ -13,15 +18,23 @@ def add_parser(sub) -> None:
                                    "paper's figure set to DIR: the left knee's velocity estimate (Fig. 2), its "
                                    "tracking and the error norms (Fig. 3), every coordinate (Fig. 4) and "
                                    "stick-figure postures (Fig. 5), as PNG and SVG, with report.md (the table "
-                                   "of 'compare', PNG links) and report.html (self-contained, SVG inline).")
-    p.add_argument("runs", nargs="+", metavar="RUN", help="a recorded run (.mcap or .npz)")
-    p.add_argument("--out", required=True, metavar="DIR", help="folder for the figures and the report")
+                                   "of 'compare', PNG links) and report.html (self-contained, SVG inline). Given a "
+                                   "sweep's folder instead (biped-adrc sweep --out), the study's figures: every "
+                                   "metric against each axis, a band per run, the fraction completed, and a heat "
+                                   "map for a two-axis grid.")
+    p.add_argument("runs", nargs="+", metavar="RUN", help="a recorded run (.mcap or .npz), or one sweep's folder")
+    p.add_argument("--out", metavar="DIR", help="folder for the figures and the report (required for runs; a "
+                                                "sweep's: default DIR/report)")
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
     p.add_argument("--json", metavar="PATH", help="write the table and the files written as JSON ('-' for stdout)")
     p.set_defaults(func=main)
 
 
 def main(args) -> int:
+    if len(args.runs) == 1 and Path(args.runs[0]).is_dir():
+        return study(args)
+    if not args.out:
+        raise ConfigError("--out DIR is required for recorded runs (the report's folder)")
     from biped_adrc import report     # matplotlib: only when a report is drawn
     check_outputs({"--json": args.json}, {"--out": args.out})
     logs, sources = report.open_runs(args.runs)
@@ -34,6 +47,27 @@ def main(args) -> int:
     if not args.quiet:
         print(format_table(results, metrics.COLUMNS))
         print(f"wrote {len(written)} files to {args.out}: report.md, report.html and "
-              f"{len(written) - 2} figures (PNG and SVG)")
+              f"{(len(written) - 2) // 2} figures (PNG and SVG)")
     write_json(args.json, {"runs": results, "sources": sources, "files": [str(p) for p in written]})
+    return 0
+
+
+def study(args) -> int:
+    """A sweep's folder: the robustness figures."""
+    from biped_adrc.sweep.report import write_study_report   # matplotlib: only when a report is drawn
+    folder = Path(args.runs[0])
+    out = args.out or str(folder / "report")
+    check_outputs({"--json": args.json}, {"--out": out})
+    rows, record = sweep_results.read(folder)
+    if not rows:
+        raise ConfigError("has no results yet (results.parquet is empty or missing)", str(folder))
+    bar = Progress("report", not args.quiet)
+    try:
+        written = write_study_report(rows, record, out, progress=bar)
+    finally:
+        bar.close()
+    if not args.quiet:
+        print(f"wrote {len(written)} files to {out}: report.md, report.html and {(len(written) - 2) // 2} figures (PNG and SVG) "
+              f"of {len(rows)} rows")
+    write_json(args.json, {"study": str(folder), "files": [str(Path(out) / name) for name in written]})
     return 0

@@ -10,6 +10,7 @@ class ConfigError(UserError):
 
     def __init__(self, message: str, where: str | None = None):
         super().__init__(f"{where}: {message}" if where else message)
+        self.message, self.where = message, where
 
 
 class ModelError(UserError):

@@ -46,7 +46,7 @@ def run_figures(logs: dict, out_dir, progress=None) -> list[Path]:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise ConfigError(f"cannot create the figure folder ({exc.strerror})", str(out)) from None
-    plt = _pyplot()
+    plt = pyplot()
     first = next(iter(logs.values()))
     sketch, q_fill, index = stick_figure.figure_of_run(first.meta)
     units = coordinate_units(sketch.robot, first.meta["coordinates"])
@@ -63,7 +63,7 @@ def run_figures(logs: dict, out_dir, progress=None) -> list[Path]:
                 path = out / f"{name}.{fmt}"
                 try:
                     if fmt == "png":
-                        _save_png(fig, path)
+                        save_png(fig, path)
                     else:
                         fig.savefig(path, metadata={"Date": None})
                 except OSError as exc:
@@ -75,7 +75,7 @@ def run_figures(logs: dict, out_dir, progress=None) -> list[Path]:
     return paths
 
 
-def _save_png(fig, path: Path) -> None:
+def save_png(fig, path: Path) -> None:
     """PNG with a palette of PNG_COLORS: line plots look the same at a quarter of the size."""
     from PIL import Image
     buffer = io.BytesIO()
@@ -84,7 +84,7 @@ def _save_png(fig, path: Path) -> None:
     image.quantize(colors=PNG_COLORS, method=Image.Quantize.MEDIANCUT).save(path, optimize=True)
 
 
-def _pyplot():
+def pyplot():
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt

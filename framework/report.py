@@ -12,6 +12,7 @@ import os
 import re
 import shutil
 import tempfile
+from contextlib import contextmanager
 from pathlib import Path
 
 from . import figures, metrics, palette, runner
@@ -93,28 +94,36 @@ def write_report(logs: dict, out_dir, sources: dict | None = None, progress=None
     All of it or nothing: the files are written into a folder of their own beside ``out_dir``
     and moved in only once every one is complete. ``progress(fraction)`` is told after each
     figure and page."""
+    steps = len(figures.NAMES) + 2
+    done = (lambda k: progress(k / steps)) if progress is not None else (lambda k: None)
+    with staged(out_dir) as (staging, written):
+        written += figures.run_figures(logs, staging, progress=done)
+        results = {label: metrics.summarize(log) for label, log in logs.items()}
+        sources = sources or {}
+        written += [staging / "report.md", staging / "report.html"]
+        write_text(written[-2], _markdown(logs, results, sources))
+        done(steps - 1)
+        write_text(written[-1], _html(logs, results, sources, staging))
+        done(steps)
+    return [Path(out_dir) / p.name for p in written]
+
+
+@contextmanager
+def staged(out_dir):
+    """``(folder, written)``: write the report's files into ``folder`` (beside ``out_dir``) and
+    list them in ``written``; when the block ends without an error they are moved into
+    ``out_dir``, else nothing of them stays. A report is there whole or not at all."""
     out = Path(out_dir)
     try:
         out.mkdir(parents=True, exist_ok=True)
         staging = Path(tempfile.mkdtemp(prefix=f".{out.name}-report-", dir=out.parent))
     except OSError as exc:
         raise ConfigError(f"cannot create the report's folder ({exc.strerror})", str(out)) from None
-    steps = len(figures.NAMES) + 2
-    done = (lambda k: progress(k / steps)) if progress is not None else (lambda k: None)
+    written: list[Path] = []
     try:
-        written = figures.run_figures(logs, staging, progress=done)
-        results = {label: metrics.summarize(log) for label, log in logs.items()}
-        sources = sources or {}
-        md, page = staging / "report.md", staging / "report.html"
-        _write(md, _markdown(logs, results, sources))
-        done(steps - 1)
-        _write(page, _html(logs, results, sources, staging))
-        done(steps)
-        final = []
-        for path in [*written, md, page]:
+        yield staging, written
+        for path in written:
             os.replace(path, out / path.name)
-            final.append(out / path.name)
-        return final
     finally:
         shutil.rmtree(staging, ignore_errors=True)
 
@@ -162,7 +171,7 @@ def _html(logs, results, sources, out: Path) -> str:
             f"<p>{esc(METRICS_NOTE)}</p><h2>Runs</h2><table class=\"runs\"><thead><tr>"
             + "".join(f"<th>{esc(h)}</th>" for h in RUNS_HEAD) + f"</tr></thead><tbody>{runs}</tbody></table>"]
     for name in figures.NAMES:
-        svg = _inline_svg((out / f"{name}.svg").read_text())
+        svg = inline_svg((out / f"{name}.svg").read_text())
         body.append(f'<figure id="{name}">{svg}<figcaption>{esc(CAPTIONS[name])}</figcaption></figure>')
     style = ("body{font-family:sans-serif;max-width:1100px;margin:2em auto;padding:0 1em}"
              "table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #bbb;padding:.25em .6em;"
@@ -172,13 +181,13 @@ def _html(logs, results, sources, out: Path) -> str:
             f"<style>{style}</style></head><body>\n" + "\n".join(body) + "\n</body></html>\n")
 
 
-def _inline_svg(text: str) -> str:
+def inline_svg(text: str) -> str:
     """An SVG file's <svg> element, without the XML declaration and doctype."""
     start = text.find("<svg")
     return re.sub(r"\s+$", "", text[start:])
 
 
-def _write(path: Path, text: str) -> None:
+def write_text(path: Path, text: str) -> None:
     try:
         path.write_text(text, encoding="utf-8")
     except OSError as exc:

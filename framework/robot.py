@@ -9,10 +9,7 @@ dynamics, frame kinematics for the leg tips.
 
 from __future__ import annotations
 
-import contextlib
-import os
-import sys
-import tempfile
+import functools
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
@@ -21,6 +18,7 @@ import numpy as np
 import pinocchio as pin
 
 from .errors import ModelError
+from .stderr_capture import stderr_captured
 
 ERD_PREFIX = "example-robot-data:"
 
@@ -75,24 +73,6 @@ def _erd_urdf(name: str) -> Path:
     return found[0]
 
 
-@contextlib.contextmanager
-def _stderr_captured():
-    """Collect what the C++ URDF parser writes to file descriptor 2, so that a bad file
-    gives one line of our own instead of the parser's multi-line dump."""
-    sys.stderr.flush()
-    saved = os.dup(2)
-    with tempfile.TemporaryFile(mode="w+b") as tmp:
-        os.dup2(tmp.fileno(), 2)
-        lines: list[str] = []
-        try:
-            yield lambda: lines
-        finally:
-            os.dup2(saved, 2)
-            os.close(saved)
-            tmp.seek(0)
-            lines.extend(l.strip() for l in tmp.read().decode(errors="replace").splitlines()[:1])
-
-
 def _read_description(path: Path, model: pin.Model) -> RobotDescription:
     try:
         root = ET.parse(path).getroot()
@@ -110,6 +90,25 @@ def _read_description(path: Path, model: pin.Model) -> RobotDescription:
     if sorted(desc.coordinates) != sorted(joint_names):
         raise ModelError(f"{path}: <biped_adrc coordinates> lists {list(desc.coordinates)}, but the joints are {joint_names}")
     return desc
+
+
+@functools.lru_cache(maxsize=32)
+def _parsed(path: str, mtime_ns: int, size: int) -> tuple[pin.Model, RobotDescription]:
+    """A URDF file's model and description, parsed once per version of the file and process
+    (a sweep's worker builds many robots from one file); every Robot gets a copy."""
+    try:
+        ET.parse(path)
+    except ET.ParseError as exc:
+        raise ModelError(f"{path}: malformed URDF ({exc})") from None
+    with stderr_captured() as said:
+        try:
+            model = pin.buildModelFromUrdf(path)
+        except Exception as exc:  # pinocchio raises plain RuntimeError/ValueError
+            model, error = None, str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+    if model is None:
+        detail = " ".join(said()[:1]).strip() or error
+        raise ModelError(f"{path}: cannot be loaded as URDF ({detail})")
+    return model, _read_description(Path(path), model)
 
 
 class Robot:
@@ -154,20 +153,9 @@ class Robot:
         """Load ``spec`` (see :func:`resolve_urdf`). ``supported`` holds the torso by a
         virtual gantry: the base coordinates are locked at ``q_lock`` (declared order)."""
         path = resolve_urdf(spec, base_dir)
-        try:
-            ET.parse(path)
-        except ET.ParseError as exc:
-            raise ModelError(f"{path}: malformed URDF ({exc})") from None
-        with _stderr_captured() as said:
-            try:
-                model = pin.buildModelFromUrdf(str(path))
-            except Exception as exc:  # pinocchio raises plain RuntimeError/ValueError
-                model, error = None, str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        if model is None:
-            detail = " ".join(said()).strip() or error
-            raise ModelError(f"{path}: cannot be loaded as URDF ({detail})")
-        desc = _read_description(path, model)
-        robot = cls(model, desc, spec)
+        stat = path.stat()
+        model, desc = _parsed(str(path), stat.st_mtime_ns, stat.st_size)
+        robot = cls(model.copy(), desc, spec)
         if supported and len(robot.base_index):
             robot = robot.locked(robot.description.base, q_lock)
         return robot

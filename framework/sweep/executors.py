@@ -1,0 +1,173 @@
+"""Where a sweep's samples run. An executor is opened (``with open_executor(...) as ex``:
+connected, workers started) before anything is written, then ``ex.map(spec, indices)``
+yields each sample's rows as it finishes, in whatever order:
+
+- ``local``: a process pool over this machine's cores (concurrent.futures, fresh
+  interpreters): the default, nothing to set up;
+- ``dask``: dask.distributed -- ``address`` joins a running scheduler (tcp://host:8786), so
+  the same command runs on a Dask cluster on Kubernetes or a batch system; without one, a
+  LocalCluster of ``workers`` single-threaded processes;
+- ``ray``: ``ray.init(address)``, or a local Ray with ``workers`` CPUs.
+
+Dask and Ray are optional extras (``pip install 'biped-adrc[dask]'``, ``[ray]``). A worker
+builds each sample from the sweep and the index alone (no pickled models), and a worker
+process reuses what it parsed once (robot.py's URDF cache).
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import importlib
+import multiprocessing
+import os
+import socket
+from collections.abc import Iterator
+
+from ..errors import UserError
+from ..stderr_capture import stderr_captured
+from .run import run_sample
+from .spec import SweepSpec
+
+CONNECT_TIMEOUT_S = 10.0
+
+
+class ExecutorMissing(UserError):
+    """An executor whose package is not installed."""
+
+
+def default_workers() -> int:
+    return max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1)
+
+
+def _require(module: str, extra: str):
+    try:
+        return importlib.import_module(module)
+    except ImportError:
+        raise ExecutorMissing(f"--executor {extra} needs the '{extra}' extra: pip install 'biped-adrc[{extra}]'") from None
+
+
+class Executor:
+    """Runs samples somewhere; a context manager (connect on enter, release on exit)."""
+
+    def __init__(self, workers: int | None = None, address: str | None = None):
+        self.workers = workers or default_workers()
+        self.address = address
+
+    def __enter__(self) -> "Executor":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        pass
+
+    def map(self, spec: SweepSpec, indices: list[int]) -> Iterator[list[dict]]:
+        raise NotImplementedError
+
+
+class LocalExecutor(Executor):
+    def __init__(self, workers=None, address=None):
+        if address:
+            raise UserError("--address is for the dask and ray executors; the local one uses this machine")
+        super().__init__(workers)
+
+    def map(self, spec, indices):
+        if not indices:
+            return
+        pool = cf.ProcessPoolExecutor(max_workers=min(self.workers, len(indices)),
+                                      mp_context=multiprocessing.get_context("spawn"))
+        futures = [pool.submit(run_sample, spec, i) for i in indices]
+        try:
+            for future in cf.as_completed(futures):
+                yield future.result()
+        finally:
+            for future in futures:
+                future.cancel()
+            pool.shutdown(wait=True, cancel_futures=True)
+
+
+class DaskExecutor(Executor):
+    def __enter__(self):
+        distributed = _require("dask.distributed", "dask")
+        self.cluster = None
+        try:
+            if self.address:
+                self.client = distributed.Client(self.address, timeout=CONNECT_TIMEOUT_S)
+            else:
+                self.cluster = distributed.LocalCluster(n_workers=self.workers, threads_per_worker=1, processes=True,
+                                                        dashboard_address=None)
+                self.client = distributed.Client(self.cluster)
+        except (OSError, TimeoutError) as exc:
+            raise UserError(f"--address {self.address}: no Dask scheduler answered within "
+                            f"{CONNECT_TIMEOUT_S:g} s ({str(exc).splitlines()[0]})") from None
+        self._as_completed = distributed.as_completed
+        return self
+
+    def __exit__(self, *exc):
+        self.client.close()
+        if self.cluster is not None:
+            self.cluster.close()
+
+    def map(self, spec, indices):
+        if not indices:
+            return
+        shared = self.client.scatter(spec, broadcast=True)
+        futures = self.client.map(run_sample, [shared] * len(indices), indices, pure=False)
+        try:
+            for future in self._as_completed(futures):
+                yield future.result()
+        finally:
+            self.client.cancel(futures)
+
+
+class RayExecutor(Executor):
+    def __enter__(self):
+        ray = self.ray = _require("ray", "ray")
+        quiet = dict(include_dashboard=False, log_to_driver=False, logging_level="ERROR", configure_logging=True)
+        if self.address and self.address != "auto":
+            reachable(self.address, "Ray")       # ray.init itself retries an unreachable head for ever
+        try:
+            with stderr_captured():              # Ray's core logs each retry of a connection there
+                if self.address:
+                    ray.init(address=self.address, **quiet)
+                else:
+                    ray.init(num_cpus=self.workers, **quiet)
+        except (ConnectionError, RuntimeError, ValueError) as exc:
+            raise UserError(f"--address {self.address}: cannot join the Ray cluster ({str(exc).splitlines()[0]})") \
+                from None
+        return self
+
+    def __exit__(self, *exc):
+        self.ray.shutdown()
+
+    def map(self, spec, indices):
+        ray = self.ray
+        task = ray.remote(num_cpus=1)(run_sample)
+        shared = ray.put(spec)
+        pending = [task.remote(shared, i) for i in indices]
+        try:
+            while pending:
+                done, pending = ray.wait(pending, num_returns=1)
+                yield ray.get(done[0])
+        finally:
+            for ref in pending:
+                ray.cancel(ref)
+
+
+def reachable(address: str, what: str) -> None:
+    """A UserError unless something accepts a TCP connection at ``address`` ([scheme://]host:port)."""
+    host, _, port = address.split("://")[-1].rpartition(":")
+    if not host or not port.isdigit():
+        raise UserError(f"--address {address}: needs host:port, e.g. 10.0.0.5:6379")
+    try:
+        socket.create_connection((host, int(port)), timeout=CONNECT_TIMEOUT_S).close()
+    except OSError as exc:
+        reason = f"no answer within {CONNECT_TIMEOUT_S:g} s" if isinstance(exc, TimeoutError) else exc.strerror or exc
+        raise UserError(f"--address {address}: no {what} cluster there ({reason})") from None
+
+
+EXECUTORS = {"local": LocalExecutor, "dask": DaskExecutor, "ray": RayExecutor}
+
+
+def open_executor(name: str, workers: int | None = None, address: str | None = None) -> Executor:
+    if name not in EXECUTORS:
+        raise UserError(f"--executor {name!r}: allowed: {', '.join(EXECUTORS)}")
+    return EXECUTORS[name](workers, address)

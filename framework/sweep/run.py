@@ -1,0 +1,68 @@
+"""One sample of a sweep, in a worker: its scenario built from the sweep and the sample's
+index alone, every run of the sweep on it, one row a run.
+
+A row: ``sample``, ``seed``, one column per axis key (as written in the sweep file), ``run``,
+``status`` (completed, diverged, fell, safe_stop, or error), ``error`` (the one-line message, empty
+when none), the metric keys of ``compare --json`` and ``wall_s``. A sample that cannot be
+built or run is rows with status ``error``, never the end of the sweep.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+import traceback
+
+from ..errors import UserError
+from ..runner import run_label, run_scenario
+from .spec import SweepSpec
+
+METRICS = ("estimation_bound", "tracking_bound", "convergence_time_s", "rms_tracking", "max_abs_u",
+           "u_total_variation")
+
+
+def cell(value):
+    """An axis value as a table cell: numbers, strings and booleans as they are, anything
+    else (a list, a table) as its JSON text."""
+    if isinstance(value, (bool, int, float, str)) or value is None:
+        return value
+    return json.dumps(value)
+
+
+def run_sample(spec: SweepSpec, index: int) -> list[dict]:
+    """The rows of sample ``index``: one per run of the sweep."""
+    sample = spec.sample(index)
+    head = {"sample": index, "seed": sample.seed, **{key: cell(v) for key, v in sample.values.items()}}
+    rows = []
+    try:
+        scenario = spec.scenario_of(sample)
+    except UserError as exc:
+        return [_failed(head, observer, controller, str(exc), 0.0) for observer, controller in spec.runs]
+    for observer, controller in spec.runs:
+        start = time.perf_counter()
+        try:
+            run = run_scenario(scenario, observer, controller)
+        except UserError as exc:
+            rows.append(_failed(head, observer, controller, str(exc), time.perf_counter() - start))
+            continue
+        except Exception as exc:           # a bug in a plugin, say: the sweep goes on, the row says what
+            where = traceback.extract_tb(exc.__traceback__)[-1]
+            message = f"{type(exc).__name__}: {exc} ({where.filename.rsplit('/', 1)[-1]}:{where.lineno})"
+            rows.append(_failed(head, observer, controller, message, time.perf_counter() - start))
+            continue
+        m = run.metrics
+        ending = [e["detail"] for e in run.log.events if e["kind"] == m["status"]]
+        rows.append({**head, "run": run_label(observer, controller), "status": m["status"],
+                     "error": ending[-1] if ending and m["status"] != "completed" else "",
+                     **{key: _number(m[key]) for key in METRICS}, "wall_s": time.perf_counter() - start})
+    return rows
+
+
+def _number(value) -> float:
+    return float("nan") if value is None else float(value)
+
+
+def _failed(head: dict, observer: str, controller: str, message: str, wall: float) -> dict:
+    return {**head, "run": run_label(observer, controller), "status": "error", "error": message,
+            **{key: math.nan for key in METRICS}, "wall_s": wall}

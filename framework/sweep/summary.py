@@ -1,0 +1,42 @@
+"""What a sweep's table says, per run and per axis value: for each metric the median, the
+quartiles and the 95th percentile over the samples that completed, and the fraction of
+samples that completed."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .run import METRICS
+
+
+def stats(values) -> dict:
+    finite = np.asarray([v for v in values if v is not None and math.isfinite(v)], dtype=float)
+    if not len(finite):
+        return {"median": None, "q1": None, "q3": None, "p95": None, "n": 0}
+    q1, median, q3, p95 = np.percentile(finite, [25, 50, 75, 95])
+    return {"median": float(median), "q1": float(q1), "q3": float(q3), "p95": float(p95), "n": int(len(finite))}
+
+
+def group(rows: list[dict]) -> dict:
+    """{'completed': fraction, 'samples': n, metric: stats} of some rows."""
+    done = [r for r in rows if r["status"] == "completed"]
+    return {"samples": len(rows), "completed": len(done) / len(rows) if rows else None,
+            **{m: stats(r[m] for r in done) for m in METRICS}}
+
+
+def summarize(rows: list[dict], axes: list[str]) -> dict:
+    """{'runs': {run: group}, 'axes': {axis: {value: {run: group}}}}."""
+    runs = sorted({r["run"] for r in rows}, key=[r["run"] for r in rows].index)
+    out = {"runs": {run: group([r for r in rows if r["run"] == run]) for run in runs}, "axes": {}}
+    for axis in axes:
+        values = sorted({r.get(axis) for r in rows}, key=value_order)
+        out["axes"][axis] = {str(v): {run: group([r for r in rows if r["run"] == run and r.get(axis) == v])
+                                      for run in runs} for v in values}
+    return out
+
+
+def value_order(value):
+    """Numbers in their order, before strings in theirs."""
+    return (0, value, "") if isinstance(value, (int, float)) and not isinstance(value, bool) else (1, 0, str(value))
