@@ -6,7 +6,7 @@ import sys
 
 from biped_adrc import metrics
 from biped_adrc.errors import ConfigError
-from biped_adrc.runner import actuation_note, run_label, run_scenario
+from biped_adrc.runner import run_label, run_note, run_scenario
 
 from .common import (Progress, add_live_args, add_scenario_args, check_outputs, format_table, live_session,
                      load_scenario, print_events, run_exit, serve, write_json)
@@ -67,7 +67,7 @@ def main(args) -> int:
         finally:
             bar.close()
     if not args.quiet:
-        print(f"# {scenario.source}; {actuation_note(exp)}")
+        print(f"# {scenario.source}; {run_note(exp)}")
         print(format_table({label: result}, metrics.COLUMNS))
         print_events(log.events)
     write_json(args.json, {"scenario": scenario.source, "actuation": exp.actuation_mode, "run": result,

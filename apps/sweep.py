@@ -9,6 +9,8 @@ from tqdm import tqdm
 
 from biped_adrc.errors import ConfigError
 from biped_adrc.metrics import COLUMNS
+from biped_adrc.runner import run_note
+from biped_adrc.scenario import build
 from biped_adrc.sweep import spec as sweep_spec
 from biped_adrc.sweep.drive import run_sweep
 from biped_adrc.sweep.executors import EXECUTORS
@@ -59,8 +61,9 @@ def main(args) -> int:
         bar.close()
     summary = summarize(results.rows, [a.key for a in spec.axes])
     if not args.quiet:
+        note = run_note(build(spec.scenario_of(spec.sample(0)), *spec.runs[0]))
         print(f"# {spec.source}: {spec.size} samples x {len(spec.runs)} runs, executor {args.executor}; "
-              f"{results.path}")
+              f"{results.path}; sample 0: {note}")
         rows = {run: {"status": "completed", **{k: s[k]["median"] for k, _, _ in COLUMNS if k in s},
                       "completed": s["completed"]} for run, s in summary["runs"].items()}
         columns = [("completed", "completed", ".2f"), *[c for c in COLUMNS if c[0] != "convergence_time_s"]]

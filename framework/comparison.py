@@ -15,7 +15,7 @@ from typing import Callable
 
 from . import replay
 from .runlog import RunLog
-from .runner import Run, actuation_note, run_label, run_scenario
+from .runner import Run, run_label, run_note, run_scenario
 from .scenario import Scenario, build
 
 RUNS = (("gpi", "adrc"), ("st", "adrc"), ("st", "pid"), ("hosm", "adrc"))
@@ -25,7 +25,7 @@ RUNS = (("gpi", "adrc"), ("st", "adrc"), ("st", "pid"), ("hosm", "adrc"))
 class Comparison:
     runs: dict[str, Run] = field(default_factory=dict)          # label -> run, in the order run
     shared: dict[str, float] = field(default_factory=dict)      # observer -> estimation bound on gpi+adrc's run
-    note: str = ""                                             # the actuation, as runner.actuation_note
+    note: str = ""                                             # the actuation and physics, runner.run_note
 
     @property
     def logs(self) -> dict[str, RunLog]:
@@ -47,7 +47,7 @@ def compare(scenario: Scenario, runs=RUNS, progress: Callable[[str], Callable] |
         run = run_scenario(scenario, obs, ctl, progress=progress(label) if progress else None,
                            log_path=log_path(label) if log_path else None)
         out.runs[label] = run
-        out.note = actuation_note(run.exp)
+        out.note = run_note(run.exp)
     base = out.runs.get(run_label(*RUNS[0]))
     if base is not None:
         out.shared = shared_trajectory(scenario, base.log, runs)

@@ -31,8 +31,8 @@ PAPER_Q0 = (0.0, 1.3749, 0.04, -0.11, None, 0.1696, 0.1616)
 PAPER_V0 = (0.1, -0.05, -0.06, -0.6, 0.0, -0.06, 0.0)
 PAPER_BETA_R = -0.08736        # rad: the root above, on the paper's robot
 # How often a free robot is checked for a fall (fall.py), in simulated time: a fall takes
-# hundreds of milliseconds, and a check every step would cost a sixth of a tick.
-FALL_CHECK_S = 0.02
+# hundreds of milliseconds, and a check every step would cost a quarter of a tick.
+FALL_CHECK_S = 0.05
 
 
 class Plant:

@@ -79,6 +79,17 @@ def actuation_note(exp: Experiment) -> str:
     return f"actuation '{exp.actuation_mode}': driven coordinates {[exp.plant_robot.names[i] for i in exp.context.actuated]}"
 
 
+def physics_note(exp: Experiment) -> str:
+    """Which physics step the simulated robot runs (``[contact] step = "auto"``: the compiled
+    one where it can be built), or '' when there is no choice or no simulated robot."""
+    return exp.plant.contact.step_note if exp.plant is not None else ""
+
+
+def run_note(exp: Experiment) -> str:
+    """The header of a run: the actuation and the physics step, '; '-joined."""
+    return "; ".join(n for n in (actuation_note(exp), physics_note(exp)) if n)
+
+
 def start_emulator(scenario: Scenario):
     """The emulator of the scenario's transport (e.g. the serial backend with ``emulate``: a
     board on a pty), started on the scenario's plant with the transport's own settings

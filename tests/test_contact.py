@@ -349,3 +349,19 @@ def test_a_plant_on_the_native_step_crosses_to_an_emulators_process(biped, nativ
         copy.step(u, PERIOD, PERIOD)
     assert copy.contact.native_step is not None
     assert np.array_equal(copy.q, plant.q) and np.array_equal(copy.tip_forces, plant.tip_forces)
+
+
+def test_auto_is_the_native_step_where_it_builds_and_says_so_else_python(monkeypatch, tmp_path, biped, native):
+    from biped_adrc.contact import compliant_native
+
+    assert make_contact({}, biped).native_step is not None            # the default: 'auto'
+    assert make_contact({}, biped).step_note == "contact step 'native' (compiled)"
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))               # nothing built yet ...
+    monkeypatch.setattr(compliant_native, "_library", None)
+    monkeypatch.setattr(compliant_native.shutil, "which", lambda name: None)   # ... and no compiler
+    fallback = make_contact({"step": "auto"}, biped)
+    assert fallback.native_step is None
+    assert fallback.step_note.startswith("contact step 'python': the compiled one cannot be built here (no C++ "
+                                         "compiler found; install g++")
+    with pytest.raises(NativeToolchainMissing):
+        make_contact({"step": "native"}, biped)

@@ -49,6 +49,8 @@ class ContactModel(ABC):
     #: Whether there is a ground at all (``ground_height`` of the params, else 0): a free robot
     #: is then watched for a fall (fall.py).
     has_ground = True
+    #: Which implementation of the step runs, for the run's header ('' when there is one only).
+    step_note = ""
 
     def __init__(self, params, robot: Robot):
         self.params = params

@@ -26,6 +26,7 @@ import numpy as np
 import pinocchio as pin
 
 from .base import WORLD, ContactModel, check_nonnegative
+from .compliant_native import NativeBuildFailed, NativeCompliantStep
 
 LWA = pin.LOCAL_WORLD_ALIGNED
 _joint_jacobians = pin.computeJointJacobians
@@ -36,7 +37,7 @@ _aba = pin.aba
 # it: height above ground > WATCH_MARGIN + 2 |dz of the last step| + A_MAX dt^2 / 2.
 WATCH_MARGIN = 2e-3        # m
 A_MAX = 1000.0             # m/s^2, a generous bound on a tip's vertical acceleration
-STEPS = ("python", "native")
+STEPS = ("auto", "python", "native")
 
 
 @dataclass(frozen=True)
@@ -51,9 +52,10 @@ class CompliantParams:
         "help": "tangential damping c_t; none = the normal damping", "unit": "N s/m"})
     friction: float = field(default=0.8, metadata={"help": "Coulomb friction coefficient mu (rubber foot)", "unit": ""})
     ground_height: float = field(default=0.0, metadata={"help": "height h of the ground plane", "unit": "m"})
-    step: str = field(default="python", metadata={
-        "help": "'python': the RK4 step in Python (compliant.py, the reference); 'native': the same step as "
-                "one compiled call (compliant_native.cpp, built on first use; needs g++ and Eigen's headers)"})
+    step: str = field(default="auto", metadata={
+        "help": "'native': the RK4 step as one compiled call (compliant_native.cpp, built on first use and cached; "
+                "needs g++ and Eigen's headers); 'python': the same step in Python (compliant.py, the reference); "
+                "'auto': native where it can be built, else python (the run's header says which)"})
 
     def validate(self) -> None:
         if self.step not in STEPS:
@@ -119,9 +121,15 @@ class CompliantContact(ContactModel):
         self._tips = list(enumerate(self.frames))
         self._F6 = np.zeros(6)                  # spatial force buffer; the angular part stays zero
         self._clear()
-        if p.step == "native":
-            from .compliant_native import NativeCompliantStep
-            self.native_step = NativeCompliantStep(self.model, self.frames, self._law)
+        self.step_note = "contact step 'python'"
+        if p.step in ("native", "auto"):
+            try:
+                self.native_step = NativeCompliantStep(self.model, self.frames, self._law)
+                self.step_note = "contact step 'native' (compiled)"
+            except NativeBuildFailed as exc:
+                if p.step == "native":
+                    raise
+                self.step_note = f"contact step 'python': the compiled one cannot be built here ({exc.reason})"
 
     def _clear(self) -> None:
         self._anchor: list[tuple[float, float] | None] = [None] * self.k

@@ -9,7 +9,8 @@ over by Pinocchio's own serialisation, so both sides integrate the same model.
 Built on first use with the C++ compiler against the headers and libraries of the installed
 ``pin`` wheel (and Eigen's headers: the ``cmeel-eigen`` wheel, or Debian's libeigen3-dev),
 into ``$XDG_CACHE_HOME/biped-adrc/native/`` (``~/.cache/...``, build_cache.py), one folder per
-version of the source and of Pinocchio. The Python implementation stays the reference and the default.
+version of the source and of Pinocchio. The Python implementation stays the reference; the
+default, ``step = "auto"``, is this one where it can be built and the Python one elsewhere.
 """
 
 from __future__ import annotations
@@ -38,7 +39,15 @@ _I = ctypes.POINTER(ctypes.c_int)
 _library: ctypes.CDLL | None = None
 
 
-class NativeToolchainMissing(UserError):
+class NativeBuildFailed(UserError):
+    """The native step cannot be built here; ``reason`` says why in a few words."""
+
+    def __init__(self, reason: str):
+        super().__init__(f"[contact] step = 'native': {reason}")
+        self.reason = reason
+
+
+class NativeToolchainMissing(NativeBuildFailed):
     """No C++ compiler, or no Eigen or Pinocchio headers, for the native step."""
 
 
@@ -51,17 +60,17 @@ def _eigen_include(prefix: Path) -> Path:
     for candidate in (prefix / "include" / "eigen3", Path("/usr/include/eigen3")):
         if (candidate / "Eigen" / "Core").is_file():
             return candidate
-    raise NativeToolchainMissing(f"[contact] step = 'native': Eigen's headers not found; install {PACKAGES}")
+    raise NativeToolchainMissing(f"Eigen's headers not found; install {PACKAGES}")
 
 
 def build(out: Path | None = None) -> Path:
     """The shared library, compiled if missing or stale (~1 min, once per version)."""
     compiler = shutil.which("g++") or shutil.which("c++")
     if compiler is None:
-        raise NativeToolchainMissing(f"[contact] step = 'native': no C++ compiler found; install {PACKAGES}")
+        raise NativeToolchainMissing(f"no C++ compiler found; install {PACKAGES}")
     prefix = _prefix()
     if not (prefix / "include" / "pinocchio" / "multibody.hpp").is_file():
-        raise NativeToolchainMissing(f"[contact] step = 'native': Pinocchio's headers not found under {prefix}")
+        raise NativeToolchainMissing(f"Pinocchio's headers not found under {prefix}")
     eigen = _eigen_include(prefix)
     out = out or build_dir("native", "compliant", (SOURCE.read_bytes(), pin.__version__.encode(), str(prefix).encode()))
     lib = out / "compliant_native.so"
@@ -78,7 +87,7 @@ def build(out: Path | None = None) -> Path:
         proc = subprocess.run(cmd, capture_output=True, text=True)
         if proc.returncode != 0:
             tail = " | ".join(proc.stderr.strip().splitlines()[-3:])
-            raise UserError(f"building {SOURCE.name} failed: {tail}")
+            raise NativeBuildFailed(f"building {SOURCE.name} failed: {tail}")
         tmp.rename(lib)
     return lib
 
