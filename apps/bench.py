@@ -18,7 +18,7 @@ from biped_adrc.bench import pacing, physics, ticks, tuners
 from biped_adrc.bench.mujoco_twin import NoTwin
 from biped_adrc.contact.compliant_native import NativeToolchainMissing
 from biped_adrc.errors import ConfigError
-from biped_adrc.runner import run_scenario, take_realtime_priority
+from biped_adrc.runner import physics_note, run_scenario, take_realtime_priority
 
 from .common import (add_realtime_arg, add_scenario_args, check_outputs, format_table, hil_scenario, load_average,
                      load_scenario, transport_overrides, write_json)
@@ -180,6 +180,10 @@ def speed(args, say) -> dict:
         try:
             result["mujoco_step_us"] = physics.time_mujoco_step(physics_dt, 2000, repeat, robot)
             result["physics_vs_mujoco_ratio"] = result["physics_step_us"] / result["mujoco_step_us"]
+            # The whole run -- observer, controller, log, physics -- against MuJoCo stepping the
+            # same robot over the same simulated time, physics alone.
+            result["mujoco_scenario_physics_s"] = result["mujoco_step_us"] * 1e-6 * sim_time / physics_dt
+            result["scenario_vs_mujoco_physics_ratio"] = wall / result["mujoco_scenario_physics_s"]
             if result["physics_native_step_us"] is not None:
                 result["physics_native_vs_mujoco_ratio"] = result["physics_native_step_us"] / result["mujoco_step_us"]
         except ImportError:
@@ -197,4 +201,8 @@ def speed(args, say) -> dict:
     if result["physics_native_step_us"] is not None:
         say(f"physics step, native ([contact] step = \"native\"): {result['physics_native_step_us']:.1f} us"
             + (f", ratio to MuJoCo {result['physics_native_vs_mujoco_ratio']:.2f}" if mujoco else ""))
+    if mujoco:
+        say(f"scenario end to end ({physics_note(exp) or 'its physics'}) against MuJoCo's physics alone for the same "
+            f"{sim_time:.1f} s ({result['mujoco_scenario_physics_s'] * 1e3:.1f} ms): ratio "
+            f"{result['scenario_vs_mujoco_physics_ratio']:.2f}")
     return result

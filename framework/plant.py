@@ -74,7 +74,7 @@ class Plant:
         if q0.shape != (self.n,) or v0.shape != (self.n,):
             raise ValueError(f"initial state needs {self.n} positions and velocities, got {q0.shape} and {v0.shape}")
         self.t = float(t0)
-        self._next_fall_check = self.t + FALL_CHECK_S
+        self._next_fall_check = self.t + FALL_CHECK_S - 1e-9
         self._B[:] = 0.0
         self._B[0] = self.robot.to_pin(q0)
         self._B[1] = self.robot.to_pin(v0)
@@ -139,7 +139,8 @@ class Plant:
             if not self._native.step(h, nsub):
                 raise self._diverged(duration)
             self.t += duration
-            self._watch_fall()
+            if self._fall is not None and self.t >= self._next_fall_check:
+                self._watch_fall()
             return
         contact = self.contact
         acc = contact.acceleration
@@ -163,12 +164,12 @@ class Plant:
         if not math.isfinite(v.dot(v)):
             raise self._diverged(duration)
         self.t += duration
-        self._watch_fall()
+        if self._fall is not None and self.t >= self._next_fall_check:
+            self._watch_fall()
 
     def _watch_fall(self) -> None:
-        if self._fall is not None and self.t >= self._next_fall_check - 1e-12:
-            self._next_fall_check = self.t + FALL_CHECK_S
-            self._fall.check(self._rows[0], self.t)
+        self._next_fall_check = self.t + FALL_CHECK_S - 1e-9      # k*T in floating point
+        self._fall.check(self._rows[0], self.t)
 
     def _diverged(self, duration: float) -> PlantDiverged:
         return PlantDiverged(f"the simulated robot blew up in the step from t = {self.t:.3f} s to "

@@ -171,7 +171,7 @@ def test_results_table_has_the_issue_columns_typed_by_the_sweep(tmp_path):
     assert types["contact.stiffness"] == "double" and table.num_rows == 16
     kept = (tmp_path / "o" / "sweep.toml").read_text()
     assert "digest = " in kept and "version = " in kept and "[resolved]" in kept and '"observer.name" = "gpi"' in kept
-    assert not (tmp_path / "o" / "parts").exists()         # all in results.parquet
+    assert not (tmp_path / "o" / "journal").exists()       # all in results.parquet
 
 
 def test_the_summary_is_the_medians_and_quartiles_of_the_rows(tmp_path):
@@ -245,9 +245,8 @@ duration = 0.25
     exe = [sys.executable, "-m", "biped_adrc.apps.cli"]
     proc = subprocess.Popen([*exe, "sweep", str(path), "--out", str(out), "--workers", "1", "--quiet"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
-    parts = out / "parts"
     deadline = time.monotonic() + 300
-    while len(list(parts.glob("*.parquet")) if parts.is_dir() else []) < 2:
+    while len(results_mod.read_journal(out / "journal")) < 2:
         assert proc.poll() is None and time.monotonic() < deadline, proc.stderr.read().decode() if proc.poll() else ""
         time.sleep(0.01)
     os.killpg(proc.pid, signal.SIGKILL)

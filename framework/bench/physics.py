@@ -38,11 +38,11 @@ def time_plant_step(robot: Robot | None = None, dt: float = 0.005, steps: int = 
     """Median wall time (us) of one ``Plant.step(u, duration, dt)`` (duration = dt: one RK4
     step per call) of the planar biped (or ``robot``) standing on the given ground, its
     joints held by a PD; only the step itself is timed. ``native``: the compliant ground's
-    compiled step (``[contact] step = "native"``)."""
+    compiled step (``[contact] step = "native"``), else its Python one."""
     robot = robot or Robot.from_urdf("planar_biped.urdf")
     duration = dt if duration is None else duration
     q0, v0, actuated, law = benchmark_start(robot)
-    table = {"model": contact, **({"step": "native"} if native else {})}
+    table = {"model": contact, **({"step": "native" if native else "python"} if contact == "compliant" else {})}
     results = []
     clock = time.perf_counter_ns
     for _ in range(max(1, repeat)):

@@ -300,7 +300,9 @@ class CompliantContact(ContactModel):
 
     @property
     def tip_forces(self) -> np.ndarray:
-        return np.array(self._current_forces()).reshape(self.k, 3)
+        if self.native_step is not None:
+            return self.native_step.force_array()
+        return np.array(self._forces).reshape(self.k, 3)
 
     @property
     def in_contact(self) -> np.ndarray:

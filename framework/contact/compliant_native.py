@@ -122,6 +122,7 @@ class NativeCompliantStep:
         if not self._handle:
             raise UserError("the native contact step could not load the robot model")
         self._out = np.zeros(3 * k)
+        self._out_ptr = self._out.ctypes.data_as(_D)        # made once: data_as costs as much as the call
 
     def bind(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> None:
         for a in (q, v, tau):
@@ -141,11 +142,16 @@ class NativeCompliantStep:
 
     def forces(self) -> list[float]:
         """(fx, fy, fn) per tip at the end of the last step, flat."""
-        self._lib.ground_forces(self._handle, self._out.ctypes.data_as(_D))
+        self._lib.ground_forces(self._handle, self._out_ptr)
         return self._out.tolist()
 
+    def force_array(self) -> np.ndarray:
+        """The same as a (k, 3) array (a new one)."""
+        self._lib.ground_forces(self._handle, self._out_ptr)
+        return self._out.reshape(self.k, 3).copy()
+
     def anchors(self) -> list[tuple[float, float] | None]:
-        self._lib.ground_anchors(self._handle, self._out.ctypes.data_as(_D))
+        self._lib.ground_anchors(self._handle, self._out_ptr)
         a = self._out.reshape(self.k, 3)
         return [(float(x), float(y)) if has else None for has, x, y in a]
 

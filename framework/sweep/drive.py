@@ -33,5 +33,5 @@ def run_sweep(spec: SweepSpec, out, executor: str = "local", workers: int | None
                 if progress is not None:
                     progress(finished, spec.size, failed)
         finally:
-            results.consolidate()
+            results.consolidate(final=True)
     return results

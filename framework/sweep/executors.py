@@ -2,8 +2,10 @@
 connected, workers started) before anything is written, then ``ex.map(spec, indices)``
 yields each sample's rows as it finishes, in whatever order:
 
-- ``local``: a process pool over this machine's cores (concurrent.futures, fresh
-  interpreters): the default, nothing to set up;
+- ``local``: a process pool over this machine's cores (concurrent.futures): the default,
+  nothing to set up. Its workers are forks of this process where that is safe (Linux, one
+  Python thread): they start in milliseconds with the modules and the robot already loaded;
+  elsewhere fresh interpreters;
 - ``dask``: dask.distributed -- ``address`` joins a running scheduler (tcp://host:8786), so
   the same command runs on a Dask cluster on Kubernetes or a batch system; without one, a
   LocalCluster of ``workers`` single-threaded processes;
@@ -21,6 +23,7 @@ import importlib
 import multiprocessing
 import os
 import socket
+import threading
 from collections.abc import Iterator
 
 from ..errors import UserError
@@ -72,8 +75,7 @@ class LocalExecutor(Executor):
     def map(self, spec, indices):
         if not indices:
             return
-        pool = cf.ProcessPoolExecutor(max_workers=min(self.workers, len(indices)),
-                                      mp_context=multiprocessing.get_context("spawn"))
+        pool = cf.ProcessPoolExecutor(max_workers=min(self.workers, len(indices)), mp_context=_start_method())
         futures = [pool.submit(run_sample, spec, i) for i in indices]
         try:
             for future in cf.as_completed(futures):
@@ -82,6 +84,13 @@ class LocalExecutor(Executor):
             for future in futures:
                 future.cancel()
             pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _start_method():
+    """fork where it is safe: a fork of a process with other Python threads may deadlock."""
+    if "fork" in multiprocessing.get_all_start_methods() and threading.active_count() == 1:
+        return multiprocessing.get_context("fork")
+    return multiprocessing.get_context("spawn")
 
 
 class DaskExecutor(Executor):

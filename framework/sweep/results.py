@@ -1,14 +1,14 @@
 """A sweep's folder: ``results.parquet`` (one row per sample and run), ``sweep.toml`` (the
 sweep as run, the package version and the base scenario as resolved) and, while it runs,
-``parts/``.
+``journal/``.
 
-A finished sample's rows are written at once as a small file of their own in ``parts/``
-(written beside and renamed: whole or absent), so a killed sweep loses no finished sample.
-``results.parquet`` -- one table, typed by the sweep (results.schema) -- is rewritten from
-them every few seconds and when the sweep ends (atomically, then the parts it holds are
-removed): a whole table at every instant, at most ``CONSOLIDATE_S`` behind while a sweep
-runs. A folder holds one sweep: another one is refused, and the same one again only with
-``resume`` (its finished samples are then kept and not run again).
+A finished sample's rows are appended at once to the run's journal (an Arrow IPC stream,
+flushed per sample: a record costs microseconds, and a killed process leaves every finished
+sample readable). ``results.parquet`` -- one table, typed by the sweep (results.schema),
+sorted by sample -- is rewritten from everything every few seconds and when the sweep ends
+(atomically; then the journal goes): a whole table at every instant, at most
+``CONSOLIDATE_S`` behind a running sweep. A folder holds one sweep: another one is refused,
+and the same one again only with ``resume`` (its finished samples are kept, not run again).
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ from ..errors import ConfigError
 from .run import METRICS
 from .spec import SweepSpec
 
-RESULTS, SWEEP, PARTS = "results.parquet", "sweep.toml", "parts"
+RESULTS, SWEEP, JOURNAL = "results.parquet", "sweep.toml", "journal"
 CONSOLIDATE_S = 5.0
 
 
@@ -58,9 +58,11 @@ class Results:
         self.spec = spec
         self.schema = schema(spec)
         self.path = self.folder / RESULTS
-        self.parts = self.folder / PARTS
-        self._tables: dict[int, pa.Table] = {}        # sample -> its rows
-        self._held: set[int] = set()                   # the samples results.parquet holds
+        self.journal = self.folder / JOURNAL
+        self._held = self.schema.empty_table()        # rows as of the last consolidation
+        self._new: list[pa.Table] = []                 # rows since
+        self._samples: set[int] = set()
+        self._writer = self._sink = None
         self._since = time.monotonic()
         kept = self.folder / SWEEP
         if kept.is_file():
@@ -71,68 +73,93 @@ class Results:
                 raise ConfigError("holds this sweep already; --resume continues it, or give another --out",
                                   str(self.folder))
             self._load()
-        elif self.path.exists() or self.parts.exists():
+        elif self.path.exists() or self.journal.exists():
             raise ConfigError(f"has a {RESULTS} but no {SWEEP}: not a sweep's folder; give another --out",
                               str(self.folder))
 
     def _load(self) -> None:
-        if self.path.is_file():
-            table = pq.read_table(self.path, schema=self.schema)
-            for sample in set(table.column("sample").to_pylist()):
-                self._tables[sample] = table.filter(pa.compute.equal(table.column("sample"), sample))
-            self._held = set(self._tables)
-        for part in sorted(self.parts.glob("*.parquet")) if self.parts.is_dir() else ():
-            table = pq.read_table(part, schema=self.schema)
-            self._tables.setdefault(int(table.column("sample")[0].as_py()), table)
+        tables = [pq.read_table(self.path, schema=self.schema)] if self.path.is_file() else []
+        tables += [t.cast(self.schema) for t in read_journal(self.journal)]
+        for table in tables:
+            self._keep(table)
+
+    def _keep(self, table: pa.Table) -> None:
+        """Rows of finished samples not held yet (a sample's rows always arrive together)."""
+        samples = table.column("sample").to_pylist()
+        fresh = [i for i, s in enumerate(samples) if s not in self._samples]
+        if fresh:
+            self._new.append(table.take(fresh) if len(fresh) < len(samples) else table)
+            self._samples.update(samples[i] for i in fresh)
 
     @property
     def done(self) -> set[int]:
-        """The samples whose rows are all in (one per run)."""
-        return {s for s, t in self._tables.items() if t.num_rows == len(self.spec.runs)}
+        """The samples whose rows are in."""
+        return set(self._samples)
 
     @property
     def rows(self) -> list[dict]:
         return self.table().to_pylist()
 
     def table(self) -> pa.Table:
-        tables = [self._tables[s] for s in sorted(self._tables)]
-        return pa.concat_tables(tables) if tables else self.schema.empty_table()
+        return pa.concat_tables([self._held, *self._new]).sort_by("sample")
 
     def start(self, resolved_scenario: dict) -> None:
-        """Make the folder and write ``sweep.toml`` (the first time)."""
+        """Make the folder, write ``sweep.toml`` (the first time) and open this run's journal."""
         try:
-            self.folder.mkdir(parents=True, exist_ok=True)
+            self.journal.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
             raise ConfigError(f"cannot be made ({exc.strerror})", str(self.folder)) from None
         kept = self.folder / SWEEP
         if not kept.is_file():
             _write_atomic(kept, sweep_toml(self.spec, resolved_scenario).encode())
+        number = len(list(self.journal.glob("*.arrows")))
+        self._sink = open(self.journal / f"{number:04d}.arrows", "wb")
+        self._writer = pa.ipc.new_stream(self._sink, self.schema)
 
     def add(self, rows: list[dict]) -> None:
-        """A finished sample's rows: on disk at once (parts/), in results.parquet soon."""
-        sample = rows[0]["sample"]
-        if sample in self._tables:
+        """A finished sample's rows: in the journal at once, in results.parquet soon."""
+        if rows[0]["sample"] in self._samples:
             return
         table = pa.Table.from_pylist(rows, schema=self.schema)
-        sink = pa.BufferOutputStream()
-        pq.write_table(table, sink)
-        self.parts.mkdir(exist_ok=True)
-        _write_atomic(self.parts / f"{sample:09d}.parquet", sink.getvalue().to_pybytes())
-        self._tables[sample] = table
+        self._writer.write_table(table)
+        self._sink.flush()
+        self._keep(table)
         if time.monotonic() - self._since >= CONSOLIDATE_S:
             self.consolidate()
 
-    def consolidate(self) -> None:
-        """Rewrite results.parquet with every row, then drop the parts it now holds."""
+    def consolidate(self, final: bool = False) -> None:
+        """Rewrite results.parquet with every row; ``final``: then close and drop the journal."""
+        self._held, self._new = self.table().combine_chunks(), []
         sink = pa.BufferOutputStream()
-        pq.write_table(self.table(), sink)
+        pq.write_table(self._held, sink)
         _write_atomic(self.path, sink.getvalue().to_pybytes())
-        for sample in set(self._tables) - self._held:
-            (self.parts / f"{sample:09d}.parquet").unlink(missing_ok=True)
-        self._held = set(self._tables)
         self._since = time.monotonic()
-        if self.parts.is_dir() and not any(self.parts.iterdir()):
-            self.parts.rmdir()
+        if final:
+            if self._writer is not None:
+                self._writer.close()
+                self._sink.close()
+                self._writer = self._sink = None
+            for path in self.journal.glob("*.arrows") if self.journal.is_dir() else ():
+                path.unlink()
+            if self.journal.is_dir():
+                self.journal.rmdir()
+
+
+def read_journal(folder: Path) -> list[pa.Table]:
+    """Every whole record of the journals in ``folder`` (a killed writer may leave a torn last one)."""
+    out = []
+    for path in sorted(folder.glob("*.arrows")) if folder.is_dir() else ():
+        try:
+            with pa.ipc.open_stream(pa.memory_map(str(path))) as reader:
+                while True:
+                    try:
+                        batch = reader.read_next_batch()
+                    except StopIteration:
+                        break
+                    out.append(pa.Table.from_batches([batch]))
+        except (pa.ArrowInvalid, OSError):
+            pass                           # empty, or torn: the records before it are in out already
+    return out
 
 
 def sweep_toml(spec: SweepSpec, resolved_scenario: dict) -> str:
@@ -187,15 +214,15 @@ def _write_atomic(path: Path, data: bytes) -> None:
 
 def read(folder) -> tuple[list[dict], dict]:
     """(rows, sweep record) of a sweep's folder (``biped-adrc report DIR``): results.parquet
-    and the parts not yet in it (a sweep still running, or killed)."""
+    and the journal's rows not yet in it (a sweep still running, or killed)."""
     folder = Path(folder)
     if not (folder / SWEEP).is_file():
         raise ConfigError(f"is not a sweep's folder (no {SWEEP})", str(folder))
     record = toml.read(folder / SWEEP, "sweep record")
     rows = pq.read_table(folder / RESULTS).to_pylist() if (folder / RESULTS).is_file() else []
     held = {r["sample"] for r in rows}
-    for part in sorted((folder / PARTS).glob("*.parquet")) if (folder / PARTS).is_dir() else ():
-        more = pq.read_table(part).to_pylist()
-        if more and more[0]["sample"] not in held:
-            rows += more
+    for table in read_journal(folder / JOURNAL):
+        more = table.to_pylist()
+        rows += [r for r in more if r["sample"] not in held]
+        held.update(r["sample"] for r in more)
     return sorted(rows, key=lambda r: r["sample"]), record
