@@ -4,7 +4,7 @@ With no section chosen: the control tick against its bare calls, the paper scena
 real-time factor, one physics step (Python and compiled) against MuJoCo's. ``--pacing``:
 the machine's pacing floor. ``--transport``: the hil loop on an emulated backend in real
 time (after the floor, when --pacing is given too). ``--tuners``: the certificates' solve
-times.
+times. ``--sweep``: a sweep's machinery against the runs it makes.
 """
 
 from __future__ import annotations
@@ -14,14 +14,14 @@ import platform
 import numpy as np
 import pinocchio as pin
 
-from biped_adrc.bench import pacing, physics, ticks, tuners
+from biped_adrc.bench import pacing, physics, sweeps, ticks, tuners
 from biped_adrc.bench.mujoco_twin import NoTwin
 from biped_adrc.contact.compliant_native import NativeToolchainMissing
 from biped_adrc.errors import ConfigError
 from biped_adrc.runner import physics_note, run_scenario, take_realtime_priority
 
-from .common import (add_realtime_arg, add_scenario_args, check_outputs, format_table, hil_scenario, load_average,
-                     load_scenario, transport_overrides, write_json)
+from .common import (Progress, add_realtime_arg, add_scenario_args, check_outputs, format_table, hil_scenario,
+                     load_average, load_scenario, transport_overrides, write_json)
 
 PACING_RATE_HZ = 1000.0
 PACING_DURATION_S = 10.0
@@ -72,6 +72,11 @@ def add_parser(sub) -> None:
     p.add_argument("--tuners", action="store_true",
                    help="measure the tuners instead: Riccati (18) for the coupled system, the decoupled and "
                         "the coupled invariant-ellipsoid SDPs with their line searches")
+    p.add_argument("--sweep", action="store_true",
+                   help=f"measure a sweep's machinery instead: {sweeps.SAMPLES} samples of the paper scenario (one run "
+                        "each, then compare's four runs each) run one after the other, as a sweep on one local "
+                        "worker (the overhead a sample, against one run), on the local pool and on a Dask "
+                        "LocalCluster with every core (parallel efficiency), beside the machine's own efficiency")
     p.set_defaults(func=main)
 
 
@@ -87,6 +92,8 @@ def main(args) -> int:
         results["transport"] = transport_rate(args, say)
     if args.tuners:
         results["tuners"] = tuner_times(args, say)
+    if args.sweep:
+        results["sweep"] = sweep_costs(args, say)
     if not results:
         results = speed(args, say)
     write_json(args.json, results)
@@ -143,6 +150,39 @@ def tuner_times(args, say) -> dict:
     say(f"ellipsoid SDP (Lemma 3), coupled N={out['N']} with its alpha search: {out['ellipsoid_coupled_s']:.2f} s "
         f"({out['ellipsoid_coupled_solves']} block solves; target <= 20 s)")
     return out
+
+
+SWEEP_COLUMNS = [("per_sample_overhead_ratio", "overhead/run", ".3f"), ("local_parallel_efficiency", "eff.local", ".3f"),
+                 ("dask_parallel_efficiency", "eff.dask", ".3f"), ("machine_parallel_efficiency", "eff.machine", ".3f"),
+                 ("one_run_s", "run[s]", ".3f"), ("sequential_s", "seq[s]", ".2f")]
+SWEEP_RUNS = {"one run a sample": ["gpi+adrc"], "four runs a sample": ["gpi+adrc", "st+adrc", "st+pid", "hosm+adrc"]}
+
+
+def sweep_costs(args, say) -> dict:
+    try:
+        __import__("dask.distributed")
+        dask = True
+    except ImportError:
+        dask = False
+        say("(no Dask figure: install the 'dask' extra, pip install 'biped-adrc[dask]')")
+    rows = {}
+    for label, runs in SWEEP_RUNS.items():        # every local figure before Dask starts a thread here
+        bar = Progress(f"sweep bench, {label}, local", not args.quiet)
+        try:
+            rows[label] = sweeps.measure_local(runs, args.repeat, progress=bar)
+        finally:
+            bar.close()
+    for label, runs in SWEEP_RUNS.items() if dask else ():
+        bar = Progress(f"sweep bench, {label}, dask", not args.quiet)
+        try:
+            rows[label].update(sweeps.measure_dask(runs, args.repeat, progress=bar))
+        finally:
+            bar.close()
+    say(f"{sweeps.SAMPLES} samples of the paper scenario, {rows[label]['workers']} workers; overhead/run: what a "
+        "sample costs outside its runs, over one run (target <= 0.05); eff.: sequential time over workers x the "
+        "sweep's (target >= 0.85); eff.machine: the same runs split over forked processes, no sweep machinery")
+    say(format_table(rows, SWEEP_COLUMNS))
+    return rows
 
 
 def _percentiles(samples_ns: np.ndarray) -> tuple[float, float]:

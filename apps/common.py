@@ -17,6 +17,10 @@ from biped_adrc.errors import ConfigError, UserError
 from biped_adrc.logs.formats import format_for_writing
 from biped_adrc.scenario import Scenario, parse_value
 
+# No tqdm monitor thread: a process with a thread of its own cannot fork safely, and a
+# sweep's local pool forks its workers (biped_adrc.sweep.executors).
+tqdm.monitor_interval = 0
+
 HIL_SCENARIO = "brat-hil"
 #: The exit status of a run by how it ended (apps/cli.py's EXIT_STATUSES).
 RUN_EXIT = {"completed": 0, "diverged": 3, "safe_stop": 4, "fell": 5}

@@ -27,6 +27,7 @@ import threading
 from collections.abc import Iterator
 
 from ..errors import UserError
+from ..scenario import Scenario, build
 from ..stderr_capture import stderr_captured
 from .run import run_sample
 from .spec import SweepSpec
@@ -93,6 +94,24 @@ def _start_method():
     return multiprocessing.get_context("spawn")
 
 
+# What a Dask worker loads when it starts (``dask worker --preload biped_adrc.sweep.executors``
+# on a cluster): this module, then dask_setup below.
+DASK_PRELOAD = "biped_adrc.sweep.executors"
+
+
+def dask_setup(worker=None) -> None:
+    """A Dask preload's hook: import everything and build the built-in scenario once (its
+    URDF parsed, the compiled physics step loaded), so that no sample pays for a cold start."""
+    build(Scenario.load(None))
+
+
+def dask_local_cluster(workers: int):
+    """A LocalCluster of ``workers`` single-threaded processes, preloaded, no dashboard."""
+    distributed = _require("dask.distributed", "dask")
+    return distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                                    preload=[DASK_PRELOAD])
+
+
 class DaskExecutor(Executor):
     def __enter__(self):
         distributed = _require("dask.distributed", "dask")
@@ -101,8 +120,7 @@ class DaskExecutor(Executor):
             if self.address:
                 self.client = distributed.Client(self.address, timeout=CONNECT_TIMEOUT_S)
             else:
-                self.cluster = distributed.LocalCluster(n_workers=self.workers, threads_per_worker=1, processes=True,
-                                                        dashboard_address=None)
+                self.cluster = dask_local_cluster(self.workers)
                 self.client = distributed.Client(self.cluster)
         except (OSError, TimeoutError) as exc:
             raise UserError(f"--address {self.address}: no Dask scheduler answered within "
