@@ -9,7 +9,7 @@ from tqdm import tqdm
 
 from biped_adrc.errors import ConfigError
 from biped_adrc.metrics import COLUMNS
-from biped_adrc.runner import run_note
+from biped_adrc.runner import physics_note
 from biped_adrc.scenario import build
 from biped_adrc.sweep import spec as sweep_spec
 from biped_adrc.sweep.drive import run_sweep
@@ -34,7 +34,8 @@ def add_parser(sub) -> None:
                               "(error, diverged, safe_stop) and message, never the end of the sweep. 'biped-adrc "
                               "report DIR' draws the study. JSON: the summary per run and per axis value (median, "
                               "quartiles, 95th percentile, fraction completed).")
-    p.add_argument("sweep", metavar="SWEEP.toml", help="the sweep file")
+    p.add_argument("sweep", metavar="SWEEP.toml", help="the sweep file, or a shipped study's name: "
+                                                       + ", ".join(sweep_spec.shipped()))
     p.add_argument("--out", required=True, metavar="DIR", help="the study's folder: results.parquet and sweep.toml")
     p.add_argument("--executor", choices=EXECUTORS, default="local",
                    help="local: a process pool on this machine (default); dask: dask.distributed (with --address a "
@@ -61,7 +62,7 @@ def main(args) -> int:
         bar.close()
     summary = summarize(results.rows, [a.key for a in spec.axes])
     if not args.quiet:
-        note = run_note(build(spec.scenario_of(spec.sample(0)), *spec.runs[0]))
+        note = physics_note(build(spec.scenario_of(spec.sample(0)), *spec.runs[0])) or "no simulated robot"
         print(f"# {spec.source}: {spec.size} samples x {len(spec.runs)} runs, executor {args.executor}; "
               f"{results.path}; sample 0: {note}")
         rows = {run: {"status": "completed", **{k: s[k]["median"] for k, _, _ in COLUMNS if k in s},

@@ -173,7 +173,8 @@ class Plant:
 
     def _diverged(self, duration: float) -> PlantDiverged:
         return PlantDiverged(f"the simulated robot blew up in the step from t = {self.t:.3f} s to "
-                             f"{self.t + duration:.3f} s; use a smaller physics_dt or a softer ground")
+                             f"{self.t + duration:.3f} s: an unstable closed loop, or too large a physics_dt "
+                             f"for the ground (a smaller one or a softer ground helps there)")
 
     def _schedule(self, duration: float, dt: float):
         """(number of sub-steps, their size, RK4 coefficients) of a step; the last one is kept."""

@@ -1,4 +1,4 @@
-"""The README's and docs/quickstart.md's commands run as written, and docs/cli.md is what the
+"""The commands of the README, docs/quickstart.md and docs/robustness.md run as written, and docs/cli.md is what the
 command line's parsers say (one source for every option's help).
 
 Every `biped-adrc ...` line of a ```bash block is run, in the order of its page, in one
@@ -17,7 +17,8 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-PAGES = {"README.md": ROOT / "README.md", "quickstart.md": ROOT / "docs" / "quickstart.md"}
+PAGES = {"README.md": ROOT / "README.md", "quickstart.md": ROOT / "docs" / "quickstart.md",
+         "robustness.md": ROOT / "docs" / "robustness.md"}
 NEEDS_ROBOT = "needs the robot"
 
 

@@ -60,15 +60,17 @@ def comparable(rows):
 
 
 # --- the sweep file ----------------------------------------------------------------------
-def test_grids_multiply_random_axes_are_drawn_and_lists_pair_with_samples(tmp_path):
-    spec = spec_mod.load(write(tmp_path, SMALL + '"transport.noise_std" = {list = [0.0, 0.001]}\n'))
-    assert spec.size == 8
+def test_grids_multiply_lists_go_together_and_random_axes_are_drawn(tmp_path):
+    spec = spec_mod.load(write(tmp_path, SMALL + '"transport.noise_std" = {list = [0.0, 0.001]}\n'
+                                                '"transport.delay_ticks" = {list = [0, 1]}\n'))
+    assert spec.size == 16                                     # 2 grid values x 2 list points x 4 samples
     drawn = [spec.sample(i) for i in range(spec.size)]
-    assert [s.values["contact.stiffness"] for s in drawn] == [5000.0] * 4 + [20000.0] * 4
+    assert [s.values["contact.stiffness"] for s in drawn] == [5000.0] * 8 + [20000.0] * 8
+    assert [s.values["transport.noise_std"] for s in drawn] == ([0.0] * 4 + [0.001] * 4) * 2
+    assert all(s.values["transport.delay_ticks"] == (s.values["transport.noise_std"] > 0) for s in drawn)
     assert all(0.7 <= s.values["plant_perturbation.mass_scale"] <= 1.3 for s in drawn)
-    assert len({s.values["plant_perturbation.mass_scale"] for s in drawn}) == 8
-    assert [s.values["transport.noise_std"] for s in drawn] == [0.0, 0.001] * 4
-    assert len({s.seed for s in drawn}) == 8
+    assert len({s.values["plant_perturbation.mass_scale"] for s in drawn}) == 16
+    assert len({s.seed for s in drawn}) == 16
 
 
 def test_a_samples_seed_and_values_come_from_the_sweep_seed_and_its_index_alone(tmp_path):
@@ -90,6 +92,9 @@ def test_a_samples_seed_and_values_come_from_the_sweep_seed_and_its_index_alone(
     ('"observer.bandwidth" = {grid = []}', ["s.toml: [axes] observer.bandwidth: a grid of zero values"]),
     ('"observer.bandwidth" = {loguniform = [0.0, 2.0]}', ["loguniform = [a, b] needs 0 < a"]),
     ('"observer.bandwidth" = {sobol = [1.0, 2.0]}', ["'sobol' is not allowed; allowed: grid, list, uniform"]),
+    ('"observer.bandwidth" = {list = [1.0, 2.0]}\n"controller.bandwidth" = {list = [3.0]}',
+     ["s.toml: [axes]: lists go together and need one length: observer.bandwidth has 2 values, "
+      "controller.bandwidth 1"]),
     ('"transport.delay_ticks" = {grid = [-1, 0]}', ["[axes] transport.delay_ticks = -1:", ">= 0"]),
 ])
 def test_bad_axes_are_one_line_errors_before_anything_is_written(cli, tmp_path, text, words):
@@ -140,12 +145,11 @@ def test_an_unreachable_address_is_one_line_and_writes_nothing(cli, tmp_path, ex
 def test_a_failing_sample_is_a_row_with_its_status_never_the_end_of_the_sweep(tmp_path):
     spec = spec_mod.load(write(tmp_path, """
 runs = ["gpi+adrc"]
-samples = 3
 [scenario]
 duration = 1.0
 "robot.torso" = "supported"
 [axes]
-"controller.bandwidth" = {list = [5.0, 2000.0]}
+"controller.bandwidth" = {list = [5.0, 2000.0, 5.0]}
 "transport.dropout" = {list = [0.0, 0.0, 1.5]}
 """))
     rows = {r["sample"]: r for r in run_sweep(spec, tmp_path / "o", workers=2).rows}
@@ -160,7 +164,7 @@ duration = 1.0
 
 def test_results_table_has_the_issue_columns_typed_by_the_sweep(tmp_path):
     spec = spec_mod.load(write(tmp_path, SMALL + '"transport.delay_ticks" = {list = [0, 1]}\n'
-                                                '"contact.model" = {list = ["compliant"]}\n'))
+                                                '"contact.model" = {list = ["compliant", "compliant"]}\n'))
     run_sweep(spec, tmp_path / "o", workers=2)
     table = pq.read_table(tmp_path / "o" / "results.parquet")
     assert table.column_names == ["sample", "seed", "plant_perturbation.mass_scale", "contact.stiffness",
@@ -168,7 +172,7 @@ def test_results_table_has_the_issue_columns_typed_by_the_sweep(tmp_path):
                                   "wall_s"]
     types = {f.name: str(f.type) for f in table.schema}
     assert types["transport.delay_ticks"] == "int64" and types["contact.model"] == "string"
-    assert types["contact.stiffness"] == "double" and table.num_rows == 16
+    assert types["contact.stiffness"] == "double" and table.num_rows == 32       # 16 samples x 2 runs
     kept = (tmp_path / "o" / "sweep.toml").read_text()
     assert "digest = " in kept and "version = " in kept and "[resolved]" in kept and '"observer.name" = "gpi"' in kept
     assert not (tmp_path / "o" / "journal").exists()       # all in results.parquet
@@ -292,3 +296,21 @@ def test_report_of_a_folder_that_is_not_a_sweep_is_one_line(cli, tmp_path):
     res = cli("report", tmp_path / "empty")
     assert res.returncode == 2 and "is not a sweep's folder (no sweep.toml)" in res.stderr, res.stderr
     assert not (tmp_path / "empty" / "report").exists()
+
+
+def test_the_shipped_studies_are_valid_sweeps_by_name(tmp_path):
+    names = spec_mod.shipped()
+    assert set(names) == {"mass-inertia", "noise", "quantization", "delay", "pushes", "ground"}
+    sizes = {name: spec_mod.load(name).size for name in names}        # each builds its sample 0
+    assert sizes == {"mass-inertia": 35, "noise": 24, "quantization": 5, "delay": 6, "pushes": 6, "ground": 5}
+    with pytest.raises(ConfigError, match="sweep file not found \\(nor a shipped study: delay, ground"):
+        spec_mod.load(tmp_path / "nosuch.toml")
+
+
+def test_tick_labels_of_tables_keep_what_differs():
+    from biped_adrc.sweep.report import short_labels
+    tables = [json.dumps({"model": "compliant", "stiffness": 5000.0, "damping": 60.0}),
+              json.dumps({"model": "compliant", "stiffness": 50000.0, "damping": 60.0}), json.dumps({"model": "rigid"})]
+    assert short_labels(tables) == ["model compliant\nstiffness 5000\ndamping 60",
+                                    "model compliant\nstiffness 50000\ndamping 60", "model rigid"]
+    assert short_labels([json.dumps([50.0, 0.0, 0.0]), 0.5, "soft"]) == ["[50, 0, 0]", "0.5", "soft"]

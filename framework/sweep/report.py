@@ -11,6 +11,7 @@ and a self-contained report.html, written whole or not at all (report.staged).
 from __future__ import annotations
 
 import html
+import json
 import math
 
 import numpy as np
@@ -18,32 +19,69 @@ import numpy as np
 from .. import figures, palette
 from ..metrics import COLUMNS
 from ..report import inline_svg, staged, write_text
-from .run import METRICS
+from .run import METRICS, cell
 from .summary import stats, summarize, value_order
 
 BINS = 6
 HEADERS = {key: header for key, header, _ in COLUMNS}
 
 
-def axis_points(rows: list[dict], axis: str, kind: str) -> list[tuple[float | str, list[dict]]]:
-    """(x, rows) along an axis: each value of a grid or list, else bins of equal counts
-    (x the bin's median)."""
-    if kind in ("grid", "list"):
-        values = sorted({r[axis] for r in rows}, key=value_order)
-        return [(v, [r for r in rows if r[axis] == v]) for v in values]
-    ordered = sorted(rows, key=lambda r: r[axis])
-    chunks = [c for c in np.array_split(np.arange(len(ordered)), min(BINS, len(ordered))) if len(c)]
-    return [(float(np.median([ordered[i][axis] for i in c])), [ordered[i] for i in c]) for c in chunks]
+class Axis:
+    """An axis as drawn: a grid's or list's values (as table cells, run.cell) in the file's
+    order, numbers by value; or a drawn axis in bins of equal counts."""
+
+    def __init__(self, key: str, spec: dict, rows: list[dict]):
+        self.key = key
+        self.kind, values = next(iter(spec.items()))
+        if self.kind in ("grid", "list"):
+            cells = list(dict.fromkeys(cell(v) for v in values))
+            self.categorical = not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in cells)
+            self.values = cells if self.categorical else sorted(cells, key=value_order)
+            self.labels = short_labels(self.values)
+            long = any(len(label) > 8 or "\n" in label for label in self.labels)
+            self.ticks = [str(k + 1) for k in range(len(self.values))] if long else self.labels
+        else:
+            self.categorical, self.values = False, None
+
+    def points(self, rows: list[dict]) -> list[tuple[float, list[dict]]]:
+        """(x, rows) along the axis: a position (categories) or value, else a bin's median."""
+        if self.values is not None:
+            at = [(k if self.categorical else v, [r for r in rows if r[self.key] == v]) for k, v in enumerate(self.values)]
+            return [(x, rs) for x, rs in at if rs]
+        ordered = sorted(rows, key=lambda r: r[self.key])
+        chunks = [c for c in np.array_split(np.arange(len(ordered)), min(BINS, len(ordered))) if len(c)]
+        return [(float(np.median([ordered[i][self.key] for i in c])), [ordered[i] for i in c]) for c in chunks]
 
 
-def axis_figure(plt, rows: list[dict], axis: str, kind: str, runs: list[str]):
+def short_labels(values: list) -> list[str]:
+    """Tick labels: numbers as they are; a table (its JSON text) as the keys that differ from
+    value to value, one a line; a list as [a, b, c]."""
+    parsed = [json.loads(v) if isinstance(v, str) and v[:1] in "[{" else v for v in values]
+    tables = [p for p in parsed if isinstance(p, dict)]
+    keys = list(dict.fromkeys(k for t in tables for k in t))
+    varying = [k for k in keys if len({json.dumps(t.get(k)) for t in tables}) > 1] or keys
+
+    def one(p) -> str:
+        if isinstance(p, dict):
+            return "\n".join(f"{k} {_num(p[k])}" for k in varying if k in p)
+        if isinstance(p, list):
+            return "[" + ", ".join(_num(x) for x in p) + "]"
+        return _num(p)
+    return [one(p) for p in parsed]
+
+
+def _num(x) -> str:
+    return f"{x:g}" if isinstance(x, float) else str(x)
+
+
+def axis_figure(plt, rows: list[dict], axis: Axis, runs: list[str]):
     panels = [*METRICS, "completed"]
-    fig, axes = plt.subplots(2, 4, figsize=(15, 7), constrained_layout=True)
+    fig, axes = plt.subplots(2, 4, figsize=(15, 7.5), constrained_layout=True)
     axes = axes.ravel()
     for a, metric in zip(axes, panels):
         for i, run in enumerate(runs):
-            points = axis_points([r for r in rows if r["run"] == run], axis, kind)
-            xs = list(range(len(points))) if any(isinstance(x, str) for x, _ in points) else [x for x, _ in points]
+            points = axis.points([r for r in rows if r["run"] == run])
+            xs = [x for x, _ in points]
             color = palette.run_color(i)
             if metric == "completed":          # markers shrinking run by run: equal fractions stay visible
                 ys = [sum(r["status"] == "completed" for r in rs) / len(rs) for _, rs in points]
@@ -61,21 +99,22 @@ def axis_figure(plt, rows: list[dict], axis: str, kind: str, runs: list[str]):
         else:
             a.set_title(HEADERS.get(metric, metric))
             _log_if_decades(a, [r[metric] for r in rows if r["status"] == "completed"])
-        a.set_xlabel(axis)
-        if any(isinstance(x, str) for x, _ in axis_points(rows, axis, kind)):
-            labels = [str(x) for x, _ in axis_points(rows, axis, kind)]
-            a.set_xticks(range(len(labels)), labels, rotation=30)
+        a.set_xlabel(axis.key)
+        if axis.categorical:
+            a.set_xticks(range(len(axis.labels)), axis.ticks, fontsize=7)
     axes[0].legend(fontsize=8)
     axes[-1].axis("off")
+    if axis.categorical and axis.ticks != axis.labels:     # long values: numbered, and spelled out here
+        key = "\n".join(f"{k + 1}:  {label.replace(chr(10), ', ')}" for k, label in enumerate(axis.labels))
+        axes[-1].text(0.0, 1.0, f"{axis.key}\n\n{key}", va="top", ha="left", fontsize=8, transform=axes[-1].transAxes)
     return fig
 
 
-def heat_map(plt, rows: list[dict], grid_axes: list[str], runs: list[str]):
+def heat_map(plt, rows: list[dict], grid_axes: list[Axis], runs: list[str]):
     """Per run (columns): the median tracking bound (log10, one colour scale for every run, the
     value written in each cell) and the fraction completed, over the two grid axes."""
-    x_axis, y_axis = grid_axes
-    xs = sorted({r[x_axis] for r in rows}, key=value_order)
-    ys = sorted({r[y_axis] for r in rows}, key=value_order)
+    x_axis, y_axis = (a.key for a in grid_axes)
+    xs, ys = grid_axes[0].values, grid_axes[1].values
     cells = {}
     for run in runs:
         mine = [r for r in rows if r["run"] == run]
@@ -103,8 +142,8 @@ def heat_map(plt, rows: list[dict], grid_axes: list[str], runs: list[str]):
                     text = f"{10 ** value:.3g}" if k == 0 else f"{value:.2f}"
                     a.text(xi, yi, text, ha="center", va="center", fontsize=7,
                            color="white" if (value - lo) < 0.5 * (hi - lo) else "black")
-            a.set_xticks(range(len(xs)), [str(x) for x in xs], rotation=30)
-            a.set_yticks(range(len(ys)), [str(y) for y in ys])
+            a.set_xticks(range(len(xs)), grid_axes[0].labels, fontsize=7)
+            a.set_yticks(range(len(ys)), grid_axes[1].labels, fontsize=7)
             a.set_xlabel(x_axis)
             a.set_ylabel(y_axis)
             a.set_title(run)
@@ -119,29 +158,29 @@ def _log_if_decades(a, values) -> None:
 
 def write_study_report(rows: list[dict], record: dict, out_dir, progress=None) -> list:
     """The study's figures, report.md and report.html in ``out_dir``; the paths."""
-    axes = record.get("axes", {})
-    kinds = {key: next(iter(spec)) for key, spec in axes.items()}
+    axes = [Axis(key, spec, rows) for key, spec in record.get("axes", {}).items()]
     runs = list(dict.fromkeys(r["run"] for r in rows)) or list(record.get("runs", []))
-    grid_axes = [k for k, kind in kinds.items() if kind == "grid"]
+    grid_axes = [a for a in axes if a.kind == "grid"]
     plt = figures.pyplot()
     names = []
-    steps = len(kinds) + (len(grid_axes) == 2) + 2
+    steps = len(axes) + (len(grid_axes) == 2) + 2
     with staged(out_dir) as (folder, written), plt.rc_context(figures.STYLE):
-        for key, kind in kinds.items():
-            names.append((f"axis_{_slug(key)}", f"Every metric against {key} ({kind}): median and interquartile band "
-                                                f"per run over the samples that completed; fraction completed."))
-            _save(plt, axis_figure(plt, rows, key, kind, runs), folder, names[-1][0], written)
+        for axis in axes:
+            names.append((f"axis_{_slug(axis.key)}", f"Every metric against {axis.key} ({axis.kind}): median and "
+                                                     f"interquartile band per run over the samples that completed; "
+                                                     f"fraction completed."))
+            _save(plt, axis_figure(plt, rows, axis, runs), folder, names[-1][0], written)
             if progress is not None:
                 progress(len(names) / steps)
         if len(grid_axes) == 2:
-            names.append(("heat_map", f"Median tracking bound (log10) and fraction completed over {grid_axes[0]} "
-                                      f"x {grid_axes[1]}, per run."))
+            names.append(("heat_map", f"Median tracking bound (log10) and fraction completed over {grid_axes[0].key} "
+                                      f"x {grid_axes[1].key}, per run."))
             _save(plt, heat_map(plt, rows, grid_axes, runs), folder, "heat_map", written)
-        summary = summarize(rows, list(kinds))
+        summary = summarize(rows, [a.key for a in axes])
         written.append(folder / "report.md")
-        write_text(written[-1], _markdown(record, summary, names))
+        write_text(written[-1], _markdown(record, summary, names, axes, runs))
         written.append(folder / "report.html")
-        write_text(written[-1], _html(record, summary, names, folder))
+        write_text(written[-1], _html(record, summary, names, folder, axes, runs))
         if progress is not None:
             progress(1.0)
     return [p.name for p in written]
@@ -174,26 +213,58 @@ def summary_rows(summary: dict) -> list[list[str]]:
 HEAD = ["run", "samples", "completed", "est.bound median [q1, q3]", "trk.bound median [q1, q3]"]
 
 
-def _markdown(record: dict, summary: dict, names) -> str:
-    axes = ", ".join(f"`{k}` ({next(iter(v))} {list(v.values())[0]})" for k, v in record.get("axes", {}).items())
+def axis_rows(summary: dict, axis: Axis, runs: list[str]) -> list[list[str]]:
+    """A grid's or list's table: per value, each run's median tracking bound and, in brackets,
+    the fraction completed."""
+    out = []
+    for value, label in zip(axis.values, axis.labels):
+        groups = summary["axes"][axis.key].get(str(value), {})
+        cells = [label.replace("\n", ", ")]
+        for run in runs:
+            g = groups.get(run)
+            median = None if g is None else g["tracking_bound"]["median"]
+            cells.append("--" if g is None else f"{'--' if median is None else f'{median:.3g}'} ({g['completed']:.2f})")
+        out.append(cells)
+    return out
+
+
+def _markdown(record: dict, summary: dict, names, axes: list[Axis], runs: list[str]) -> str:
+    described = "; ".join(f"`{a.key}` ({a.kind}: " + (" / ".join(label.replace("\n", ", ") for label in a.labels)
+                                                      if a.values is not None else str(record["axes"][a.key][a.kind]))
+                          + ")" for a in axes)
+    samples = record.get("samples")
     lines = ["# Robustness study", "", f"Base scenario: `{record.get('base') or 'built-in paper scenario'}`; "
-             f"{record.get('samples')} samples a grid point, seed {record.get('seed')}; axes: {axes or 'none'}.", "",
+             f"{samples} sample{'s' if samples != 1 else ''} a point, seed {record.get('seed')}; axes: "
+             f"{described or 'none'}.", "",
              "| " + " | ".join(HEAD) + " |", "|" + " --- |" * len(HEAD)]
     lines += ["| " + " | ".join(row) + " |" for row in summary_rows(summary)]
+    for axis in axes:
+        if axis.values is None:
+            continue
+        lines += ["", f"Median tracking bound (fraction completed) against `{axis.key}`:", "",
+                  "| " + " | ".join([axis.key, *runs]) + " |", "|" + " --- |" * (len(runs) + 1)]
+        lines += ["| " + " | ".join(row) + " |" for row in axis_rows(summary, axis, runs)]
     for name, caption in names:
         lines += ["", f"![{name}]({name}.png)", "", caption]
     return "\n".join(lines) + "\n"
 
 
-def _html(record: dict, summary: dict, names, folder) -> str:
+def _html_table(head: list[str], rows: list[list[str]]) -> str:
     esc = html.escape
-    head = "".join(f"<th>{esc(h)}</th>" for h in HEAD)
-    body = "".join("<tr>" + "".join(f"<td>{esc(c)}</td>" for c in row) + "</tr>" for row in summary_rows(summary))
+    return ("<table><thead><tr>" + "".join(f"<th>{esc(h)}</th>" for h in head) + "</tr></thead><tbody>"
+            + "".join("<tr>" + "".join(f"<td>{esc(c)}</td>" for c in row) + "</tr>" for row in rows)
+            + "</tbody></table>")
+
+
+def _html(record: dict, summary: dict, names, folder, axes: list[Axis], runs: list[str]) -> str:
+    esc = html.escape
+    tables = _html_table(HEAD, summary_rows(summary)) + "".join(
+        f"<p>Median tracking bound (fraction completed) against <code>{esc(a.key)}</code>:</p>"
+        + _html_table([a.key, *runs], axis_rows(summary, a, runs)) for a in axes if a.values is not None)
     figures_html = "".join(f'<figure>{inline_svg((folder / f"{n}.svg").read_text())}<figcaption>{esc(c)}</figcaption>'
                            f"</figure>" for n, c in names)
     style = ("body{font-family:sans-serif;max-width:1200px;margin:2em auto;padding:0 1em}"
              "table{border-collapse:collapse}td,th{border:1px solid #bbb;padding:.25em .6em}"
              "figure svg{width:100%;height:auto}figcaption{font-size:.9em;color:#333}")
     return ("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>biped-adrc robustness study</title>"
-            f"<style>{style}</style></head><body><h1>Robustness study</h1><table><thead><tr>{head}</tr></thead>"
-            f"<tbody>{body}</tbody></table>{figures_html}</body></html>\n")
+            f"<style>{style}</style></head><body><h1>Robustness study</h1>{tables}{figures_html}</body></html>\n")

@@ -11,20 +11,23 @@
     [axes]                                # any scenario key, dotted
     "plant_perturbation.mass_scale" = {uniform = [0.7, 1.3]}
     "contact.stiffness" = {grid = [5000.0, 20000.0, 50000.0]}
-    "transport.delay_ticks" = {list = [0, 1]}
+    "transport.delay_ticks" = {list = [0, 1, 2]}
+    "transport.command_delay_ticks" = {list = [0, 1, 1]}
 
-An axis is a ``grid`` (grids multiply: every combination is a point), a ``list`` (sample i
-takes the value i mod its length: paired with the samples, not multiplied), or a
-distribution drawn once per sample: ``uniform = [a, b]``, ``normal = [mu, sigma]``,
-``loguniform = [a, b]`` (0 < a < b). A sweep has (product of the grids) x ``samples``
-samples, numbered grid point by grid point. Sample i's seed -- the scenario's ``seed`` and
-the stream its random axes are drawn from -- is derived from the sweep's seed and i alone,
-so a sample gives the same metrics on every executor, in any order, on any worker count.
+An axis is a ``grid`` (grids multiply: every combination is a point), a ``list`` (the lists
+go together, their k-th values one point, like zip: they are of one length, and multiply
+with the grids), or a distribution drawn once per sample: ``uniform = [a, b]``,
+``normal = [mu, sigma]``, ``loguniform = [a, b]`` (0 < a < b). A sweep has (product of the
+grids) x (the lists' length) x ``samples`` samples, numbered point by point. Sample i's seed
+-- the scenario's ``seed`` and the stream its random axes are drawn from -- is derived from
+the sweep's seed and i alone, so a sample gives the same metrics on every executor, in any
+order, on any worker count.
 """
 
 from __future__ import annotations
 
 import hashlib
+import importlib.resources as ir
 import itertools
 import json
 import math
@@ -86,9 +89,13 @@ class SweepSpec:
 
     @property
     def grid(self) -> list[dict]:
-        """Every grid point (axis key -> value), in order; one empty point without grids."""
+        """Every point (axis key -> value) of the grids and lists, in order; one empty point
+        without them."""
         grids = [a for a in self.axes if a.kind == "grid"]
-        return [dict(zip((a.key for a in grids), combo)) for combo in itertools.product(*(a.values for a in grids))]
+        lists = [a for a in self.axes if a.kind == "list"]
+        together = [dict(zip((a.key for a in lists), values)) for values in zip(*(a.values for a in lists))] or [{}]
+        return [{**dict(zip((a.key for a in grids), combo)), **row}
+                for combo in itertools.product(*(a.values for a in grids)) for row in together]
 
     @property
     def size(self) -> int:
@@ -102,9 +109,7 @@ class SweepSpec:
         rng = np.random.default_rng([self.seed, index])
         values = dict(self.grid[point])
         for axis in self.axes:
-            if axis.kind == "list":
-                values[axis.key] = axis.values[index % len(axis.values)]
-            elif axis.random:
+            if axis.random:
                 values[axis.key] = axis.draw(rng)
         return Sample(index, seed, {a.key: values[a.key] for a in self.axes})
 
@@ -137,11 +142,25 @@ def sample_seed(seed: int, index: int) -> int:
     return int(np.random.SeedSequence([seed, index]).generate_state(1, dtype=np.uint32)[0])
 
 
+def shipped() -> dict:
+    """The studies shipped in framework/scenarios/sweeps/, by name ('mass-inertia' for
+    mass_inertia.toml)."""
+    folder = ir.files("biped_adrc") / "scenarios" / "sweeps"
+    return {p.name[:-5].replace("_", "-"): p for p in sorted(folder.iterdir(), key=lambda p: p.name)
+            if p.name.endswith(".toml")}
+
+
 def load(path) -> SweepSpec:
-    """The sweep file at ``path``, checked: one-line errors naming the file and the key."""
-    where = str(path)
+    """The sweep file at ``path`` (or a shipped study's name: a file of that name wins),
+    checked: one-line errors naming the file and the key."""
+    names = shipped()
+    if not Path(path).is_file() and str(path) in names:
+        table = toml.loads(names[str(path)].read_text(), f"shipped study '{path}'")
+        return parse(table, f"shipped study '{path}'")
+    if not Path(path).exists():
+        raise ConfigError(f"sweep file not found (nor a shipped study: {', '.join(names)})", str(path))
     table = toml.read(path, "sweep file")
-    return parse(table, where, str(Path(path).resolve().parent))
+    return parse(table, str(path), str(Path(path).resolve().parent))
 
 
 def parse(table: dict, where: str, base_dir: str = "") -> SweepSpec:
@@ -164,6 +183,11 @@ def parse(table: dict, where: str, base_dir: str = "") -> SweepSpec:
         raise ConfigError("must be a table of scenario key = {grid | list | uniform | normal | loguniform = ...}",
                           f"{where}: [axes]")
     axes = tuple(_axis(key, spec, f"{where}: [axes] {key}") for key, spec in _flatten_axes(axes_table).items())
+    lengths = {a.key: len(a.values) for a in axes if a.kind == "list"}
+    if len(set(lengths.values())) > 1:
+        first, *_, other = lengths
+        raise ConfigError(f"lists go together and need one length: {first} has {lengths[first]} values, "
+                          f"{other} {lengths[other]}", f"{where}: [axes]")
     spec = SweepSpec(base, runs, samples, seed, scenario, axes, where, base_dir)
     check_keys(spec, where)
     return spec
