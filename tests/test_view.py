@@ -347,12 +347,13 @@ def test_simulate_meshcat_draws_live_in_real_time_and_changes_nothing(browser, m
         np.testing.assert_array_equal(a[key], b[key])
 
 
-def test_simulate_meshcat_with_its_own_server_waits_for_a_browser_and_stops_on_ctrl_c(browser):
+def test_simulate_meshcat_with_its_own_server_waits_for_a_browser_and_stops_on_ctrl_c(browser, tmp_path):
+    said = open(tmp_path / "stderr.txt", "w+")            # a file: a pipe nobody reads could fill and block it
     proc = subprocess.Popen([sys.executable, "-m", "biped_adrc.apps.cli", "simulate", "--meshcat", "--duration", "0.3"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=said, text=True)
     try:
         line = proc.stdout.readline()
-        assert line.startswith("meshcat: http://"), line + proc.stderr.read()
+        assert line.startswith("meshcat: http://"), line + (tmp_path / "stderr.txt").read_text()
         url = line.split()[1]
         time.sleep(0.5)
         assert proc.poll() is None            # waiting for a browser, the run has not started
@@ -366,10 +367,15 @@ def test_simulate_meshcat_with_its_own_server_waits_for_a_browser_and_stops_on_c
         time.sleep(0.5)
         assert proc.poll() is None            # keeps serving the scene
         proc.send_signal(signal.SIGINT)
-        assert proc.wait(timeout=120) == 0          # a bound on a hang, not a timing: the machine may be loaded
+        try:
+            code = proc.wait(timeout=120)         # a bound on a hang, not a timing: the machine may be loaded
+        except subprocess.TimeoutExpired:
+            code = f"no exit 120 s after Ctrl-C; its stderr: {(tmp_path / 'stderr.txt').read_text()[-2000:]!r}"
+        assert code == 0, code
     finally:
         if proc.poll() is None:
             proc.kill()
+        said.close()
     port = int(url.split(":")[2].split("/")[0])
     with pytest.raises(OSError):
         socket.create_connection(("127.0.0.1", port), timeout=1).close()   # its server is gone
