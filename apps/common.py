@@ -15,6 +15,7 @@ from tqdm import tqdm
 from biped_adrc import toml
 from biped_adrc.errors import ConfigError, UserError
 from biped_adrc.logs.formats import format_for_writing
+from biped_adrc.metrics import cell
 from biped_adrc.scenario import Scenario, parse_value
 
 # No tqdm monitor thread: a process with a thread of its own cannot fork safely, and a
@@ -233,12 +234,12 @@ def print_events(events: list[dict]) -> None:
 
 def format_table(rows: dict[str, dict], columns: list[tuple[str, str, str]]) -> str:
     """rows: name -> metrics; columns: (key, header, format). The first column is as wide as
-    the longest name; a run that did not complete says how it ended; a missing value is --."""
+    the longest name; a run that did not complete says how it ended; a missing value is —."""
     width = max([11, *(len(name) + 1 for name in rows)])
     head = f"{'run':<{width}}" + "".join(f"{h:>{max(len(h), 10) + 2}}" for _, h, _ in columns)
     lines = [head, "-" * len(head)]
     for name, r in rows.items():
-        cells = "".join(f"{'--' if r.get(k) is None else format(r[k], f):>{max(len(h), 10) + 2}}" for k, h, f in columns)
+        cells = "".join(f"{cell(r.get(k), f):>{max(len(h), 10) + 2}}" for k, h, f in columns)
         note = "" if r.get("status", "completed") == "completed" else f"  {r['status']} at t={r['ended_at_s']:.3f} s"
         lines.append(f"{name:<{width}}{cells}{note}")
     return "\n".join(lines)

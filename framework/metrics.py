@@ -5,7 +5,8 @@ tracking error x - x* = Delta + sigma over the driven coordinates (MSE_tr = ||De
 with x = (q, q') the true state -- or, for a run on a real robot, which has none, the measured
 positions (velocities unknown): the summary's ``against`` says which. For each: the ultimate bound (max of the norm over the last second),
 and for tracking the convergence time (first time after which the norm stays within twice
-its ultimate bound) and the RMS. Effort: peak |u| and its total variation (chattering).
+its ultimate bound; None when there is none: the norm was never outside that band, so the
+error never came down from anything, or it is still outside at the end) and the RMS. Effort: peak |u| and its total variation (chattering).
 """
 
 from __future__ import annotations
@@ -20,6 +21,11 @@ WINDOW_S = 1.0
 COLUMNS = [("estimation_bound", "est.bound", ".4f"), ("tracking_bound", "trk.bound", ".4f"),
            ("convergence_time_s", "conv.t[s]", ".3f"), ("rms_tracking", "rms.trk", ".4f"),
            ("max_abs_u", "max|u|", ".1f"), ("u_total_variation", "TV(u)", ".1f")]
+
+
+def cell(value, fmt: str) -> str:
+    """A metric as a table cell; a value that does not exist (a run that never converges) is —."""
+    return "—" if value is None else format(value, fmt)
 
 
 def has_truth(log: RunLog) -> bool:
@@ -49,12 +55,11 @@ def ultimate_bound(t: np.ndarray, norm: np.ndarray, window: float = WINDOW_S) ->
     return float(np.max(norm[t >= t[-1] - window + 1e-12]))
 
 
-def convergence_time(t: np.ndarray, norm: np.ndarray, bound: float) -> float:
+def convergence_time(t: np.ndarray, norm: np.ndarray, bound: float) -> float | None:
     outside = np.flatnonzero(norm > 2.0 * bound)
-    if len(outside) == 0:
-        return float(t[0])
-    last = outside[-1]
-    return float(t[last + 1]) if last + 1 < len(t) else float("nan")
+    if len(outside) == 0 or outside[-1] + 1 >= len(t):
+        return None
+    return float(t[outside[-1] + 1])
 
 
 def summarize(log: RunLog) -> dict:
@@ -64,7 +69,7 @@ def summarize(log: RunLog) -> dict:
     if ended == "diverged":
         # No ultimate bound exists for a run that blew up: report it as unbounded.
         est_bound = trk_bound = rms = float("inf")
-        conv = float("nan")
+        conv = None
     else:
         est, trk = error_norms(log)
         est_bound, trk_bound = ultimate_bound(t, est), ultimate_bound(t, trk)

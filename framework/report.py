@@ -33,8 +33,8 @@ CAPTIONS = {
 }
 METRICS_NOTE = ("Ultimate bound = max of the error norm over the last second; estimation error over all "
                 "states, tracking error over the driven coordinates' positions and velocities; convergence "
-                "time = first time after which the tracking norm stays within twice its ultimate bound; "
-                "TV(u) = total variation of the applied command (chattering).")
+                "time = first time after which the tracking norm stays within twice its ultimate bound "
+                "(— when it never comes down into that band); TV(u) = total variation of the applied command (chattering).")
 
 
 def run_label(meta: dict, fallback: str = "run") -> str:
@@ -129,7 +129,7 @@ def staged(out_dir):
 
 
 def _cells(r: dict) -> list[str]:
-    return [format(r[key], fmt) for key, _, fmt in metrics.COLUMNS]
+    return [metrics.cell(r[key], fmt) for key, _, fmt in metrics.COLUMNS]
 
 
 def _status(r: dict) -> str:

@@ -7,16 +7,29 @@ import pytest
 RUN_KEYS = {"estimation_bound", "tracking_bound", "convergence_time_s", "rms_tracking", "max_abs_u", "u_total_variation"}
 
 
-@pytest.fixture(scope="module")
-def compare_json(tmp_path_factory):
+# The paper's super-twisting differentiator, as the built-in scenario's comment gives it.
+DIFFERENTIATOR = ("--set", 'observers.st.variant="differentiator"', "--set", "observers.st.lipschitz=1000.0")
+
+
+def _compare(tmp_path_factory, *extra):
     import shutil
     import subprocess
     out = tmp_path_factory.mktemp("cmp") / "c.json"
     exe = shutil.which("biped-adrc")
-    res = subprocess.run([exe, "compare", "--duration", "3.0", "--json", str(out), "--quiet"],
+    res = subprocess.run([exe, "compare", "--duration", "3.0", "--json", str(out), "--quiet", *extra],
                          capture_output=True, text=True, timeout=600)
     assert res.returncode == 0, res.stderr
     return json.loads(out.read_text())
+
+
+@pytest.fixture(scope="module")
+def compare_json(tmp_path_factory):
+    return _compare(tmp_path_factory)
+
+
+@pytest.fixture(scope="module")
+def differentiator_json(tmp_path_factory):
+    return _compare(tmp_path_factory, *DIFFERENTIATOR)
 
 
 def test_compare_json_has_the_four_runs_with_their_metrics(compare_json):
@@ -32,11 +45,21 @@ def test_gpi_adrc_tracks_at_least_3x_better_than_st_pid(compare_json):
     assert 3.0 * r["gpi+adrc"]["tracking_bound"] <= r["st+pid"]["tracking_bound"]
 
 
-def test_gpi_estimates_at_least_3x_better_than_st(compare_json):
-    r = compare_json["runs"]
+def test_gpi_estimates_at_least_3x_better_than_the_st_differentiator(differentiator_json):
+    r = differentiator_json["runs"]
     assert 3.0 * r["gpi+adrc"]["estimation_bound"] <= r["st+adrc"]["estimation_bound"]
-    shared = compare_json["shared_trajectory_estimation"]
+    shared = differentiator_json["shared_trajectory_estimation"]
     assert 3.0 * shared["gpi"] <= shared["st"]
+
+
+def test_the_st_observer_disturbance_estimate_makes_st_adrc_a_contender(compare_json, differentiator_json):
+    """With rho0-hat from the equivalent output injection, eq. (13) cancels what the
+    differentiator leaves to a PD: st+adrc tracks 10x better and within 2x of gpi+adrc."""
+    obs, diff = compare_json["runs"], differentiator_json["runs"]
+    assert obs["st+adrc"]["status"] == "completed"
+    assert 10.0 * obs["st+adrc"]["tracking_bound"] <= diff["st+adrc"]["tracking_bound"]
+    assert obs["st+adrc"]["tracking_bound"] <= 2.0 * obs["gpi+adrc"]["tracking_bound"]
+    assert obs["st+adrc"]["convergence_time_s"] is not None
 
 
 def test_simulate_json_and_plots(cli, tmp_path):

@@ -1,5 +1,5 @@
 """Observer plugins: the GPI observer of eq. (12), the super-twisting differentiator and
-Levant's differentiator, on signals whose derivatives are known exactly."""
+observer, and Levant's differentiator, on signals whose derivatives are known exactly."""
 
 import numpy as np
 import pytest
@@ -213,6 +213,62 @@ def test_st_implicit_step_does_not_chatter_where_explicit_euler_does(biped):
     assert np.max(np.abs(err_e[late])) > 3.0 * np.max(np.abs(err_i[late]))
 
 
+# --- super-twisting observer (Davila, Fridman & Levant 2005) ---------------------------
+
+def st_observer_errors(biped, T, d_poly=None, L=6.0, **kw):
+    """q'' = gu + d(t) with gu = 3 cos 2t known to the observer; d = 2 sin 3t unless a
+    polynomial is given. Returns t, the velocity error and the disturbance error."""
+    t = np.arange(0.0, 4.0, T)
+    gu = 3.0 * np.cos(2.0 * t)
+    if d_poly is None:
+        q_u, v_u, _ = double_integrator(t, [0.0], gu)
+        q, v, d = q_u - (2.0 / 9.0) * np.sin(3.0 * t), v_u - (2.0 / 3.0) * np.cos(3.0 * t), 2.0 * np.sin(3.0 * t)
+    else:
+        q, v, d = double_integrator(t, d_poly, gu)
+        d = np.broadcast_to(d, t.shape)
+    obs = SuperTwistingObserver(SuperTwistingParams(variant="observer", lipschitz=L, **kw), context(biped, T))
+    _, V, R = run(obs, np.outer(q, np.ones(N)), np.outer(gu, np.ones(N)), t)
+    return t[1:], V[1:, 0] - v[1:], R[:, 0] - d[1:]
+
+
+def test_st_observer_identifies_a_constant_disturbance_exactly(biped):
+    t, v_err, rho_err = st_observer_errors(biped, 0.005, d_poly=[0.7], L=1.0)
+    late = t > 0.5
+    assert np.max(np.abs(rho_err[late])) < 1e-8
+    assert np.max(np.abs(v_err[late])) < 1e-9
+
+
+def test_st_observer_converges_in_finite_time_under_a_bounded_disturbance(biped):
+    """|d| = |2 sin 3t| <= L = 6: the error reaches a band of the order of the step at a
+    time that does not depend on the step, and stays there."""
+    settle = {}
+    for T in (0.005, 0.0025):
+        t, v_err, rho_err = st_observer_errors(biped, T)
+        band = 1.2 * 6.0 * T                    # T |d'|: one period's change of the disturbance
+        settle[T] = t[np.nonzero(np.abs(rho_err) > band)[0][-1]]
+        assert settle[T] < 0.5
+        late = t > 1.0
+        assert np.max(np.abs(rho_err[late])) < 1.05 * 6.0 * T
+        assert np.max(np.abs(v_err[late])) < 0.5 * 6.0 * T * T
+    assert abs(settle[0.005] - settle[0.0025]) < 0.05
+
+
+def test_st_observer_filter_smooths_the_injection_with_its_lag(biped):
+    t, _, raw = st_observer_errors(biped, 0.005)
+    _, _, filtered = st_observer_errors(biped, 0.005, filter_time=0.02)
+    late = t > 1.0
+    # a first-order lag of 20 ms on 2 sin 3t: |error| = 2 sin(atan(0.06)) ~ 0.12
+    assert 0.09 < np.max(np.abs(filtered[late])) < 0.15
+    assert np.max(np.abs(raw[late])) < 0.04
+
+
+def test_st_variant_and_filter_are_validated(biped):
+    with pytest.raises(ConfigError, match="'variant' = 'luenberger' is not allowed"):
+        SuperTwistingObserver(SuperTwistingParams(variant="luenberger"), context(biped))
+    with pytest.raises(ConfigError, match="filter_time"):
+        SuperTwistingObserver(SuperTwistingParams(filter_time=-1.0), context(biped))
+
+
 # --- Levant's differentiator ------------------------------------------------------------
 
 def levant_run(biped, T, **kw):
@@ -265,6 +321,10 @@ def test_gpi_estimates_velocity_better_than_st_under_an_unknown_disturbance(bipe
     _, V_gpi, _ = run(GPIObserver(GPIParams(), context(biped, T)), columns(q), columns(gu), t)
     _, V_st, _ = run(SuperTwistingObserver(SuperTwistingParams(lipschitz=6.0), context(biped, T)),
                      columns(q), columns(gu), t)
+    _, V_sto, _ = run(SuperTwistingObserver(SuperTwistingParams(variant="observer", lipschitz=6.0),
+                                            context(biped, T)), columns(q), columns(gu), t)
     e_gpi = np.max(np.abs(V_gpi[late, 0] - v[late]))
     e_st = np.max(np.abs(V_st[late, 0] - v[late]))
+    e_sto = np.max(np.abs(V_sto[late, 0] - v[late]))
     assert e_gpi < 0.1 * e_st
+    assert e_sto < 0.1 * e_st                    # the model and the applied input do the same for ST
