@@ -349,8 +349,11 @@ def test_simulate_meshcat_draws_live_in_real_time_and_changes_nothing(browser, m
 
 def test_simulate_meshcat_with_its_own_server_waits_for_a_browser_and_stops_on_ctrl_c(browser, tmp_path):
     said = open(tmp_path / "stderr.txt", "w+")            # a file: a pipe nobody reads could fill and block it
+    # Ctrl-C as a terminal delivers it: a suite started in the background of a script runs
+    # with SIGINT ignored, which its children would inherit (and Python then keeps ignoring).
     proc = subprocess.Popen([sys.executable, "-m", "biped_adrc.apps.cli", "simulate", "--meshcat", "--duration", "0.3"],
-                            stdout=subprocess.PIPE, stderr=said, text=True)
+                            stdout=subprocess.PIPE, stderr=said, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         line = proc.stdout.readline()
         assert line.startswith("meshcat: http://"), line + (tmp_path / "stderr.txt").read_text()
