@@ -43,7 +43,7 @@ def main(args) -> int:
         written = report.write_report(logs, args.out, sources, progress=bar)
     finally:
         bar.close()
-    results = {label: metrics.summarize(log) for label, log in logs.items()}
+    results = report.summaries(logs)
     if not args.quiet:
         print(format_table(results, metrics.COLUMNS))
         print(f"wrote {len(written)} files to {args.out}: report.md, report.html and "

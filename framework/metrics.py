@@ -6,7 +6,10 @@ with x = (q, q') the true state -- or, for a run on a real robot, which has none
 positions (velocities unknown): the summary's ``against`` says which. For each: the ultimate bound (max of the norm over the last second),
 and for tracking the convergence time (first time after which the norm stays within twice
 its ultimate bound; None when there is none: the norm was never outside that band, so the
-error never came down from anything, or it is still outside at the end) and the RMS. Effort: peak |u| and its total variation (chattering).
+error never came down from anything, or it is still outside at the end) and the RMS.
+Effort: peak |u| and its total variation (chattering). Stance slip: the loaded tips'
+horizontal travel over the reference's last cycle (slip.py; the last second for a reference
+with no cycle), where the log has contact forces and ``tips`` gives the tips' positions.
 """
 
 from __future__ import annotations
@@ -14,13 +17,15 @@ from __future__ import annotations
 import numpy as np
 
 from .runlog import RunLog
+from .slip import stance_slip
 
 WINDOW_S = 1.0
 
 # The comparison table of `simulate`, `compare` and `report`: (key of summarize, header, format).
 COLUMNS = [("estimation_bound", "est.bound", ".4f"), ("tracking_bound", "trk.bound", ".4f"),
            ("convergence_time_s", "conv.t[s]", ".3f"), ("rms_tracking", "rms.trk", ".4f"),
-           ("max_abs_u", "max|u|", ".1f"), ("u_total_variation", "TV(u)", ".1f")]
+           ("max_abs_u", "max|u|", ".1f"), ("u_total_variation", "TV(u)", ".1f"),
+           ("stance_slip_m", "slip[m]", ".5f")]
 
 
 def cell(value, fmt: str) -> str:
@@ -62,19 +67,37 @@ def convergence_time(t: np.ndarray, norm: np.ndarray, bound: float) -> float | N
     return float(t[outside[-1] + 1])
 
 
-def summarize(log: RunLog) -> dict:
+def cycle_slip(log: RunLog, tips) -> float | None:
+    """Stance slip over the last cycle of the reference (meta "reference_cycle_s"), or None
+    without truth, contact forces or ``tips`` (q in the log's coordinates -> (k, 3) positions)."""
+    forces = log["tip_forces"]
+    if tips is None or not has_truth(log) or forces.shape[1] == 0 or not np.isfinite(forces).any():
+        return None
+    t = log["t"]
+    window = log.meta.get("reference_cycle_s") or WINDOW_S
+    last = np.flatnonzero(t >= t[-1] - window + 1e-12)
+    q = log["q_true"][last]
+    if not np.isfinite(q).all():
+        return None
+    return stance_slip(np.array([tips(row) for row in q]), np.nan_to_num(forces[last]))
+
+
+def summarize(log: RunLog, tips=None) -> dict:
+    """The metrics of a run; ``tips``: the robot's tip positions of a configuration (for the
+    stance slip), e.g. Robot.tip_positions of the plant."""
     t = log["t"]
     u = log["u"]
     ended = log.status()
     if ended == "diverged":
         # No ultimate bound exists for a run that blew up: report it as unbounded.
         est_bound = trk_bound = rms = float("inf")
-        conv = None
+        conv = slip = None
     else:
         est, trk = error_norms(log)
         est_bound, trk_bound = ultimate_bound(t, est), ultimate_bound(t, trk)
         conv = convergence_time(t, trk, trk_bound)
         rms = float(np.sqrt(np.mean(trk ** 2))) if len(trk) else float("nan")
+        slip = cycle_slip(log, tips) if len(t) else None
     ending = [ev for ev in log.events if ev["kind"] == ended]
     return {
         "status": ended,
@@ -85,6 +108,7 @@ def summarize(log: RunLog) -> dict:
         "rms_tracking": rms,
         "max_abs_u": float(np.max(np.abs(u))) if len(u) else 0.0,
         "u_total_variation": float(np.sum(np.abs(np.diff(u, axis=0)))) if len(u) > 1 else 0.0,
+        "stance_slip_m": slip,
         "duration_s": float(t[-1] - t[0]) if len(t) else 0.0,
         "ticks": int(log.size),
         "nan_measurements": int(np.count_nonzero(log["flags"] & 1)),

@@ -29,6 +29,13 @@ def key_error(message: str, where: str) -> ConfigError:
 
 
 def _kind(tp) -> str:
+    origin, args = typing.get_origin(tp), typing.get_args(tp)
+    if origin is typing.Literal:
+        return " | ".join(map(repr, args))
+    if origin is typing.Union or str(origin) == "<class 'types.UnionType'>":
+        return " | ".join(_kind(a) for a in args)
+    if origin is not None:
+        return str(tp).replace("typing.", "")
     return getattr(tp, "__name__", str(tp)).replace("typing.", "")
 
 

@@ -15,6 +15,7 @@ class Reference(ABC):
     velocity and acceleration (s(x*) in eq. 14)."""
 
     Params: type
+    cycle: float | None = None       # the duration of one cycle of a periodic reference, s
 
     def __init__(self, params, context: Context):
         self.params = params

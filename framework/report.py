@@ -17,6 +17,7 @@ from pathlib import Path
 
 from . import figures, metrics, palette, runner
 from .errors import ConfigError
+from .stick_figure import tips_of_run
 
 _REF = palette.REFERENCE_NAME
 _RUNS = f"each run in its colour ({', '.join(palette.RUN_NAMES[:2])}, ... in the order of the runs)"
@@ -87,6 +88,11 @@ def markdown_table(results: dict[str, dict]) -> str:
     return "\n".join(lines)
 
 
+def summaries(logs: dict) -> dict[str, dict]:
+    """label -> metrics.summarize of each logged run, its stance slip by the run's robot."""
+    return {label: metrics.summarize(log, tips=tips_of_run(log.meta)) for label, log in logs.items()}
+
+
 def write_report(logs: dict, out_dir, sources: dict | None = None, progress=None) -> list[Path]:
     """Figs. 2-5 (PNG and SVG), report.md and report.html of ``logs`` (label -> RunLog) in
     ``out_dir``; ``sources`` (label -> file) names where each run was read from. The paths.
@@ -98,7 +104,7 @@ def write_report(logs: dict, out_dir, sources: dict | None = None, progress=None
     done = (lambda k: progress(k / steps)) if progress is not None else (lambda k: None)
     with staged(out_dir) as (staging, written):
         written += figures.run_figures(logs, staging, progress=done)
-        results = {label: metrics.summarize(log) for label, log in logs.items()}
+        results = summaries(logs)
         sources = sources or {}
         written += [staging / "report.md", staging / "report.html"]
         write_text(written[-2], _markdown(logs, results, sources))

@@ -94,6 +94,21 @@ def figure_of_run(meta: dict) -> tuple[StickFigure, np.ndarray, list[int]]:
     return StickFigure(robot, resolve_urdf(spec, base_dir)), q_full, [robot.names.index(c) for c in names]
 
 
+def tips_of_run(meta: dict):
+    """The tips' world positions (k, 3) of a logged configuration (the run's coordinates),
+    by the run's robot; None when the run carries no robot to read it against."""
+    try:
+        figure, q_full, index = figure_of_run(meta)
+    except ConfigError:
+        return None
+    robot = figure.robot
+
+    def tips(q: np.ndarray) -> np.ndarray:
+        q_full[index] = q
+        return robot.tip_positions(q_full)
+    return tips
+
+
 def ground_height(meta: dict) -> float | None:
     contact = (meta.get("scenario") or {}).get("contact", {})
     if contact.get("model", "compliant") == "none":

@@ -1,9 +1,13 @@
 """Run metrics (framework/metrics.py): the convergence time exists only for an error that
-comes down into its band and stays there."""
+comes down into its band and stays there; the stance slip counts what loaded tips slide."""
 
 import numpy as np
+import pytest
 
 from biped_adrc.metrics import cell, convergence_time
+from biped_adrc.runner import run_scenario
+from biped_adrc.scenario import Scenario
+from biped_adrc.slip import stance_slip
 
 
 T = np.arange(0.0, 3.0, 0.01)
@@ -22,3 +26,28 @@ def test_an_error_that_never_comes_down_has_no_convergence_time():
     late_burst = np.where(T > 2.99, 10.0, 0.01)      # outside its band at the end
     assert convergence_time(T, late_burst, 0.01) is None
     assert cell(None, ".3f") == "—" and cell(0.4, ".3f") == "0.400"
+
+
+def test_stance_slip_counts_the_travel_of_loaded_tips_only():
+    t = np.arange(0.0, 1.0, 0.01)
+    pos = np.zeros((len(t), 2, 3))
+    pos[:, 0, 0] = 0.3 * t                     # tip 0 slides 0.3 m in x while loaded
+    pos[:, 1, 1] = 2.0 * t                     # tip 1 swings 2 m in y, unloaded but for a brush
+    forces = np.zeros((len(t), 2, 3))
+    forces[:, 0, 2] = 100.0
+    forces[:, 1, 2] = 1.0                      # 1 % of the load: not a stance tip
+    assert stance_slip(pos, forces) == pytest.approx(0.3 * t[-1])
+    forces[:, 1, 2] = 50.0
+    assert stance_slip(pos, forces) == pytest.approx(2.3 * t[-1])
+    assert stance_slip(pos, np.zeros_like(forces)) == 0.0
+
+
+@pytest.mark.parametrize("speed, most", [("auto", 0.002), (0.0, None)])
+def test_the_walking_reference_keeps_the_stance_foot_where_stepping_in_place_slides_it(speed, most):
+    run = run_scenario(Scenario.load(None, {"duration": 2.0, "reference.speed": speed}))
+    slip = run.metrics["stance_slip_m"]
+    assert run.metrics["status"] == "completed"
+    if most is not None:
+        assert slip < most
+    else:
+        assert slip > 0.1                      # half a metre a cycle, measured

@@ -13,7 +13,7 @@ from biped_adrc.input_gain import InputGain
 from biped_adrc.params import build
 from biped_adrc.robot import Robot
 from biped_adrc.plugins.references._joint_mapping import SIGNALS, resolve
-from biped_adrc.plugins.references._pchip import PeriodicPchip
+from biped_adrc.plugins.references._periodic_cubic import PeriodicCubic
 from biped_adrc.plugins.references.gait import GaitParams, GaitReference, gait_table
 from biped_adrc.plugins.references.sit_stand import SitStandParams, SitStandReference
 
@@ -92,7 +92,7 @@ def test_periodic_pchip_is_pchip_of_the_wrapped_table():
     """Same curve as SciPy's (MATLAB-compatible) PCHIP of the table padded by whole cycles."""
     _, rad = table_radians()
     cycle = rad[:, :-1]
-    curve = PeriodicPchip(cycle)
+    curve = PeriodicCubic(cycle)
     x = np.arange(-10, 20) / 10.0
     phase = np.linspace(0.0, 1.0, 1001)
     for row in range(3):
@@ -104,12 +104,33 @@ def test_periodic_pchip_is_pchip_of_the_wrapped_table():
         np.testing.assert_allclose(d2y[inside], scipy(phase[inside], 2), atol=1e-7)
 
 
+def test_periodic_spline_is_scipys_periodic_cubic_spline_and_c2():
+    _, rad = table_radians()
+    cycle = rad[:, :-1]
+    curve = PeriodicCubic(cycle, "spline")
+    phase = np.linspace(-1.0, 2.0, 3001)
+    knots = np.arange(-10, 21) / 10.0
+    for row in range(3):
+        scipy = CubicSpline(np.arange(11) / 10.0, np.append(cycle[row], cycle[row, 0]), bc_type="periodic")
+        y, dy, d2y = curve.evaluate(np.full(phase.size, row), phase)
+        np.testing.assert_allclose(y, scipy(phase % 1.0), atol=1e-12)
+        np.testing.assert_allclose(dy, scipy(phase % 1.0, 1), atol=1e-9)
+        np.testing.assert_allclose(d2y, scipy(phase % 1.0, 2), atol=1e-7)
+        # C2: the second derivative is the same on both sides of every knot, the wrap included
+        _, _, before = curve.evaluate(np.full(knots.size, row), knots - 1e-12)
+        _, _, after = curve.evaluate(np.full(knots.size, row), knots + 1e-12)
+        np.testing.assert_allclose(before, after, atol=1e-6)
+    _, _, before = PeriodicCubic(cycle).evaluate(np.ones(knots.size, int), knots - 1e-12)
+    _, _, after = PeriodicCubic(cycle).evaluate(np.ones(knots.size, int), knots + 1e-12)
+    assert np.abs(before - after).max() > 1.0                       # PCHIP's knee jumps there
+
+
 def test_gait_is_shape_preserving():
     """Every interval stays within its two samples and is monotone; a periodic cubic spline
     of the same data overshoots, so the check can tell the two apart."""
     _, rad = table_radians()
     cycle = rad[:, :-1]
-    curve = PeriodicPchip(cycle)
+    curve = PeriodicCubic(cycle)
     s = np.linspace(0.0, 1.0, 201)
     spline_overshoots = False
     for row in range(3):
@@ -138,10 +159,11 @@ def assert_derivatives_match(ref, times, h=1e-5):
         np.testing.assert_allclose(now.a, a_fd, rtol=1e-6, atol=1e-5, err_msg=f"a at t={t}")
 
 
-@pytest.mark.parametrize("robot_name", ["planar", "bolt"])
-def test_gait_v_and_a_are_the_derivatives(request, robot_name):
+@pytest.mark.parametrize("robot_name, speed, interpolation", [
+    ("planar", 0.4, "pchip"), ("bolt", 0.4, "pchip"), ("planar", "auto", "pchip"), ("planar", "auto", "spline")])
+def test_gait_v_and_a_are_the_derivatives(request, robot_name, speed, interpolation):
     robot = request.getfixturevalue(robot_name)
-    params = dict(period=1.2, phase=0.3, amplitude=0.7, speed=0.4, torso_pitch=0.1)
+    params = dict(period=1.2, phase=0.3, amplitude=0.7, speed=speed, torso_pitch=0.1, interpolation=interpolation)
     ref = gait(robot, **params)
     times = off_knot_times(np.random.default_rng(1), 200, params["period"], params["phase"])
     assert len(times) == 200
@@ -159,6 +181,42 @@ def test_gait_y0_acceleration_is_bounded_through_the_double_support_blend(planar
     v = np.array([ref.at(x).v[col(planar, "y0")] for x in t])
     assert np.all(np.isfinite(a)) and np.abs(a).max() < 80.0
     assert np.abs(np.diff(v)).max() < 80.0 * (t[1] - t[0])      # no velocity jump anywhere
+
+
+def stance_tip_velocity(robot, ref, times):
+    """The lower tip's horizontal velocity at each time of single support (tip heights more
+    than the smooth max's band apart), and those times' lower-tip positions."""
+    vel, pos = [], []
+    for t in times:
+        r = ref.at(t)
+        p, v, _ = robot.tip_kinematics(r.q, r.v)
+        low = int(np.argmin(p[:, 2]))
+        if p[:, 2].max() - p[low, 2] > ref.params.ground_blend:
+            vel.append(v[low, 0])
+            pos.append(p[low, 0])
+    return np.array(vel), np.array(pos)
+
+
+def test_gait_auto_speed_keeps_the_stance_tip_still(planar):
+    times = np.linspace(0.0, 2.0, 801)
+    for kw in (dict(), dict(torso_pitch=0.1, amplitude=0.8, period=1.3), dict(interpolation="spline")):
+        walk = gait(planar, speed="auto", **kw)
+        vel, _ = stance_tip_velocity(planar, walk, times)
+        assert len(vel) > 400 and np.abs(vel).max() < 1e-9, kw
+        assert walk.mean_speed > 0.5                       # it walks forward
+        x0 = col(planar, "x0")
+        for t in (0.13, 0.77, -0.4):                        # whole cycles move it by the stride
+            stride = walk.at(t + 2 * walk.cycle).q[x0] - walk.at(t).q[x0]
+            assert stride == pytest.approx(2 * walk.cycle * walk.mean_speed, rel=1e-9)
+    vel, _ = stance_tip_velocity(planar, gait(planar), times)
+    assert np.median(np.abs(vel)) > 0.5                     # stepping in place slides the stance tip
+
+
+def test_gait_speed_and_interpolation_are_checked():
+    with pytest.raises(ConfigError, match="speed"):
+        build(GaitParams, {"speed": "fast"}, "[reference]")
+    with pytest.raises(ConfigError, match="interpolation: 'linear' is not allowed; allowed: 'pchip', 'spline'"):
+        build(GaitParams, {"interpolation": "linear"}, "[reference]")
 
 
 def test_gait_is_periodic_and_continuous_at_the_cycle_boundary(planar):

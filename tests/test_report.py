@@ -77,10 +77,9 @@ def test_report_md_has_the_compare_table(runs, written):
     text = (out / "report.md").read_text()
     rows = _table_rows(text)
     assert list(rows) == ["gpi+adrc", "st+pid"]
-    for label, log in runs.items():
-        summary = metrics.summarize(log)
+    for label, summary in report.summaries(runs).items():
         for key, header, fmt in metrics.COLUMNS:
-            assert rows[label][header.replace("|", "\\|")] == format(summary[key], fmt), (label, key)
+            assert rows[label][header.replace("|", "\\|")] == metrics.cell(summary[key], fmt), (label, key)
         assert rows[label]["status"] == "completed"
     # The two runs differ by a factor > 10 in tracking: the table is of these runs, not a template.
     assert float(rows["st+pid"]["trk.bound"]) > 10 * float(rows["gpi+adrc"]["trk.bound"])

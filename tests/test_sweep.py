@@ -159,7 +159,7 @@ duration = 1.0
     assert wild["status"] == "diverged" and "blew up" in wild["error"] and math.isinf(wild["tracking_bound"])
     broken = rows[2]                                    # a sample that cannot be built
     assert broken["status"] == "error" and "dropout" in broken["error"] and "[0, 1)" in broken["error"]
-    assert all(math.isnan(broken[m]) for m in METRICS)
+    assert all(broken[m] is None for m in METRICS)            # null: no metric exists
 
 
 def test_results_table_has_the_issue_columns_typed_by_the_sweep(tmp_path):

@@ -10,7 +10,6 @@ built or run is rows with status ``error``, never the end of the sweep.
 from __future__ import annotations
 
 import json
-import math
 import time
 import traceback
 
@@ -19,7 +18,7 @@ from ..runner import run_label, run_scenario
 from .spec import SweepSpec
 
 METRICS = ("estimation_bound", "tracking_bound", "convergence_time_s", "rms_tracking", "max_abs_u",
-           "u_total_variation")
+           "u_total_variation", "stance_slip_m")
 
 
 def cell(value):
@@ -59,10 +58,10 @@ def run_sample(spec: SweepSpec, index: int) -> list[dict]:
     return rows
 
 
-def _number(value) -> float:
-    return float("nan") if value is None else float(value)
+def _number(value) -> float | None:
+    return None if value is None else float(value)       # null: a value that does not exist
 
 
 def _failed(head: dict, observer: str, controller: str, message: str, wall: float) -> dict:
     return {**head, "run": run_label(observer, controller), "status": "error", "error": message,
-            **{key: math.nan for key in METRICS}, "wall_s": wall}
+            **{key: None for key in METRICS}, "wall_s": wall}

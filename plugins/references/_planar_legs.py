@@ -65,6 +65,17 @@ def smooth_max(a, b, a_d, b_d, a_dd, b_dd, width):
             0.5 * (a_dd + b_dd + g2 * x_d * x_d + g1 * x_dd))
 
 
+def max_share(a, b, a_d, b_d, width):
+    """d smooth_max / d a, the share of ``a`` in the smooth max (that of b is one minus it),
+    and its time derivative: 1 where a is the larger by more than ``width``, 0 where b is,
+    a C1 blend between."""
+    u = (a - b) / width
+    inside = np.abs(u) < 1.0
+    g1 = np.where(inside, u * (1.5 - 0.5 * u * u), np.copysign(1.0, u))
+    g2 = np.where(inside, 1.5 * (1.0 - u * u) / width, 0.0)
+    return 0.5 * (1.0 + g1), 0.5 * g2 * (a_d - b_d)
+
+
 class PlanarLegs:
     """Link lengths and coordinate indices of the planar biped (read from its model)."""
 
@@ -115,6 +126,20 @@ class PlanarLegs:
         return (l0 * math.cos(-alpha) + lc1 + lc2,
                 -(ls1 * beta_d + ls2 * v2),
                 -(ls1 * beta_dd + ls2 * a2) - (lc1 * beta_d * beta_d + lc2 * v2 * v2))
+
+    def forward(self, leg: int, alpha, beta, gamma, beta_d, gamma_d, beta_dd, gamma_dd):
+        """(forward, forward', forward'') of ``leg`` for a torso held at ``alpha``: the
+        forward components of :meth:`extents`, as :meth:`down` gives the down ones."""
+        l0, l1, l2 = self.lengths[leg]
+        p1 = beta - alpha
+        p2 = beta - gamma - alpha
+        v2 = beta_d - gamma_d
+        a2 = beta_dd - gamma_dd
+        ls1, lc1 = l1 * np.sin(p1), l1 * np.cos(p1)
+        ls2, lc2 = l2 * np.sin(p2), l2 * np.cos(p2)
+        return (l0 * math.sin(-alpha) + ls1 + ls2,
+                lc1 * beta_d + lc2 * v2,
+                lc1 * beta_dd + lc2 * a2 - (ls1 * beta_d * beta_d + ls2 * v2 * v2))
 
     def extents(self, leg: int, alpha, beta, gamma, d1, d2):
         """Tip of ``leg`` (0 left, 1 right): forward, down and derivatives. ``d1``/``d2`` are

@@ -75,6 +75,7 @@ class SitStandReference(Reference):
         super().__init__(params, context)
         robot = context.nominal
         self.n = robot.n
+        self.cycle = params.period
         jm = resolve(robot, params.mapping, "sit_stand")
         # (joint kind, coordinate) -> sign: one product lays the hip/knee/ankle values out.
         self._layout = np.zeros((3, self.n))
