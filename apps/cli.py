@@ -16,7 +16,7 @@ import warnings  # noqa: E402
 from biped_adrc import __version__  # noqa: E402
 from biped_adrc.errors import UserError  # noqa: E402
 
-from . import bench, compare, emulate, hil, plugins_cmd, report, simulate, sweep, tune, view
+from . import bench, compare, emulate, hil, plugins_cmd, report, scenarios, simulate, sweep, tune, view
 
 EXIT_STATUSES = """exit statuses:
   0  success
@@ -30,7 +30,7 @@ EXIT_STATUSES = """exit statuses:
 
 DESCRIPTION = ("Output-feedback active disturbance rejection control of biped robots (GPI extended state "
                "observer + ADRC, Martinez-Fonseca et al. 2016) on Pinocchio. A command that runs an experiment takes "
-               "a scenario -- a TOML file, or a shipped scenario's name (brat-hil, paper) -- as its optional first "
+               "a scenario -- a TOML file, or a shipped scenario's name ('biped-adrc scenarios' lists them) -- as its optional first "
                "argument: simulate, compare, tune and bench run the built-in paper scenario without one, hil, "
                "emulate and bench --transport the Brat on a stand (brat-hil).")
 
@@ -50,7 +50,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--markdown-help", action="store_true",
                    help="print every command's options as markdown (docs/cli.md) and exit")
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
-    for mod in (simulate, compare, sweep, hil, emulate, view, report, tune, plugins_cmd, bench):
+    for mod in (simulate, compare, sweep, hil, emulate, view, report, tune, scenarios, plugins_cmd, bench):
         mod.add_parser(sub)
     return p
 

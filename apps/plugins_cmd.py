@@ -32,10 +32,13 @@ SCENARIO_KEYS = {
         "urdf": ("str", "urdf/planar_biped.urdf", "",
                  "the plant's URDF: a path (next to the scenario, in the working folder, or one of the "
                  "package's `urdf/` files) or `example-robot-data:NAME`"),
-        "torso": ("str", "free", "", "`\"free\"`, or `\"supported\"`: the torso held by a virtual gantry "
-                                     "(the base coordinates locked where they start)"),
+        "torso": ("str", "free", "", "`\"free\"`: the torso free on its base coordinates (a URDF that declares "
+                                     "none, e.g. from example-robot-data, floats on a 6-DoF virtual base: base_x, "
+                                     "base_y, base_z, base_yaw, base_pitch, base_roll); `\"supported\"`: the torso held "
+                                     "by a virtual gantry (the base coordinates locked where they start)"),
         "initial": ("str", "paper", "", "`\"paper\"`: the initial conditions of section 8 (planar biped; "
-                                        "zero for other robots); `\"neutral\"`: zero"),
+                                        "`\"neutral\"` for other robots); `\"neutral\"`: zero, and on the "
+                                        "virtual base the base raised until the lowest tip stands on the ground"),
         "q0": ("list[float]", None, "rad or m", "initial positions, one per coordinate in declared order; "
                                                 "replaces `initial`"),
         "v0": ("list[float]", None, "rad/s or m/s", "initial velocities, one per coordinate; replaces `initial`"),

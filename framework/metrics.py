@@ -69,10 +69,11 @@ def convergence_time(t: np.ndarray, norm: np.ndarray, bound: float) -> float | N
 
 def cycle_slip(log: RunLog, tips) -> float | None:
     """Stance slip over the last cycle of the reference (meta "reference_cycle_s"), or None
-    without truth, contact forces or ``tips`` (q in the log's coordinates -> (k, 3) positions)."""
+    without truth, without a tip that ever carried load, or without ``tips`` (q in the log's
+    coordinates -> (k, 3) positions)."""
     forces = log["tip_forces"]
-    if tips is None or not has_truth(log) or forces.shape[1] == 0 or not np.isfinite(forces).any():
-        return None
+    if tips is None or not has_truth(log) or forces.shape[1] == 0 or not np.any(np.nan_to_num(forces[:, :, 2]) > 0):
+        return None                                     # no truth, or no tip ever carried load
     t = log["t"]
     window = log.meta.get("reference_cycle_s") or WINDOW_S
     last = np.flatnonzero(t >= t[-1] - window + 1e-12)

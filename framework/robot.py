@@ -21,6 +21,12 @@ from .errors import ModelError
 from .stderr_capture import stderr_captured
 
 ERD_PREFIX = "example-robot-data:"
+DEFAULT_URDF = "urdf/planar_biped.urdf"
+# The 6-DoF virtual base a robot that declares none floats on (Robot.floating): the root
+# link's position, then Z-Y-X Euler angles about the moving axes.
+VIRTUAL_BASE = (("base_x", "PX"), ("base_y", "PY"), ("base_z", "PZ"),
+                ("base_yaw", "RZ"), ("base_pitch", "RY"), ("base_roll", "RX"))
+TIP_WORDS = ("foot", "sole")        # body frames that are tips, when the URDF does not say
 
 
 @dataclass(frozen=True)
@@ -31,6 +37,13 @@ class RobotDescription:
     base: tuple[str, ...]          # un-actuated base coordinates (empty when supported)
     joints: tuple[str, ...]        # physically actuated joints
     tips: tuple[str, ...]          # contact frames (leg tips / feet)
+
+
+def scenario_robot(table: dict, base_dir: Path | None = None) -> "Robot":
+    """The whole robot of a scenario's [robot] table: its URDF, floating on the virtual base
+    when ``torso = "free"`` (the default) and the URDF declares no base of its own."""
+    robot = Robot.from_urdf(table.get("urdf", DEFAULT_URDF), base_dir)
+    return robot.floating() if table.get("torso", "free") == "free" else robot
 
 
 def resolve_urdf(spec: str, base_dir: Path | None = None) -> Path:
@@ -82,7 +95,7 @@ def _read_description(path: Path, model: pin.Model) -> RobotDescription:
     joint_names = [model.names[j] for j in range(1, model.njoints)]
     if node is None:
         tips = tuple(f.name for f in model.frames
-                     if f.type == pin.FrameType.BODY and "foot" in f.name.lower())
+                     if f.type == pin.FrameType.BODY and any(w in f.name.lower() for w in TIP_WORDS))
         return RobotDescription(tuple(joint_names), (), tuple(joint_names), tips)
     def words(key: str) -> tuple[str, ...]:
         return tuple(node.get(key, "").split())
@@ -159,6 +172,21 @@ class Robot:
         if supported and len(robot.base_index):
             robot = robot.locked(robot.description.base, q_lock)
         return robot
+
+    def floating(self) -> "Robot":
+        """This robot with its root link free on the virtual base VIRTUAL_BASE (three
+        prismatic, then three revolute coordinates, as the planar biped's x0, y0, alpha), or
+        the robot itself when it declares a base of its own."""
+        if len(self.description.base):
+            return self
+        base, parent = pin.Model(), 0
+        for name, axis in VIRTUAL_BASE:
+            parent = base.addJoint(parent, getattr(pin, f"JointModel{axis}")(), pin.SE3.Identity(), name)
+        mount = base.addJointFrame(parent)
+        model = pin.appendModel(base, self.model, mount, pin.SE3.Identity())
+        names = tuple(name for name, _ in VIRTUAL_BASE)
+        d = self.description
+        return Robot(model, RobotDescription(names + d.coordinates, names, d.joints, d.tips), self.source)
 
     def locked(self, names: tuple[str, ...], q_decl: np.ndarray | None = None) -> "Robot":
         """A reduced robot with the named coordinates held fixed (the supported torso)."""

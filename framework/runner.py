@@ -74,7 +74,8 @@ def run_scenario(scenario: Scenario, observer: str | None = None, controller: st
 def actuation_note(exp: Experiment) -> str:
     """One line saying which coordinates the run drives (the paper's virtual base, or joints)."""
     if exp.actuation_mode == "paper" and len(exp.plant_robot.base_index):
-        return ("actuation 'paper': all coordinates are driven, the base (x0, y0, alpha) by a virtual "
+        base = ", ".join(exp.plant_robot.names[i] for i in exp.plant_robot.base_index)
+        return (f"actuation 'paper': all coordinates are driven, the base ({base}) by a virtual "
                 "actuation, as the paper's g(x_a) in R^{n x n} assumes")
     return f"actuation '{exp.actuation_mode}': driven coordinates {[exp.plant_robot.names[i] for i in exp.context.actuated]}"
 

@@ -30,7 +30,7 @@ from .limits import Saturation
 from .perturbation import PlantPerturbation, perturbed
 from .plant import Plant, paper_initial_state
 from .push import pushes_from
-from .robot import Robot
+from .robot import DEFAULT_URDF, Robot, scenario_robot
 
 # Tables whose other keys belong to the thing they name: switching the name drops them.
 PLUGIN_TABLES = {"observer": "name", "controller": "name", "reference": "name", "transport": "name", "contact": "model"}
@@ -52,6 +52,23 @@ def shipped() -> dict:
     folder = ir.files("biped_adrc") / "scenarios"
     return {p.name[:-5].replace("_", "-"): p for p in sorted(folder.iterdir(), key=lambda p: p.name)
             if p.name.endswith(".toml")}
+
+
+def catalogue() -> list[dict]:
+    """The shipped scenarios: name, robot (its URDF) and description (the file's opening
+    comment up to its first colon: its headline), in name order."""
+    out = []
+    for name, path in shipped().items():
+        text = path.read_text()
+        comment = []
+        for line in text.splitlines():
+            if not line.startswith("#"):
+                break
+            comment.append(line.lstrip("#").strip())
+        headline = " ".join(comment).split(": ")[0].rstrip(".")
+        robot = Scenario.load(name).config.get("robot", {}).get("urdf", DEFAULT_URDF)
+        out.append({"name": name, "robot": robot, "description": headline})
+    return out
 
 
 def _merge(base: dict, over: dict) -> dict:
@@ -216,6 +233,16 @@ def _vector(value, n: int, where: str) -> np.ndarray:
     return arr
 
 
+def standing(scenario: Scenario, robot: Robot) -> np.ndarray:
+    """The neutral configuration; on the virtual base (Robot.floating) raised so that the
+    lowest tip stands on the ground, wherever the robot's feet are."""
+    q = np.zeros(robot.n)
+    if "base_z" in robot.names and len(robot.tip_names):
+        ground = scenario.config.get("contact", {}).get("ground_height", 0.0)
+        q[robot.names.index("base_z")] = float(ground) - float(np.min(robot.tip_positions(q)[:, 2]))
+    return q
+
+
 def initial_state(scenario: Scenario, full: Robot) -> tuple[np.ndarray, np.ndarray]:
     rob = scenario.config.get("robot", {})
     if "q0" in rob or "v0" in rob:
@@ -223,12 +250,10 @@ def initial_state(scenario: Scenario, full: Robot) -> tuple[np.ndarray, np.ndarr
         v0 = _vector(rob.get("v0", [0.0] * full.n), full.n, scenario.where("robot", "v0"))
         return q0, v0
     initial = rob.get("initial", "paper")
-    if initial == "paper":
-        if full.names != ("x0", "y0", "alpha", "beta_L", "beta_R", "gamma_L", "gamma_R"):
-            return np.zeros(full.n), np.zeros(full.n)
+    if initial == "paper" and full.names == ("x0", "y0", "alpha", "beta_L", "beta_R", "gamma_L", "gamma_R"):
         return paper_initial_state(full)
-    if initial == "neutral":
-        return np.zeros(full.n), np.zeros(full.n)
+    if initial in ("paper", "neutral"):
+        return standing(scenario, full), np.zeros(full.n)
     raise ConfigError(f"'{initial}' is not allowed; allowed: 'paper', 'neutral', or give q0/v0", scenario.where("robot", "initial"))
 
 
@@ -258,7 +283,7 @@ def build(scenario: Scenario, observer: str | None = None, controller: str | Non
     (their params from [observers.NAME])."""
     cfg = scenario.config
     rob = cfg.get("robot", {})
-    urdf = rob.get("urdf", "urdf/planar_biped.urdf")
+    urdf = rob.get("urdf", DEFAULT_URDF)
     torso = rob.get("torso", "free")
     if torso not in ("free", "supported"):
         raise ConfigError(f"'{torso}' is not allowed; allowed: 'free', 'supported'", scenario.where("robot", "torso"))
@@ -267,7 +292,7 @@ def build(scenario: Scenario, observer: str | None = None, controller: str | Non
     # The plant may be built otherwise than the nominal model: [plant_perturbation].
     perturbation = params_mod.build(PlantPerturbation, cfg.get("plant_perturbation", {}),
                                     scenario.where("plant_perturbation"))
-    full = Robot.from_urdf(urdf, scenario.base_dir, supported=supported and urdf.startswith("example-robot-data:"))
+    full = scenario_robot(rob, scenario.base_dir)
     full = perturbed(full, perturbation, scenario.where("plant_perturbation"))
     q0_full, v0_full = initial_state(scenario, full)
     q0_full, v0_full = spread_initial_state(scenario, full, q0_full, v0_full)
@@ -276,8 +301,7 @@ def build(scenario: Scenario, observer: str | None = None, controller: str | Non
     q0, v0 = q0_full[keep], v0_full[keep]
 
     nom = cfg.get("nominal", {})
-    nominal = Robot.from_urdf(nom.get("urdf", urdf), scenario.base_dir,
-                              supported=supported and nom.get("urdf", urdf).startswith("example-robot-data:"))
+    nominal = scenario_robot({"urdf": nom.get("urdf", urdf), "torso": torso}, scenario.base_dir)
     if supported and len(nominal.base_index):
         nominal = nominal.locked(nominal.description.base, q0_full if nominal.n == full.n else None)
     for robot, table, name in ((plant_robot, rob, "robot"), (nominal, nom, "nominal")):

@@ -15,7 +15,7 @@ import numpy as np
 import pinocchio as pin
 
 from .errors import ConfigError
-from .robot import Robot
+from .robot import DEFAULT_URDF, Robot, scenario_robot
 
 
 class StickFigure:
@@ -84,8 +84,8 @@ def figure_of_run(meta: dict) -> tuple[StickFigure, np.ndarray, list[int]]:
         raise ConfigError("the run carries no scenario; the posture figure needs its robot", "meta.scenario")
     source = str(meta.get("scenario_source", ""))
     base_dir = Path(source).resolve().parent if source and Path(source).is_file() else None
-    spec = config.get("robot", {}).get("urdf", "urdf/planar_biped.urdf")
-    robot = Robot.from_urdf(spec, base_dir)
+    spec = config.get("robot", {}).get("urdf", DEFAULT_URDF)
+    robot = scenario_robot(config.get("robot", {}), base_dir)
     q_full, _ = initial_state(Scenario(config, source or "run", base_dir), robot)
     names = list(meta["coordinates"])
     missing = [c for c in names if c not in robot.names]

@@ -4,6 +4,7 @@ derivatives, periodicity, the joint mapping signs and the base construction, on 
 from __future__ import annotations
 
 import numpy as np
+import pinocchio as pin
 import pytest
 from scipy.interpolate import CubicSpline, PchipInterpolator
 
@@ -30,6 +31,11 @@ def planar():
 @pytest.fixture(scope="module")
 def bolt():
     return Robot.from_urdf(BOLT, supported=True)
+
+
+@pytest.fixture(scope="module")
+def talos():
+    return Robot.from_urdf("example-robot-data:talos_reduced")
 
 
 def context(robot):
@@ -268,7 +274,7 @@ def signal_configuration(robot, signal, value, neutral):
     return q
 
 
-@pytest.mark.parametrize("robot_name, neutral", [("planar", STANDING), ("bolt", np.zeros(6))])
+@pytest.mark.parametrize("robot_name, neutral", [("planar", STANDING), ("bolt", np.zeros(6)), ("talos", np.zeros(32))])
 def test_flexion_signs_against_the_tip_kinematics(request, robot_name, neutral):
     robot = request.getfixturevalue(robot_name)
     rest = robot.tip_positions(neutral)
@@ -279,6 +285,11 @@ def test_flexion_signs_against_the_tip_kinematics(request, robot_name, neutral):
     assert knee[1, 0] < rest[1, 0] - 0.02             # knee flexion: the right tip moves back
     assert knee[1, 2] > rest[1, 2]                    # and up
     assert knee[0] == pytest.approx(rest[0])
+    if 2 in resolve(robot, (), "gait").kind:           # a mapped ankle
+        q = signal_configuration(robot, "ankle_L", 0.3, neutral)
+        pin.framesForwardKinematics(robot.model, robot.data, robot.to_pin(q))
+        toes = robot.data.oMf[robot.tip_frames[0]].rotation[:, 0]
+        assert toes[2] > 0.2                          # dorsiflexion: the left sole's toes point up
 
 
 def test_gait_y0_puts_the_lower_tip_on_the_ground(planar):

@@ -16,11 +16,10 @@ import numpy as np
 import pinocchio as pin
 
 from biped_adrc.errors import ModelError
-from biped_adrc.robot import Robot, resolve_urdf
+from biped_adrc.robot import DEFAULT_URDF, Robot, resolve_urdf, scenario_robot
 
 from .geometry import visual_geometry
 
-DEFAULT_URDF = "urdf/planar_biped.urdf"
 
 
 @dataclass
@@ -37,7 +36,7 @@ class DisplayModel:
         config = meta.get("scenario") or {}
         spec = config.get("robot", {}).get("urdf", DEFAULT_URDF)
         base_dir = _scenario_dir(meta.get("scenario_source"))
-        robot = Robot.from_urdf(spec, base_dir)
+        robot = scenario_robot(config.get("robot", {}), base_dir)
         model = robot.model
         coords = list(meta.get("coordinates") or robot.names)
         missing = [c for c in coords if not model.existJointName(c) or model.joints[model.getJointId(c)].nq != 1]

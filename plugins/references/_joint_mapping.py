@@ -40,6 +40,16 @@ DEFAULTS = (
     # negative HFE angle and knee flexion (foot back) a positive KFE angle; HAA holds 0.
     DefaultMapping("bolt", ("FL_HFE=hip_L:-1", "FR_HFE=hip_R:-1",
                             "FL_KFE=knee_L:+1", "FR_KFE=knee_R:+1"), held=("FL_HAA", "FR_HAA")),
+    # example-robot-data talos_reduced: leg joints 3 (hip pitch), 4 (knee), 5 (ankle pitch)
+    # turn about +y, so flexion is negative at the hip and ankle (dorsiflexion lifts the toes)
+    # and positive at the knee; every other joint (hip yaw and roll, ankle roll, torso, arms,
+    # grippers, head) holds 0.
+    DefaultMapping("talos_reduced", tuple(
+        f"leg_{side}_{j}_joint={signal}_{leg}:{sign}" for side, leg in (("left", "L"), ("right", "R"))
+        for j, signal, sign in ((3, "hip", "-1"), (4, "knee", "+1"), (5, "ankle", "-1"))),
+        held=tuple(f"leg_{side}_{j}_joint" for side in ("left", "right") for j in (1, 2, 6))
+        + ("torso_1_joint", "torso_2_joint", "gripper_left_joint", "gripper_right_joint", "head_1_joint", "head_2_joint")
+        + tuple(f"arm_{side}_{j}_joint" for side in ("left", "right") for j in range(1, 8))),
 )
 
 

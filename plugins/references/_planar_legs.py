@@ -90,6 +90,8 @@ class PlanarLegs:
             raise ModelError(f"{robot.source}: base coordinates {', '.join(BASE)} need the leg "
                              f"joints of the planar biped; missing {', '.join(missing)}")
         self.x0, self.y0, self.alpha = (names.index(c) for c in BASE)
+        self.forward_index, self.height_index, self.pitch_index = self.x0, self.y0, self.alpha
+        self.n = robot.n
         self.beta = tuple(names.index(h) for h, _ in LEG_JOINTS)
         self.gamma = tuple(names.index(k) for _, k in LEG_JOINTS)
         self.lengths = tuple(self._leg_lengths(robot, hip, knee) for hip, knee in LEG_JOINTS)
@@ -126,6 +128,20 @@ class PlanarLegs:
         return (l0 * math.cos(-alpha) + lc1 + lc2,
                 -(ls1 * beta_d + ls2 * v2),
                 -(ls1 * beta_dd + ls2 * a2) - (lc1 * beta_d * beta_d + lc2 * v2 * v2))
+
+    def motion(self, qva: np.ndarray, alpha: float) -> tuple[tuple, tuple]:
+        """For each leg (left, right): (down, down', down'', forward', forward'') of its tip
+        relative to the torso centre held at pitch ``alpha``, a value per row of ``qva``
+        ([q; v; a] a row per time); the interface gait shares with _floating_legs."""
+        n, x = self.n, qva.T
+        out = []
+        for leg in (0, 1):
+            b, g = self.beta[leg], self.gamma[leg]
+            joints = (x[b], x[g], x[n + b], x[n + g], x[2 * n + b], x[2 * n + g])
+            down = self.down(leg, alpha, *joints)
+            _, f_d, f_dd = self.forward(leg, alpha, *joints)
+            out.append((*down, f_d, f_dd))
+        return out[0], out[1]
 
     def forward(self, leg: int, alpha, beta, gamma, beta_d, gamma_d, beta_dd, gamma_dd):
         """(forward, forward', forward'') of ``leg`` for a torso held at ``alpha``: the

@@ -8,8 +8,9 @@ cubic spline (``"spline"``: no jumps in s(x*) at the knots); v* and s(x*) are th
 first and second derivatives of the cubics. The published 100 % row is dropped: the 0 % row stands for it,
 which closes the cycle (0 % and 100 % differ by at most 0.3 deg, well inside the
 stride-to-stride spread). The right leg runs half a cycle behind the left. On the planar
-biped the base follows too: alpha* = torso_pitch, y0* puts the lower reference tip on the
-ground (_planar_legs.py), and x0* = speed * t, or with ``speed = "auto"`` the walk: x0*' =
+biped (and on a two-legged robot on the virtual base, by Pinocchio: _floating_legs.py) the
+base follows too: alpha* = torso_pitch, y0* puts the lower reference tip on the ground
+(_planar_legs.py), and x0* = speed * t, or with ``speed = "auto"`` the walk: x0*' =
 -(w f_L' + (1 - w) f_R'), f the tips' forward extents ahead of the torso centre and w the
 left leg's share in y0*'s smooth max, so that the stance tip stands still in single support
 and the stance is handed over with y0* in double support. x0* is its integral from t = 0:
@@ -32,6 +33,7 @@ from biped_adrc.types import ReferenceSample
 
 from ._joint_mapping import resolve
 from ._periodic_cubic import INTERPOLATIONS, PeriodicCubic
+from ._floating_legs import FloatingLegs
 from ._planar_legs import PlanarLegs, max_share, smooth_max
 
 DATA_FILE = "schwartz2008_gait.csv"
@@ -109,12 +111,12 @@ class GaitReference(Reference):
         for order in range(3):
             table[:, order, jm.index] = gain[:, None] * poly[:, order] / params.period ** order
         table[:, 0, jm.index, 0] += jm.sign * self.curve.mean[jm.kind] * (1.0 - params.amplitude)
-        self._legs = PlanarLegs(robot) if PlanarLegs.applies(robot) else None
+        self._legs = next((kind(robot) for kind in (PlanarLegs, FloatingLegs) if kind.applies(robot)), None)
         if self._legs is not None:
             # alpha* = torso_pitch and x0*' = speed are constants: the constant coefficient of
             # their rows (the base rows are zero, so the product returns them exactly).
-            table[:, 0, self._legs.alpha, 0] = params.torso_pitch
-            table[:, 1, self._legs.x0, 0] = 0.0 if params.speed == "auto" else params.speed
+            table[:, 0, self._legs.pitch_index, 0] = params.torso_pitch
+            table[:, 1, self._legs.forward_index, 0] = 0.0 if params.speed == "auto" else params.speed
         self._table = table.reshape(knots, 3 * self.n, 4)
         self._knots, self._phase, self._period = knots, params.phase, params.period
         self._walks = self._legs is not None and params.speed == "auto"
@@ -125,7 +127,7 @@ class GaitReference(Reference):
         """x0*'s integral over one cycle at STRIDE_TABLE + 1 nodes, from x0*' and x0*''."""
         h = self._period / STRIDE_TABLE
         nodes = np.arange(STRIDE_TABLE + 1) * h
-        rate, slope = self._stance_rates(self._joint_rows(nodes))
+        rate, slope = self._stance_rates(*self._legs.motion(self._joint_rows(nodes), self.params.torso_pitch))
         step = 0.5 * h * (rate[1:] + rate[:-1]) + h * h / 12.0 * (slope[:-1] - slope[1:])
         self._stride = np.concatenate(([0.0], np.cumsum(step)))
         self._stride_rate, self._stride_slope, self._stride_h = rate, slope, h
@@ -156,40 +158,28 @@ class GaitReference(Reference):
         mono[:, 3, 0] = s2 * s
         return np.matmul(self._table[cell.astype(np.intp) % self._knots], mono)[:, :, 0]
 
-    def _leg_joints(self, qva: np.ndarray, leg: int) -> tuple:
-        """(beta, gamma, beta', gamma', beta'', gamma'') of ``leg``, a value per row of qva."""
-        legs, n, x = self._legs, self.n, qva.T
-        b, g = legs.beta[leg], legs.gamma[leg]
-        return x[b], x[g], x[n + b], x[n + g], x[2 * n + b], x[2 * n + g]
-
     def _base(self, times: np.ndarray, qva: np.ndarray) -> None:
-        """alpha* = torso_pitch (set by the table), y0* = smooth max of the legs' down extents,
-        x0* = speed t or (auto) the stance-keeping walk; ``qva`` is [q*; v*; s(x*)] a row per time."""
+        """The pitch (torso_pitch, set by the table), the height (the smooth max of the
+        legs' down extents) and the forward coordinate (speed t, or with speed = "auto" the
+        stance-keeping walk) of the base; ``qva`` is [q*; v*; s(x*)] a row per time."""
         legs, p, n = self._legs, self.params, self.n
-        alpha = p.torso_pitch
-        dl, dl_d, dl_dd = legs.down(0, alpha, *self._leg_joints(qva, 0))
-        dr, dr_d, dr_dd = legs.down(1, alpha, *self._leg_joints(qva, 1))
-        y0, y0_d, y0_dd = smooth_max(dl, dr, dl_d, dr_d, dl_dd, dr_dd, p.ground_blend)
-        qva[:, legs.y0] = y0
-        qva[:, n + legs.y0] = y0_d
-        qva[:, 2 * n + legs.y0] = y0_dd
+        left, right = legs.motion(qva, p.torso_pitch)
+        height = smooth_max(left[0], right[0], left[1], right[1], left[2], right[2], p.ground_blend)
+        for order in range(3):
+            qva[:, order * n + legs.height_index] = height[order]
         if not self._walks:
-            qva[:, legs.x0] = p.speed * times
+            qva[:, legs.forward_index] = p.speed * times
             return
-        rate, slope = self._stance_rates(qva)
-        qva[:, legs.x0] = self._stride_at(times)
-        qva[:, n + legs.x0] = rate
-        qva[:, 2 * n + legs.x0] = slope
+        rate, slope = self._stance_rates(left, right)
+        qva[:, legs.forward_index] = self._stride_at(times)
+        qva[:, n + legs.forward_index] = rate
+        qva[:, 2 * n + legs.forward_index] = slope
 
-    def _stance_rates(self, qva: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _stance_rates(self, left: tuple, right: tuple) -> tuple[np.ndarray, np.ndarray]:
         """x0*' and x0*'' that keep the stance tip still: -(w f_L' + (1 - w) f_R') and its
-        derivative, w the left leg's share in y0*'s smooth max."""
-        legs, alpha = self._legs, self.params.torso_pitch
-        left, right = self._leg_joints(qva, 0), self._leg_joints(qva, 1)
-        dl, dl_d, _ = legs.down(0, alpha, *left)
-        dr, dr_d, _ = legs.down(1, alpha, *right)
-        _, fl_d, fl_dd = legs.forward(0, alpha, *left)
-        _, fr_d, fr_dd = legs.forward(1, alpha, *right)
+        derivative, w the left leg's share in the height's smooth max; ``left``/``right``
+        are (down, down', down'', forward', forward'') of each leg."""
+        (dl, dl_d, _, fl_d, fl_dd), (dr, dr_d, _, fr_d, fr_dd) = left, right
         w, w_d = max_share(dl, dr, dl_d, dr_d, self.params.ground_blend)
         rate = -(w * fl_d + (1.0 - w) * fr_d)
         slope = -(w * fl_dd + (1.0 - w) * fr_dd + w_d * (fl_d - fr_d))
