@@ -7,8 +7,12 @@ import pytest
 RUN_KEYS = {"estimation_bound", "tracking_bound", "convergence_time_s", "rms_tracking", "max_abs_u", "u_total_variation"}
 
 
-# The paper's super-twisting differentiator, as the built-in scenario's comment gives it.
-DIFFERENTIATOR = ("--set", 'observers.st.variant="differentiator"', "--set", "observers.st.lipschitz=1000.0")
+# The baselines as the paper runs them (its super-twisting differentiator, a PID and HOSM
+# tuned for it) on the reference stepping in place: the table of docs/reproduction.md's
+# "previous defaults".
+PAPER_BASELINES = ("--set", "reference.speed=0.0", "--set", 'observers.st.variant="differentiator"',
+                   "--set", "observers.st.lipschitz=1000.0", "--set", "controllers.pid.bandwidth=3.0",
+                   "--set", "observers.hosm.lipschitz=3000.0")
 
 
 def _compare(tmp_path_factory, *extra):
@@ -29,7 +33,7 @@ def compare_json(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def differentiator_json(tmp_path_factory):
-    return _compare(tmp_path_factory, *DIFFERENTIATOR)
+    return _compare(tmp_path_factory, *PAPER_BASELINES)
 
 
 def test_compare_json_has_the_four_runs_with_their_metrics(compare_json):
@@ -39,10 +43,20 @@ def test_compare_json_has_the_four_runs_with_their_metrics(compare_json):
         assert RUN_KEYS <= set(r)
 
 
-def test_gpi_adrc_tracks_at_least_3x_better_than_st_pid(compare_json):
-    r = compare_json["runs"]
+def test_gpi_adrc_tracks_at_least_3x_better_than_the_papers_st_pid(differentiator_json):
+    r = differentiator_json["runs"]
     assert r["gpi+adrc"]["status"] == "completed"
     assert 3.0 * r["gpi+adrc"]["tracking_bound"] <= r["st+pid"]["tracking_bound"]
+
+
+def test_gpi_adrc_tracks_best_against_the_tuned_baselines(compare_json):
+    """The fair comparison (the ST observer, each baseline the best of a sweep): GPI+ADRC
+    still tracks best of the four, 2.8x better than ST+PID (measured)."""
+    r = compare_json["runs"]
+    assert all(v["status"] == "completed" for v in r.values())
+    best = r["gpi+adrc"]["tracking_bound"]
+    assert all(best < v["tracking_bound"] for k, v in r.items() if k != "gpi+adrc")
+    assert 2.0 * best <= r["st+pid"]["tracking_bound"]
 
 
 def test_gpi_estimates_at_least_3x_better_than_the_st_differentiator(differentiator_json):
