@@ -105,11 +105,20 @@ def dask_setup(worker=None) -> None:
     build(Scenario.load(None))
 
 
+# A worker's own monitors share the GIL with the sample it runs: the statistical profiler
+# walks the worker thread's stack every 10 ms, the GIL monitor samples every 1 ms. A sweep's
+# samples are short CPU-bound runs that nobody profiles, so the cluster started here has none.
+QUIET_WORKERS = {"distributed.worker.profile.enabled": False,
+                 "distributed.admin.system-monitor.gil.enabled": False}
+
+
 def dask_local_cluster(workers: int):
-    """A LocalCluster of ``workers`` single-threaded processes, preloaded, no dashboard."""
-    distributed = _require("dask.distributed", "dask")
-    return distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
-                                    preload=[DASK_PRELOAD])
+    """A LocalCluster of ``workers`` single-threaded processes, preloaded, no dashboard, no
+    profiler (QUIET_WORKERS)."""
+    distributed, dask = _require("dask.distributed", "dask"), _require("dask", "dask")
+    with dask.config.set(QUIET_WORKERS):
+        return distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                        dashboard_address=None, preload=[DASK_PRELOAD])
 
 
 class DaskExecutor(Executor):

@@ -113,11 +113,11 @@ class PlanarLegs:
         z = [0.0] + [float(p[2]) for p in points]
         return z[0] - z[1], z[1] - z[2], z[2] - z[3]
 
-    def down(self, leg: int, alpha, beta, gamma, beta_d, gamma_d, beta_dd, gamma_dd):
-        """(down, down', down'') of ``leg`` for a torso held at ``alpha`` (alpha' = alpha'' = 0):
-        the down components of :meth:`extents`, operation for operation, with the torso
-        link's rate terms (exact zeros) left out; the joint values may be arrays (one entry
-        a time, Reference.sample)."""
+    def tip(self, leg: int, alpha, beta, gamma, beta_d, gamma_d, beta_dd, gamma_dd):
+        """(down, down', down'', forward', forward'') of ``leg`` for a torso held at ``alpha``
+        (alpha' = alpha'' = 0): the components of :meth:`extents`, operation for operation,
+        with the torso link's rate terms (exact zeros) left out; the joint values may be
+        arrays (one entry a time, Reference.sample)."""
         l0, l1, l2 = self.lengths[leg]
         p1 = beta - alpha
         p2 = beta - gamma - alpha
@@ -127,35 +127,17 @@ class PlanarLegs:
         ls2, lc2 = l2 * np.sin(p2), l2 * np.cos(p2)
         return (l0 * math.cos(-alpha) + lc1 + lc2,
                 -(ls1 * beta_d + ls2 * v2),
-                -(ls1 * beta_dd + ls2 * a2) - (lc1 * beta_d * beta_d + lc2 * v2 * v2))
+                -(ls1 * beta_dd + ls2 * a2) - (lc1 * beta_d * beta_d + lc2 * v2 * v2),
+                lc1 * beta_d + lc2 * v2,
+                lc1 * beta_dd + lc2 * a2 - (ls1 * beta_d * beta_d + ls2 * v2 * v2))
 
     def motion(self, qva: np.ndarray, alpha: float) -> tuple[tuple, tuple]:
         """For each leg (left, right): (down, down', down'', forward', forward'') of its tip
         relative to the torso centre held at pitch ``alpha``, a value per row of ``qva``
         ([q; v; a] a row per time); the interface gait shares with _floating_legs."""
         n, x = self.n, qva.T
-        out = []
-        for leg in (0, 1):
-            b, g = self.beta[leg], self.gamma[leg]
-            joints = (x[b], x[g], x[n + b], x[n + g], x[2 * n + b], x[2 * n + g])
-            down = self.down(leg, alpha, *joints)
-            _, f_d, f_dd = self.forward(leg, alpha, *joints)
-            out.append((*down, f_d, f_dd))
-        return out[0], out[1]
-
-    def forward(self, leg: int, alpha, beta, gamma, beta_d, gamma_d, beta_dd, gamma_dd):
-        """(forward, forward', forward'') of ``leg`` for a torso held at ``alpha``: the
-        forward components of :meth:`extents`, as :meth:`down` gives the down ones."""
-        l0, l1, l2 = self.lengths[leg]
-        p1 = beta - alpha
-        p2 = beta - gamma - alpha
-        v2 = beta_d - gamma_d
-        a2 = beta_dd - gamma_dd
-        ls1, lc1 = l1 * np.sin(p1), l1 * np.cos(p1)
-        ls2, lc2 = l2 * np.sin(p2), l2 * np.cos(p2)
-        return (l0 * math.sin(-alpha) + ls1 + ls2,
-                lc1 * beta_d + lc2 * v2,
-                lc1 * beta_dd + lc2 * a2 - (ls1 * beta_d * beta_d + ls2 * v2 * v2))
+        return tuple(self.tip(leg, alpha, x[b], x[g], x[n + b], x[n + g], x[2 * n + b], x[2 * n + g])
+                     for leg, (b, g) in enumerate(zip(self.beta, self.gamma)))
 
     def extents(self, leg: int, alpha, beta, gamma, d1, d2):
         """Tip of ``leg`` (0 left, 1 right): forward, down and derivatives. ``d1``/``d2`` are
