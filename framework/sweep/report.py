@@ -76,8 +76,13 @@ def _num(x) -> str:
 
 def axis_figure(plt, rows: list[dict], axis: Axis, runs: list[str]):
     panels = [*METRICS, "completed"]
-    fig, axes = plt.subplots(2, 4, figsize=(15, 7.5), constrained_layout=True)
+    keyed = axis.categorical and axis.ticks != axis.labels     # long values: numbered, spelled out in a slot
+    columns = 4
+    rows_of_panels = -(-(len(panels) + keyed) // columns)
+    fig, axes = plt.subplots(rows_of_panels, columns, figsize=(15, 3.75 * rows_of_panels), constrained_layout=True)
     axes = axes.ravel()
+    for a in axes[len(panels):]:
+        a.axis("off")
     for a, metric in zip(axes, panels):
         for i, run in enumerate(runs):
             points = axis.points([r for r in rows if r["run"] == run])
@@ -103,8 +108,7 @@ def axis_figure(plt, rows: list[dict], axis: Axis, runs: list[str]):
         if axis.categorical:
             a.set_xticks(range(len(axis.labels)), axis.ticks, fontsize=7)
     axes[0].legend(fontsize=8)
-    axes[-1].axis("off")
-    if axis.categorical and axis.ticks != axis.labels:     # long values: numbered, and spelled out here
+    if keyed:
         key = "\n".join(f"{k + 1}:  {label.replace(chr(10), ', ')}" for k, label in enumerate(axis.labels))
         axes[-1].text(0.0, 1.0, f"{axis.key}\n\n{key}", va="top", ha="left", fontsize=8, transform=axes[-1].transAxes)
     return fig
@@ -201,10 +205,10 @@ def _slug(key: str) -> str:
 def summary_rows(summary: dict) -> list[list[str]]:
     out = []
     for run, g in summary["runs"].items():
-        cells = [run, f"{g['samples']}", "--" if g["completed"] is None else f"{g['completed']:.2f}"]
+        cells = [run, f"{g['samples']}", "—" if g["completed"] is None else f"{g['completed']:.2f}"]
         for m in ("estimation_bound", "tracking_bound"):
             s = g[m]
-            cells.append("--" if s["median"] is None else f"{s['median']:.4g} [{s['q1']:.3g}, {s['q3']:.3g}], "
+            cells.append("—" if s["median"] is None else f"{s['median']:.4g} [{s['q1']:.3g}, {s['q3']:.3g}], "
                                                           f"p95 {s['p95']:.3g}")
         out.append(cells)
     return out
@@ -223,7 +227,7 @@ def axis_rows(summary: dict, axis: Axis, runs: list[str]) -> list[list[str]]:
         for run in runs:
             g = groups.get(run)
             median = None if g is None else g["tracking_bound"]["median"]
-            cells.append("--" if g is None else f"{'--' if median is None else f'{median:.3g}'} ({g['completed']:.2f})")
+            cells.append("—" if g is None else f"{'—' if median is None else f'{median:.3g}'} ({g['completed']:.2f})")
         out.append(cells)
     return out
 
