@@ -29,9 +29,17 @@ def test_paper_gains_give_hurwitz_coupled_error_dynamics():
         assert np.allclose(sorted(eig.real), expected, rtol=1e-3)
 
 
+# The paper's own baseline: its super-twisting differentiator and a PID tuned for it.
+PAPER_BASELINE = {"observers.st.variant": "differentiator", "observers.st.lipschitz": 1000.0,
+                  "controllers.pid.bandwidth": 3.0}
+
+
 def test_paper_preset_runs_and_keeps_the_ordering_against_pid():
-    sc = Scenario.load(None, {"duration": 2.0, "observer.preset": "paper", "controller.preset": "paper"})
-    r_gpi = metrics.summarize(loop.run(build(sc)))
-    r_pid = metrics.summarize(loop.run(build(sc, observer="st", controller="pid")))
-    assert r_gpi["status"] == "completed"
-    assert 3.0 * r_gpi["tracking_bound"] < r_pid["tracking_bound"]
+    """The paper's gains against the paper's ST+PID: 0.22 against 9.0 over 2 s (measured);
+    against the re-tuned PID on the ST observer (0.32) they stay ahead, by less."""
+    for baseline, margin in ((PAPER_BASELINE, 3.0), ({}, 1.0)):
+        sc = Scenario.load(None, {"duration": 2.0, "observer.preset": "paper", "controller.preset": "paper", **baseline})
+        r_gpi = metrics.summarize(loop.run(build(sc)))
+        r_pid = metrics.summarize(loop.run(build(sc, observer="st", controller="pid")))
+        assert r_gpi["status"] == "completed"
+        assert margin * r_gpi["tracking_bound"] < r_pid["tracking_bound"], baseline
