@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Install everything the tests need, then run them. This is the README's test command and
-# what CI runs (.ci/run). Extra arguments go to pytest.
+# what CI runs (.ci/run). Extra arguments go to the main pytest run.
 #   Debian packages: the AVR toolchain and simavr (the real firmware on an emulated ATmega328P),
 #   g++ (the compiled contact step, [contact] step = "native"), and Chromium (the meshcat page
 #   looked at in a headless browser).
@@ -19,4 +19,12 @@ fi
 python3 -m pip install --quiet --disable-pip-version-check -e ".[test,bench,native,dask,ray]"
 # The out-of-tree plugin example, installed on its own as a third party would (tests/test_plugin_package.py).
 python3 -m pip install --quiet --disable-pip-version-check ./docs/examples/biped-adrc-leso
-exec python3 -m pytest -q "$@"
+# The full suite on the main python3, then the fast part on every other supported CPython the
+# machine has (tests/other_pythons.sh; absent versions are skipped). Both must pass; the main
+# suite's exit status wins when it failed.
+main=0
+python3 -m pytest -q "$@" || main=$?
+others=0
+bash tests/other_pythons.sh || others=$?
+if [ "$main" != 0 ]; then exit "$main"; fi
+exit "$others"
