@@ -150,7 +150,7 @@ def check_outputs(files: dict | None = None, folders: dict | None = None) -> Non
         p = Path(path)
         if option == "--log":
             format_for_writing(p)
-        if p.is_dir():
+        if p.is_dir() or str(path).endswith(("/", os.sep)):
             raise ConfigError(f"{option} {path}: is a folder; give a file name")
         _writable(p.parent if not p.exists() else p, option, path)
     for option, path in (folders or {}).items():

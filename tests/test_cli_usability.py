@@ -124,6 +124,9 @@ def test_output_paths_are_checked_before_the_run(cli, tmp_path):
     res = cli("compare", "--json", tmp_path)                      # a folder where a file is wanted
     one_line(res, "--json", "is a folder")
     assert res.stdout == ""                                        # nothing ran
+    res = cli("simulate", "--json", f"{tmp_path}/new/", "--quiet")  # a folder that does not exist yet
+    one_line(res, "--json", "is a folder")
+    assert not (tmp_path / "new").exists()
     (tmp_path / "a-file").write_text("")
     one_line(cli("simulate", "--plots", tmp_path / "a-file", "--quiet"), "--plots", "is a file")
     one_line(cli("simulate", "--log", tmp_path / "run.txt", "--quiet"), "run.txt", ".mcap, .npz")
