@@ -19,7 +19,8 @@ def add_parser(sub) -> None:
                                    "scenario's [observers.NAME]/[controllers.NAME] tables, as compare runs them. "
                                    "For a robot over a serial or CAN link use 'biped-adrc hil'.",
                        epilog="The metrics: estimation and tracking ultimate bounds (the last second), convergence "
-                              "time, RMS tracking, peak |u|, total variation of u (docs/reproduction.md). JSON: "
+                              "time, RMS tracking, peak |u|, time saturated, total variation of u, stance slip "
+                              "(docs/reproduction.md). JSON: "
                               "scenario, actuation, run (the metrics, its status and what the errors are against), "
                               "events, plugins. A run that diverges exits with 3, one ended by a safe stop with 4.")
     add_scenario_args(p)

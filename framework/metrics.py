@@ -7,7 +7,8 @@ positions (velocities unknown): the summary's ``against`` says which. For each: 
 and for tracking the convergence time (first time after which the norm stays within twice
 its ultimate bound; None when there is none: the norm was never outside that band, so the
 error never came down from anything, or it is still outside at the end) and the RMS.
-Effort: peak |u| and its total variation (chattering). Stance slip: the loaded tips'
+Effort: peak |u|, the time the command spent saturated (any coordinate clipped to its
+limit) and its total variation (chattering). Stance slip: the loaded tips'
 horizontal travel over the reference's last cycle (slip.py; the last second for a reference
 with no cycle), where the log has contact forces and ``tips`` gives the tips' positions.
 """
@@ -24,8 +25,8 @@ WINDOW_S = 1.0
 # The comparison table of `simulate`, `compare` and `report`: (key of summarize, header, format).
 COLUMNS = [("estimation_bound", "est.bound", ".4f"), ("tracking_bound", "trk.bound", ".4f"),
            ("convergence_time_s", "conv.t[s]", ".3f"), ("rms_tracking", "rms.trk", ".4f"),
-           ("max_abs_u", "max|u|", ".1f"), ("u_total_variation", "TV(u)", ".1f"),
-           ("stance_slip_m", "slip[m]", ".5f")]
+           ("max_abs_u", "max|u|", ".1f"), ("saturation_s", "sat[s]", ".3f"),
+           ("u_total_variation", "TV(u)", ".1f"), ("stance_slip_m", "slip[m]", ".5f")]
 
 
 def cell(value, fmt: str) -> str:
@@ -83,6 +84,14 @@ def cycle_slip(log: RunLog, tips) -> float | None:
     return stance_slip(np.array([tips(row) for row in q]), np.nan_to_num(forces[last]))
 
 
+def saturation_time(log: RunLog) -> float:
+    """Seconds during which the saturation clipped the command (u != u_cmd on a coordinate)."""
+    u, asked = log["u"], log["u_cmd"]
+    finite = np.isfinite(u).all(axis=1) & np.isfinite(asked).all(axis=1)
+    clipped = np.any(u != asked, axis=1) & finite
+    return float(np.count_nonzero(clipped) * log.meta.get("period", 0.0))
+
+
 def summarize(log: RunLog, tips=None) -> dict:
     """The metrics of a run; ``tips``: the robot's tip positions of a configuration (for the
     stance slip), e.g. Robot.tip_positions of the plant."""
@@ -108,6 +117,7 @@ def summarize(log: RunLog, tips=None) -> dict:
         "convergence_time_s": conv,
         "rms_tracking": rms,
         "max_abs_u": float(np.max(np.abs(u))) if len(u) else 0.0,
+        "saturation_s": saturation_time(log),
         "u_total_variation": float(np.sum(np.abs(np.diff(u, axis=0)))) if len(u) > 1 else 0.0,
         "stance_slip_m": slip,
         "duration_s": float(t[-1] - t[0]) if len(t) else 0.0,

@@ -51,3 +51,11 @@ def test_the_walking_reference_keeps_the_stance_foot_where_stepping_in_place_sli
         assert slip < most
     else:
         assert slip > 0.1                      # half a metre a cycle, measured
+
+
+def test_saturation_time_counts_the_ticks_the_command_was_clipped():
+    held = run_scenario(Scenario.load(None, {"duration": 0.5, "robot.torso": "supported",
+                                             "actuation.limit": 0.001})).metrics
+    assert held["saturation_s"] == pytest.approx(0.5 + 0.005)      # every tick, t = 0 included
+    free = run_scenario(Scenario.load(None, {"duration": 0.5})).metrics
+    assert free["saturation_s"] == 0.0 and free["max_abs_u"] < 1000.0

@@ -77,9 +77,9 @@ def _num(x) -> str:
 def axis_figure(plt, rows: list[dict], axis: Axis, runs: list[str]):
     panels = [*METRICS, "completed"]
     keyed = axis.categorical and axis.ticks != axis.labels     # long values: numbered, spelled out in a slot
-    columns = 4
+    columns = 5
     rows_of_panels = -(-(len(panels) + keyed) // columns)
-    fig, axes = plt.subplots(rows_of_panels, columns, figsize=(15, 3.75 * rows_of_panels), constrained_layout=True)
+    fig, axes = plt.subplots(rows_of_panels, columns, figsize=(18.75, 3.75 * rows_of_panels), constrained_layout=True)
     axes = axes.ravel()
     for a in axes[len(panels):]:
         a.axis("off")

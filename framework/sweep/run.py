@@ -18,7 +18,7 @@ from ..runner import run_label, run_scenario
 from .spec import SweepSpec
 
 METRICS = ("estimation_bound", "tracking_bound", "convergence_time_s", "rms_tracking", "max_abs_u",
-           "u_total_variation", "stance_slip_m")
+           "saturation_s", "u_total_variation", "stance_slip_m")
 
 
 def cell(value):

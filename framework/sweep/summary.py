@@ -31,10 +31,18 @@ def summarize(rows: list[dict], axes: list[str]) -> dict:
     runs = sorted({r["run"] for r in rows}, key=[r["run"] for r in rows].index)
     out = {"runs": {run: group([r for r in rows if r["run"] == run]) for run in runs}, "axes": {}}
     for axis in axes:
-        values = sorted({r.get(axis) for r in rows}, key=value_order)
+        values = axis_values(rows, axis)
         out["axes"][axis] = {str(v): {run: group([r for r in rows if r["run"] == run and r.get(axis) == v])
                                       for run in runs} for v in values}
     return out
+
+
+def axis_values(rows: list[dict], axis: str) -> list:
+    """The values an axis took: numbers in their order; otherwise (tables, lists, strings) in
+    the order of the samples, which is the file's (as the study's report draws them)."""
+    seen = list(dict.fromkeys(r.get(axis) for r in sorted(rows, key=lambda r: r.get("sample", 0))))
+    numeric = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in seen)
+    return sorted(seen, key=value_order) if numeric else seen
 
 
 def value_order(value):
