@@ -48,7 +48,7 @@ def main(args) -> int:
         sources = {label: log_path(label) for label in result.logs} if log_path else None
         bar = Progress("figures", not args.quiet)
         try:
-            report.write_report(result.logs, args.plots, sources, progress=bar)
+            report.write_report(result.logs, args.plots, sources, progress=bar, results=results)
         finally:
             bar.close()
     if not args.quiet:

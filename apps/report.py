@@ -38,12 +38,12 @@ def main(args) -> int:
     from biped_adrc import report     # matplotlib: only when a report is drawn
     check_outputs({"--json": args.json}, {"--out": args.out})
     logs, sources = report.open_runs(args.runs)
+    results = report.summaries(logs)
     bar = Progress("report", not args.quiet)
     try:
-        written = report.write_report(logs, args.out, sources, progress=bar)
+        written = report.write_report(logs, args.out, sources, progress=bar, results=results)
     finally:
         bar.close()
-    results = report.summaries(logs)
     if not args.quiet:
         print(format_table(results, metrics.COLUMNS))
         print(f"wrote {len(written)} files to {args.out}: report.md, report.html and "

@@ -64,7 +64,8 @@ def main(args) -> int:
         from biped_adrc import report
         bar = Progress("figures", not args.quiet)
         try:
-            report.write_report({label: log}, args.plots, {label: args.log} if args.log else None, progress=bar)
+            report.write_report({label: log}, args.plots, {label: args.log} if args.log else None, progress=bar,
+                                results={label: result})
         finally:
             bar.close()
     if not args.quiet:

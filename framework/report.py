@@ -93,9 +93,12 @@ def summaries(logs: dict) -> dict[str, dict]:
     return {label: metrics.summarize(log, tips=tips_of_run(log.meta)) for label, log in logs.items()}
 
 
-def write_report(logs: dict, out_dir, sources: dict | None = None, progress=None) -> list[Path]:
+def write_report(logs: dict, out_dir, sources: dict | None = None, progress=None,
+                 results: dict | None = None) -> list[Path]:
     """Figs. 2-5 (PNG and SVG), report.md and report.html of ``logs`` (label -> RunLog) in
-    ``out_dir``; ``sources`` (label -> file) names where each run was read from. The paths.
+    ``out_dir``; ``sources`` (label -> file) names where each run was read from; ``results``
+    (label -> metrics) the runs' metrics when the caller has them, else :func:`summaries`.
+    The paths.
 
     All of it or nothing: the files are written into a folder of their own beside ``out_dir``
     and moved in only once every one is complete. ``progress(fraction)`` is told after each
@@ -104,7 +107,7 @@ def write_report(logs: dict, out_dir, sources: dict | None = None, progress=None
     done = (lambda k: progress(k / steps)) if progress is not None else (lambda k: None)
     with staged(out_dir) as (staging, written):
         written += figures.run_figures(logs, staging, progress=done)
-        results = summaries(logs)
+        results = results if results is not None else summaries(logs)
         sources = sources or {}
         written += [staging / "report.md", staging / "report.html"]
         write_text(written[-2], _markdown(logs, results, sources))

@@ -127,7 +127,7 @@ class SuperTwistingObserver(Observer):
         self.z0 = np.zeros(self.n)
         self.z1 = np.zeros(self.n)
         self.rho = np.zeros(self.n)
-        self.injection = np.zeros(self.n)       # the mean of the output injection into z1' last period
+        self.injection = np.zeros(self.n)       # the observer's output injection into v-hat' last period
         self._half_T = 0.5 * T if params.discretisation == "implicit" else 0.0
         self._y_prev = np.zeros(self.n)
 
@@ -142,8 +142,9 @@ class SuperTwistingObserver(Observer):
     def update(self, t: float, y: np.ndarray, gu: np.ndarray) -> Estimate:
         y = np.asarray(y, dtype=float)
         drive = np.asarray(gu, dtype=float) if self.model_based else None
-        self.injection = self._implicit_step(y, drive) if self._implicit else self._euler_steps(y, drive)
+        sign = self._implicit_step(y, drive) if self._implicit else self._euler_steps(y, drive)
         if self.model_based:
+            self.injection = -self.k2 * sign
             self.rho = self.rho + self._blend * (self.injection - self.rho)
         return self._estimate()
 
@@ -158,7 +159,7 @@ class SuperTwistingObserver(Observer):
         return Estimate(stacked[:n], stacked[n:2 * n], stacked[2 * n:], stacked)
 
     def _implicit_step(self, y: np.ndarray, gu: np.ndarray | None) -> np.ndarray:
-        """One implicit step; returns the mean output injection of z1' over the period."""
+        """One implicit step; returns s, the sign of the new error (in [-1, 1] on the sliding set)."""
         T = self.T
         if gu is None:
             z1 = self.z1
@@ -171,16 +172,17 @@ class SuperTwistingObserver(Observer):
         root = np.sqrt(self._half_Tk1_sq + excess) - self._half_Tk1     # |e_k|^(1/2)
         self.z0 = y + s * (root * root)
         self.z1 = z1 - self._Tk2 * s
-        return -self.k2 * s
+        return s
 
     def _euler_steps(self, y: np.ndarray, gu: np.ndarray | None) -> np.ndarray:
+        """``substeps`` explicit steps; returns the sign averaged over them."""
         z0, z1, tau, dy = self.z0, self.z1, self._tau, y - self._y_prev
-        injection = np.zeros(self.n)
+        signs = np.zeros(self.n)
         for f in self._fractions:
             e = z0 - (self._y_prev + f * dy)
             s = np.sign(e)
             z0 = z0 + tau * (z1 - self.k1 * np.sqrt(np.abs(e)) * s)
             z1 = z1 - tau * self.k2 * s if gu is None else z1 + tau * (gu - self.k2 * s)
-            injection -= self.k2 * s
+            signs += s
         self.z0, self.z1, self._y_prev = z0, z1, y.copy()
-        return injection / len(self._fractions)
+        return signs / len(self._fractions)

@@ -89,8 +89,8 @@ class PlanarLegs:
         if missing:
             raise ModelError(f"{robot.source}: base coordinates {', '.join(BASE)} need the leg "
                              f"joints of the planar biped; missing {', '.join(missing)}")
-        self.x0, self.y0, self.alpha = (names.index(c) for c in BASE)
-        self.forward_index, self.height_index, self.pitch_index = self.x0, self.y0, self.alpha
+        # x0, y0, alpha: the base's forward, height and pitch coordinates
+        self.forward_index, self.height_index, self.pitch_index = (names.index(c) for c in BASE)
         self.n = robot.n
         self.beta = tuple(names.index(h) for h, _ in LEG_JOINTS)
         self.gamma = tuple(names.index(k) for _, k in LEG_JOINTS)

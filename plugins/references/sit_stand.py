@@ -127,6 +127,6 @@ class SitStandReference(Reference):
         legs = self._legs
         f, d, f_d, d_d, f_dd, d_dd = legs.extents(0, alpha[0], hip[0], knee[0],
                                                   (alpha[1], hip[1], knee[1]), (alpha[2], hip[2], knee[2]))
-        qva[:, legs.x0] = -f, -f_d, -f_dd
-        qva[:, legs.y0] = d, d_d, d_dd
-        qva[:, legs.alpha] = alpha
+        qva[:, legs.forward_index] = -f, -f_d, -f_dd
+        qva[:, legs.height_index] = d, d_d, d_dd
+        qva[:, legs.pitch_index] = alpha
