@@ -328,3 +328,39 @@ def test_gpi_estimates_velocity_better_than_st_under_an_unknown_disturbance(bipe
     e_sto = np.max(np.abs(V_sto[late, 0] - v[late]))
     assert e_gpi < 0.1 * e_st
     assert e_sto < 0.1 * e_st                    # the model and the applied input do the same for ST
+
+
+@pytest.mark.parametrize("delay, command_delay", [(1, 0), (2, 0), (0, 1), (2, 1)])
+def test_gpi_compensates_a_known_link_delay(delay, command_delay):
+    """Samples ``delay`` periods old and commands acting ``command_delay`` periods after they
+    were written: with the delays given, the GPI observer's estimate is of the state *now*
+    (the Smith predictor on its own model), exact for a quadratic disturbance; without them
+    it is wrong by far more."""
+    robot = Robot.from_urdf("urdf/planar_biped.urdf")
+    T = 0.005
+    t = np.arange(0.0, 3.0, T)
+    rng = np.random.default_rng(3)
+    written = rng.normal(scale=4.0, size=(len(t), robot.n))      # the command written at tick j
+    acting = np.vstack([np.zeros((command_delay, robot.n)), written[:len(t) - command_delay]])
+    d_poly = [0.5, -0.8, 0.3]
+    truth = [double_integrator(t, d_poly, acting[:, i]) for i in range(robot.n)]
+    q = np.column_stack([c[0] for c in truth])
+    v = np.column_stack([c[1] for c in truth])
+    y = np.vstack([np.repeat(q[:1], delay, axis=0), q[:len(t) - delay]])   # y_k = q_{k - delay}
+    errors = {}
+    for told in (True, False):
+        keys = {"order": 2, "bandwidth": 60.0}
+        if told:
+            keys.update(delay_ticks=delay, command_delay_ticks=command_delay)
+        obs = GPIObserver(build(GPIParams, keys, "[observer]"), context(robot, T))
+        Q, V, R = run(obs, y, written, t)
+        late = t >= 2.0
+        errors[told] = max(np.abs(Q - q)[late].max(), np.abs(V - v)[late].max() * T,
+                           np.abs(R[late[1:]] - np.polyval(d_poly[::-1], t[1:][late[1:]])[:, None]).max() * T * T)
+    assert errors[True] < 1e-8
+    assert errors[False] > 1e4 * errors[True] and errors[False] > 1e-6
+
+
+def test_gpi_delay_keys_are_checked():
+    with pytest.raises(ConfigError, match="delay_ticks: must be an integer from 0 to 100, got -1"):
+        GPIObserver(build(GPIParams, {"delay_ticks": -1}, "[observer]"), context(Robot.from_urdf("urdf/planar_biped.urdf")))

@@ -25,10 +25,17 @@ Discretisations (the observer runs once per control period T):
 - ``rk4``: one classical Runge-Kutta step of the continuous observer (12), gu held and y
   linearly interpolated between the last two samples (the information a sampled observer
   has), like the plant's fixed-step RK4 in section 8. Its map is checked to be stable.
+
+A known link delay (``delay_ticks``: the sample is that many periods old; ``command_delay_ticks``:
+a command acts that many periods after it was written) is compensated as a Smith predictor
+on the observer's own model: the observer runs on the old sample paired with the input that
+acted then, and its estimate is carried forward to now through the extended model (eqs. 5,
+10-11) with the inputs applied since -- exact for a degree-p polynomial disturbance.
 """
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -39,7 +46,7 @@ from biped_adrc.gains import bandwidth_poles, chain, check_hurwitz, observer_gai
 from biped_adrc.observer import Observer
 from biped_adrc.types import Estimate
 
-from ._discrete import per_coordinate, validated
+from ._discrete import chain_exponential, per_coordinate, validated
 
 # Section 8 prints H = [46 80 60 25 30 25 40]^T and L = 7.5 x [25 25 25 35 35 35 35]^T as
 # 7-vectors for p = 2. Read per coordinate i: the position/velocity part of the error has a
@@ -81,6 +88,10 @@ class GPIParams:
         "help": "'paper': the H and L of section 8, poles (s+H_i)^2 (s+L_i)^3 (needs p = 2, 7 coordinates)"})
     discretisation: str = field(default="zoh", metadata={
         "help": "'zoh': exact sampled-data observer (default); 'rk4': one RK4 step of eq. (12) per period"})
+    delay_ticks: int = field(default=0, metadata={
+        "help": "known age of each sample, in periods: the estimate is predicted forward over it (Smith predictor)"})
+    command_delay_ticks: int = field(default=0, metadata={
+        "help": "known periods between writing a command and its acting: each sample is paired with the input that acted"})
 
     def validate(self) -> None:
         if isinstance(self.order, bool) or not isinstance(self.order, int) or not 0 <= self.order <= 6:
@@ -103,6 +114,10 @@ class GPIParams:
                 raise ValueError(f"key 'gains' needs lists of p+3 = {states} values [h1, h2, l0..lp], got {bad[0]}")
         if not np.all(np.asarray(self.bandwidth, dtype=float) > 0):
             raise ValueError(f"key 'bandwidth' must be positive, got {self.bandwidth}")
+        for key in ("delay_ticks", "command_delay_ticks"):
+            value = getattr(self, key)
+            if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= 100:
+                raise ValueError(f"key '{key}' must be an integer from 0 to 100, got {value!r}")
 
 
 def _pole(p) -> complex:
@@ -251,6 +266,22 @@ class GPIObserver(Observer):
         # Views of w, written through with [...] (cheaper than slice assignment every tick).
         w = self._w
         self._w_x, self._w_yp, self._w_y, self._w_gu = w[self._x_part], w[self._yp_part], w[self._y_part], w[self._gu_part]
+        # The delay compensation: the inputs of the last d + c + 1 ticks, and the model that
+        # carries a state one period forward under a held input (eqs. 5, 10-11, exactly).
+        self._ahead, self._lag = params.delay_ticks, params.delay_ticks + params.command_delay_ticks
+        self._inputs = deque(maxlen=self._lag + 1)
+        self._Phi = chain_exponential(N - 1, T)
+        self._Gam = np.zeros(N)
+        self._Gam[:2] = 0.5 * T * T, T
+
+    def _predicted(self, x: np.ndarray) -> np.ndarray:
+        """The observer's state at the sample's time, carried to now with the inputs that
+        acted since (the oldest first)."""
+        X = x.reshape(self.states, self.n)
+        inputs = list(self._inputs)
+        for i in range(self._ahead):
+            X = self._Phi @ X + np.outer(self._Gam, inputs[i + 1])
+        return X.reshape(-1)
 
     def _estimate(self, x: np.ndarray) -> Estimate:
         return Estimate(x[self._q_part], x[self._v_part], x[self._rho_part], x[self._stacked_part])
@@ -260,13 +291,19 @@ class GPIObserver(Observer):
         w[:] = 0.0
         w[self._q_part] = y0
         w[self._yp_part] = y0
+        self._inputs.extend([np.zeros(self.n)] * (self._lag + 1))   # nothing acted before the start
         return self._estimate(w[self._x_part].copy())
 
     def update(self, t: float, y: np.ndarray, gu: np.ndarray) -> Estimate:
         self._w_y[...] = y
+        if self._lag:
+            self._inputs.append(np.array(gu))
+            gu = self._inputs[0]          # the input that acted over the period the sample ends
         self._w_gu[...] = gu
         x = self._M.dot(self._w)
         self._w_x[...] = x
         if self._uses_previous:
             self._w_yp[...] = y
+        if self._ahead:
+            x = self._predicted(x)
         return Estimate(x[self._q_part], x[self._v_part], x[self._rho_part], x[self._stacked_part])
