@@ -80,3 +80,30 @@ def test_pid_integrator_freezes_while_saturated_against_the_error(ctx):
     pid.saturated(pid._u)                        # not clipped: integrates again
     pid.compute(0.01, est, ref, g_inv)
     assert np.all(pid.integral > before)
+
+
+def test_adrc_limits_the_cancelled_disturbance_in_magnitude_and_rate(ctx):
+    """rho_limit clips the rho0-hat that eq. (13) cancels; rho_rate_limit lets it move at most
+    rate x T a period, from where it was; with both off the law is unchanged."""
+    q = _q0()
+    a = ctx.actuated
+    ref = ReferenceSample(q=q, v=np.zeros(7), a=np.zeros(7))
+    g, g_inv = ctx.input_gain.at(q)
+
+    def cancelled(ctl, rho):        # -(g u) on the driven coordinates, with sigma = 0
+        return -(g @ ctl.compute(0.0, Estimate(q=q, v=np.zeros(7), rho=rho), ref, g_inv))[a]
+
+    big = np.full(7, 80.0)
+    clipped = ADRCController(build(ADRCParams, {"rho_limit": 25.0}, "[controller]"), ctx)
+    assert np.allclose(cancelled(clipped, big), 25.0) and np.allclose(cancelled(clipped, -big), -25.0)
+    assert np.allclose(cancelled(clipped, np.full(7, 3.0)), 3.0)
+    rated = ADRCController(build(ADRCParams, {"rho_rate_limit": 1000.0}, "[controller]"), ctx)
+    assert np.allclose(cancelled(rated, np.zeros(7)), 0.0)
+    steps = [cancelled(rated, big) for _ in range(3)]          # 1000 x 0.005 = 5 a period
+    assert np.allclose(steps, [[5.0] * len(a), [10.0] * len(a), [15.0] * len(a)])
+    rated.reset()
+    assert np.allclose(cancelled(rated, big), 80.0)             # no history after a reset
+    plain = ADRCController(build(ADRCParams, {}, "[controller]"), ctx)
+    assert np.allclose(cancelled(plain, big), 80.0)
+    with pytest.raises(ConfigError, match="rho_limit: must be >= 0"):
+        ADRCController(build(ADRCParams, {"rho_limit": -1.0}, "[controller]"), ctx)

@@ -4,6 +4,12 @@ sigma = x-hat - x*, with K from Ackermann's formula (eq. 15) for the desired pol
 Works with any observer: when the observer supplies no disturbance estimate (e.g. the
 super-twisting differentiator) rho0-hat = 0 and this is a computed-torque PD on the
 estimated state.
+
+Optionally the rho0-hat that eq. (13) cancels is limited in magnitude and in rate (off by
+default). A high-gain observer's estimates peak in a transient (at start, at an impact);
+saturating them outside the set the true signal lives in keeps the peak out of the command
+(Esfandiari & Khalil 1992; Khalil & Praly 2014, section 3), and a rate limit keeps an
+impulse seen by the extended state from being cancelled at once.
 """
 
 from __future__ import annotations
@@ -31,6 +37,10 @@ class ADRCParams:
     cancel_disturbance: bool = field(default=True, metadata={"help": "subtract rho0-hat (false: plain output-feedback PD)"})
     feedforward: str = field(default="hold", metadata={
         "help": "'hold': s(x*) averaged over the coming period (exact for a held command); 'sample': s(x*(t_k))"})
+    rho_limit: float = field(default=0.0, metadata={
+        "help": "|rho0-hat| cancelled at most this (0: no limit)", "unit": "m/s^2 or rad/s^2"})
+    rho_rate_limit: float = field(default=0.0, metadata={
+        "help": "rho0-hat cancelled changes at most this fast (0: no limit)", "unit": "m/s^3 or rad/s^3"})
 
     def validate(self) -> None:
         if self.preset not in ("", "paper"):
@@ -43,6 +53,9 @@ class ADRCParams:
             raise ValueError(f"key 'bandwidth' must be positive, got {self.bandwidth}")
         if self.feedforward not in ("hold", "sample"):
             raise ValueError(f"key 'feedforward' = {self.feedforward!r} is not allowed; allowed: 'hold', 'sample'")
+        for key in ("rho_limit", "rho_rate_limit"):
+            if not getattr(self, key) >= 0.0:
+                raise ValueError(f"key '{key}' must be >= 0 (0: no limit), got {getattr(self, key)}")
 
 
 def feedforward(ref, kind: str) -> np.ndarray:
@@ -84,7 +97,22 @@ class ADRCController(Controller):
         rows = np.arange(m)
         self._E = np.zeros((m, 3 * n))
         self._E[rows, self.act], self._E[rows, n + self.act], self._E[rows, 2 * n + self.act] = -self.kp, -self.kd, -1.0
-        self._stacked = self._hold and self._cancel
+        self._limit, self._step = params.rho_limit, params.rho_rate_limit * float(context.period)
+        self._stacked = self._hold and self._cancel and not (self._limit or self._step)
+        self._rho_prev = None
+
+    def reset(self) -> None:
+        self._rho_prev = None
+
+    def _limited(self, rho: np.ndarray) -> np.ndarray:
+        """rho0-hat within +-rho_limit and moving at most rho_rate_limit T a period."""
+        if self._limit:
+            rho = np.clip(rho, -self._limit, self._limit)
+        if self._step:
+            if self._rho_prev is not None:
+                rho = self._rho_prev + np.clip(rho - self._rho_prev, -self._step, self._step)
+            self._rho_prev = rho
+        return rho
 
     def compute(self, t, estimate, ref, g_inv):
         if self._stacked and estimate.stacked is not None and ref.stacked is not None:
@@ -98,5 +126,5 @@ class ADRCController(Controller):
             rho = None if rho is None else rho[a]
         nu = ff - self.kp * (q - q_ref) - self.kd * (v - v_ref)
         if rho is not None and self._cancel:
-            nu = nu - rho
+            nu = nu - (self._limited(rho) if self._limit or self._step else rho)
         return g_inv.dot(nu)
