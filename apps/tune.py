@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from biped_adrc import certificate_check, loop, metrics
 from biped_adrc.errors import ConfigError
 from biped_adrc.scenario import build
 from biped_adrc.tuner import make_tuner
@@ -108,27 +109,16 @@ def _gains_table(design, where: str | None = None) -> dict:
 
 def _check(args, tuner, design, method: str) -> dict:
     """The certificate against the nonlinear closed loop: simulate with the designed gains,
-    measure f0 of Assumption 1 on the second half of the run (biped_adrc.disturbance),
-    certify the gains for it, compare the ultimate bounds over the driven coordinates."""
-    from biped_adrc import loop, metrics
-    from biped_adrc.disturbance import assumption_bounds, lumped_disturbance
-
+    measure f0 of Assumption 1 on the second half of the run, certify the gains for it and
+    compare the ultimate bounds over the driven coordinates (biped_adrc.certificate_check)."""
     scenario = load_scenario(args, _gains_table(design))
     exp = build(scenario)
     log = loop.run(exp, progress=Progress("check", not args.quiet))
     run = metrics.summarize(log)
-    t, rho = lumped_disturbance(log, exp.context.input_gain)
     act = exp.context.actuated
-    bounds = assumption_bounds(t, rho[:, act], since=0.5 * float(log["t"][-1]))
-    cert = tuner.certify(*(np.asarray(g)[act] for g in (design.H, design.L, design.K)), bounds["f0"])
-    if cert is None:
-        raise ConfigError(f"--check: tuner '{method}' gives no certificate; use --method riccati or ellipsoid")
-    measured, certified = run["tracking_bound"], cert["tracking_bound"]
-    return {"status": run["status"], "duration_s": float(log["t"][-1]), "since_s": bounds["since_s"],
-            "coordinates": [exp.context.nominal.names[i] for i in act], "f0": bounds["f0"].tolist(),
-            "disturbance_center": bounds["center"].tolist(), "measured_tracking_bound": measured,
-            "certified_tracking_bound": certified, "ratio": measured / certified, "holds": bool(measured <= certified),
-            "certified_per_coordinate": [c["tracking_bound"] for c in cert["systems"]]}
+    result = certificate_check.check(exp, log, tuner, method, run["tracking_bound"],
+                                     gains=tuple(np.asarray(g)[act] for g in (design.H, design.L, design.K)))
+    return {"status": run["status"], "duration_s": float(log["t"][-1]), **result}
 
 
 def _assumption(params) -> dict | None:

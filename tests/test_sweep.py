@@ -112,11 +112,36 @@ def test_bad_axes_are_one_line_errors_before_anything_is_written(cli, tmp_path, 
     ('base = "nosuch.toml"', ["s.toml: base: nosuch.toml: scenario file not found"]),
     ('sample = 3', ["s.toml: sample: unknown key; allowed: base, runs, samples"]),
     ('[scenario]\nduration = -1.0', ["s.toml: [scenario] duration: must be a positive number"]),
+    ('certify = ["lmi"]', ["s.toml: certify: unknown tuner 'lmi'; installed:", "ellipsoid"]),
+    ('certify = "ellipsoid"', ["s.toml: certify: must be a list of tuner names"]),
 ])
 def test_bad_sweep_files_are_one_line_errors(tmp_path, text, words):
     with pytest.raises(ConfigError) as err:
         spec_mod.load(write(tmp_path, text + "\n"))
     assert all(w in str(err.value) for w in words), str(err.value)
+
+
+def test_certify_sets_each_runs_certificate_beside_its_measured_bound(cli, tmp_path):
+    """``certify``: every completed GPI+ADRC row carries the certified bound that ``tune
+    --check`` gives for the same scenario; a run without GPI gains carries none; the summary
+    says how often the certificate held."""
+    path = write(tmp_path, 'runs = ["gpi+adrc", "st+pid"]\ncertify = ["ellipsoid"]\n[scenario]\nduration = 1.0\n'
+                           '[axes]\n"plant_perturbation.mass_scale" = {grid = [0.8, 1.2]}\n')
+    res = cli("sweep", path, "--out", tmp_path / "out", "--quiet", "--json", tmp_path / "s.json")
+    assert res.returncode == 0, res.stderr
+    rows = pq.read_table(tmp_path / "out" / "results.parquet").to_pylist()
+    gpi = [r for r in rows if r["run"] == "gpi+adrc"]
+    assert [r["certified_bound_ellipsoid"] is None for r in rows if r["run"] == "st+pid"] == [True, True]
+    assert all(r["status"] == "completed" and r["certified_bound_ellipsoid"] > 0 for r in gpi)
+    check = cli("tune", "--method", "ellipsoid", "--check", "--duration", "1.0", "--quiet", "--json", "-",
+                "--set", "plant_perturbation.mass_scale=1.2")
+    assert check.returncode == 0, check.stderr
+    c = json.loads(check.stdout)["check"]
+    assert math.isclose(gpi[1]["certified_bound_ellipsoid"], c["certified_tracking_bound"], rel_tol=1e-6)
+    assert math.isclose(gpi[1]["tracking_bound"], c["measured_tracking_bound"], rel_tol=1e-9)
+    summary = json.loads((tmp_path / "s.json").read_text())["summary"]["runs"]
+    holds = sum(r["tracking_bound"] <= r["certified_bound_ellipsoid"] for r in gpi) / 2
+    assert summary["gpi+adrc"]["holds_ellipsoid"] == holds and summary["st+pid"]["holds_ellipsoid"] is None
 
 
 def test_a_missing_executor_names_its_extra(tmp_path, monkeypatch, capsys):

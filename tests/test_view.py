@@ -282,7 +282,7 @@ def test_the_reference_ghost_lets_what_is_behind_it_show_through(runs, browser, 
     alpha = (ghost - behind)[covered] / (opaque - behind)[covered]
     assert alpha.size > MIN_PIXELS
     assert np.median(alpha) == pytest.approx(palette.GHOST_OPACITY, abs=0.1)
-    r, g, b = behind[..., 0], behind[..., 1], behind[..., 2]
+    r, b = behind[..., 0], behind[..., 2]
     ground = (r - b > 8) & (r > 140) & (r < 225)             # the slab's warm grey, not the bluish background
     over_ground = covered & ground[..., None]
     assert over_ground.sum() > MIN_PIXELS, "the ghost does not overlap the ground"

@@ -23,7 +23,7 @@ import pyarrow.parquet as pq
 
 from .. import __version__, toml
 from ..errors import ConfigError
-from .run import METRICS
+from .run import METRICS, certified_column
 from .spec import SweepSpec
 
 RESULTS, SWEEP, JOURNAL = "results.parquet", "sweep.toml", "journal"
@@ -36,7 +36,8 @@ def schema(spec: SweepSpec) -> pa.Schema:
     return pa.schema([("sample", pa.int64()), ("seed", pa.int64()),
                       *[(a.key, _axis_type(a)) for a in spec.axes],
                       ("run", pa.string()), ("status", pa.string()), ("error", pa.string()),
-                      *[(m, pa.float64()) for m in METRICS], ("wall_s", pa.float64())])
+                      *[(m, pa.float64()) for m in METRICS], ("wall_s", pa.float64()),
+                      *[(certified_column(m), pa.float64()) for m in spec.certify]])
 
 
 def _axis_type(axis) -> pa.DataType:

@@ -13,8 +13,10 @@ import json
 import time
 import traceback
 
+from .. import certificate_check
 from ..errors import UserError
 from ..runner import run_label, run_scenario
+from ..tuner import make_tuner
 from .spec import SweepSpec
 
 METRICS = ("estimation_bound", "tracking_bound", "convergence_time_s", "rms_tracking", "max_abs_u",
@@ -54,8 +56,34 @@ def run_sample(spec: SweepSpec, index: int) -> list[dict]:
         ending = [e["detail"] for e in run.log.events if e["kind"] == m["status"]]
         rows.append({**head, "run": run_label(observer, controller), "status": m["status"],
                      "error": ending[-1] if ending and m["status"] != "completed" else "",
-                     **{key: _number(m[key]) for key in METRICS}, "wall_s": time.perf_counter() - start})
+                     **{key: _number(m[key]) for key in METRICS}, "wall_s": time.perf_counter() - start,
+                     **_certified(spec, scenario, run)})
     return rows
+
+
+CERTIFIED_PREFIX = "certified_bound_"
+
+
+def certified_column(method: str) -> str:
+    return CERTIFIED_PREFIX + method
+
+
+def _certified(spec: SweepSpec, scenario, run) -> dict:
+    """The certified tracking bound of each of the sweep's tuners for the disturbance this run
+    measured; null where there is none (a run that did not complete, a run without GPI and
+    eq. (13) gains)."""
+    out = {certified_column(m): None for m in spec.certify}
+    if not spec.certify or run.metrics["status"] != "completed":
+        return out
+    try:
+        gains = certificate_check.run_gains(run.exp)
+    except UserError:
+        return out
+    for method in spec.certify:
+        tuner, _ = make_tuner(scenario, run.exp.context, method)
+        check = certificate_check.check(run.exp, run.log, tuner, method, run.metrics["tracking_bound"], gains)
+        out[certified_column(method)] = check["certified_tracking_bound"]
+    return out
 
 
 def _number(value) -> float | None:

@@ -14,6 +14,10 @@
     "transport.delay_ticks" = {list = [0, 1, 2]}
     "transport.command_delay_ticks" = {list = [0, 1, 1]}
 
+``certify = ["ellipsoid", "riccati"]`` (optional) sets, for every GPI+ADRC-type run, the
+certificate of those tuners for the disturbance the run measured beside its measured bound
+(certificate_check.py; columns ``certified_bound_<method>``).
+
 An axis is a ``grid`` (grids multiply: every combination is a point), a ``list`` (the lists
 go together, their k-th values one point, like zip: they are of one length, and multiply
 with the grids), or a distribution drawn once per sample: ``uniform = [a, b]``,
@@ -41,7 +45,7 @@ from ..errors import ConfigError, UserError
 from ..runner import run_label
 from ..scenario import Scenario, build
 
-TOP_KEYS = ("base", "runs", "samples", "seed", "scenario", "axes")
+TOP_KEYS = ("base", "runs", "samples", "seed", "scenario", "axes", "certify")
 DISTRIBUTIONS = {"uniform": 2, "normal": 2, "loguniform": 2}
 KINDS = ("grid", "list", *DISTRIBUTIONS)
 
@@ -86,6 +90,7 @@ class SweepSpec:
     axes: tuple[Axis, ...]
     source: str = ""
     base_dir: str = ""
+    certify: tuple[str, ...] = ()   # tuners whose certificate each GPI+ADRC run is checked against
 
     @property
     def grid(self) -> list[dict]:
@@ -128,9 +133,12 @@ class SweepSpec:
 
     def as_dict(self) -> dict:
         """The sweep as written (normalised): what sweep.toml keeps and what identifies it."""
-        return {"base": self.base, "runs": [run_label(*r) for r in self.runs], "samples": self.samples,
-                "seed": self.seed, "scenario": dict(self.scenario),
-                "axes": {a.key: {a.kind: list(a.values)} for a in self.axes}}
+        out = {"base": self.base, "runs": [run_label(*r) for r in self.runs], "samples": self.samples,
+               "seed": self.seed, "scenario": dict(self.scenario),
+               "axes": {a.key: {a.kind: list(a.values)} for a in self.axes}}
+        if self.certify:
+            out["certify"] = list(self.certify)
+        return out
 
     @property
     def digest(self) -> str:
@@ -188,7 +196,8 @@ def parse(table: dict, where: str, base_dir: str = "") -> SweepSpec:
         first, *_, other = lengths
         raise ConfigError(f"lists go together and need one length: {first} has {lengths[first]} values, "
                           f"{other} {lengths[other]}", f"{where}: [axes]")
-    spec = SweepSpec(base, runs, samples, seed, scenario, axes, where, base_dir)
+    certify = _certify(table.get("certify", []), f"{where}: certify")
+    spec = SweepSpec(base, runs, samples, seed, scenario, axes, where, base_dir, certify)
     check_keys(spec, where)
     return spec
 
@@ -218,6 +227,16 @@ def _culprit(spec: SweepSpec, sample: Sample) -> str:
         except UserError:
             return f"{table} {key} = {json.dumps(value)}" if table == "[axes]" else f"{table} {key}"
     return "sample 0"
+
+
+def _certify(value, where: str) -> tuple[str, ...]:
+    tuners = registry.names("tuner")
+    if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+        raise ConfigError(f"must be a list of tuner names such as [\"ellipsoid\", \"riccati\"], got {value!r}", where)
+    for name in value:
+        if name not in tuners:
+            raise ConfigError(f"unknown tuner '{name}'; installed: {', '.join(tuners)}", where)
+    return tuple(dict.fromkeys(value))
 
 
 def _runs(value, where: str) -> tuple[tuple[str, str], ...]:

@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 
-from .run import METRICS
+from .run import CERTIFIED_PREFIX, METRICS
 
 
 def stats(values) -> dict:
@@ -20,10 +20,18 @@ def stats(values) -> dict:
 
 
 def group(rows: list[dict]) -> dict:
-    """{'completed': fraction, 'samples': n, metric: stats} of some rows."""
+    """{'completed': fraction, 'samples': n, metric: stats} of some rows; with a sweep's
+    certificates, also each certified bound's stats and ``holds_<method>``: the fraction of
+    the certified samples whose measured tracking bound is within it."""
     done = [r for r in rows if r["status"] == "completed"]
-    return {"samples": len(rows), "completed": len(done) / len(rows) if rows else None,
-            **{m: stats(r[m] for r in done) for m in METRICS}}
+    out = {"samples": len(rows), "completed": len(done) / len(rows) if rows else None,
+           **{m: stats(r[m] for r in done) for m in METRICS}}
+    for column in sorted(k for k in (rows[0] if rows else {}) if k.startswith(CERTIFIED_PREFIX)):
+        checked = [r for r in done if r[column] is not None]
+        out[column] = stats(r[column] for r in checked)
+        out["holds_" + column[len(CERTIFIED_PREFIX):]] = (
+            sum(r["tracking_bound"] <= r[column] for r in checked) / len(checked) if checked else None)
+    return out
 
 
 def summarize(rows: list[dict], axes: list[str]) -> dict:
