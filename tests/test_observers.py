@@ -7,6 +7,7 @@ import scipy.signal
 
 from biped_adrc import registry
 from biped_adrc.context import Context
+from biped_adrc.disturbance import lumped_disturbance
 from biped_adrc.errors import ConfigError, DesignError
 from biped_adrc.gains import chain
 from biped_adrc.input_gain import InputGain
@@ -16,6 +17,8 @@ from biped_adrc.plugins.observers.gpi import (PAPER_H, PAPER_L, GPIObserver, GPI
 from biped_adrc.plugins.observers.hosm import LevantObserver, LevantParams
 from biped_adrc.plugins.observers.st import SuperTwistingObserver, SuperTwistingParams
 from biped_adrc.robot import Robot
+from biped_adrc.runner import run_scenario
+from biped_adrc.scenario import Scenario
 
 N = 7
 
@@ -364,3 +367,30 @@ def test_gpi_compensates_a_known_link_delay(delay, command_delay):
 def test_gpi_delay_keys_are_checked():
     with pytest.raises(ConfigError, match="delay_ticks: must be an integer from 0 to 100, got -1"):
         GPIObserver(build(GPIParams, {"delay_ticks": -1}, "[observer]"), context(Robot.from_urdf("urdf/planar_biped.urdf")))
+
+
+def test_the_extended_state_does_not_wind_up_while_the_command_saturates():
+    """The loop feeds the observer g(y) u with u the *applied* (saturated) command, so the
+    extended state stays the disturbance the plant really had while the command is clipped
+    (ADRC's anti-windup by construction). A paper-scenario run with a 400-N limit (clipped
+    0.27 s): replaying its samples to a fresh observer with the applied command gives the
+    loop's own rho-hat exactly; with the commanded one it winds up, its error against the
+    measured disturbance (q'' - g u, disturbance.py) many times larger on the clipped ticks."""
+    limit = 400.0
+    loop_run = run_scenario(Scenario.load(None, {"actuation.limit": limit, "duration": 3.0}))
+    log, exp = loop_run.log, loop_run.exp
+    t, rho = lumped_disturbance(log, exp.context.input_gain)
+
+    def replayed(column):
+        obs = type(exp.observer)(exp.observer.params, exp.context)
+        y = log["y"]
+        obs.reset(log["t"][0], y[0])
+        return np.array([obs.update(log["t"][k], y[k], exp.context.input_gain.at(y[k - 1])[0] @ log[column][k - 1]).rho
+                         for k in range(1, len(y))])
+
+    applied, commanded = replayed("u"), replayed("u_cmd")
+    assert np.array_equal(applied, log["rho_hat"][1:])
+    clipped = (np.abs(log["u"][:len(t)]) >= limit).any(axis=1) & (t > 0.5)
+    assert clipped.sum() >= 20
+    rms = lambda est: np.sqrt(np.mean((est[:len(t)][clipped] - rho[clipped]) ** 2))
+    assert rms(commanded) > 5.0 * rms(applied)
