@@ -19,6 +19,10 @@ class Observer(ABC):
     """
 
     Params: type
+    #: Periods from a tick to the time the command written at it acts (a known command
+    #: delay). An observer with lead_ticks > 0 gives Estimate.ahead, its estimate for then,
+    #: and the loop computes the command from it and the reference of that tick.
+    lead_ticks: int = 0
 
     def __init__(self, params, context: Context):
         self.params = params

@@ -6,6 +6,8 @@ what ``replay`` feeds other observers with.
     est  = observer.update(t, y, g(y_prev) u_prev)   # eq. (12), fed the *applied* input
     ref  = schedule.at_tick(k)                       # eq. (14) on the loop's t_k = k T
     u    = saturation(controller.compute(t, est, ref, g_aa(y)^-1))   # eq. (13); always saturated
+           (with a known command delay of L = observer.lead_ticks periods, from est.ahead and
+           schedule.at_tick(k + L): the state and reference of the time the command acts)
     write(u); record(t, meas.q, est, ref, u_cmd, u, meas, flags)
 
 A coordinate the transport could not read (NaN) is replaced by the position the estimate
@@ -64,6 +66,7 @@ class Tick:
         gain_at = self.context.input_gain.at
         update, reset, at_tick = observer.update, observer.reset, schedule.at_tick
         compute, saturate, saturated = controller.compute, saturation.apply, controller.saturated
+        lead = observer.lead_ticks
         gu = np.zeros(self.context.n)
         est, t_prev = None, 0.0
         tick = self
@@ -86,7 +89,7 @@ class Tick:
             est = reset(t, y) if est is None else update(t, y, gu)
             ref = at_tick(k)
             g, g_inv = gain_at(y)
-            u_cmd = compute(t, est, ref, g_inv)
+            u_cmd = compute(t, est.ahead, at_tick(k + lead), g_inv) if lead else compute(t, est, ref, g_inv)
             u = saturate(u_cmd)
             saturated(u)
             if write is not None:

@@ -29,6 +29,9 @@ class Estimate:
     # (q-hat, v-hat, rho0-hat) as one 3n array, when the observer holds them so (q, v and rho
     # are then views of it): lets a controller take eq. (13)'s error terms in one product.
     stacked: np.ndarray | None = None
+    # The estimate at the time the command computed from it will act, Observer.lead_ticks
+    # periods on (a known command delay); None when that is now.
+    ahead: "Estimate | None" = None
 
 
 @dataclass(slots=True)

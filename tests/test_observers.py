@@ -362,6 +362,19 @@ def test_gpi_compensates_a_known_link_delay(delay, command_delay):
                            np.abs(R[late[1:]] - np.polyval(d_poly[::-1], t[1:][late[1:]])[:, None]).max() * T * T)
     assert errors[True] < 1e-8
     assert errors[False] > 1e4 * errors[True] and errors[False] > 1e-6
+    if command_delay:
+        # and the state the command written now meets when it acts, command_delay periods on
+        keys = {"order": 2, "bandwidth": 60.0, "delay_ticks": delay, "command_delay_ticks": command_delay}
+        obs = GPIObserver(build(GPIParams, keys, "[observer]"), context(robot, T))
+        assert obs.lead_ticks == command_delay and obs.reset(t[0], y[0]).ahead is not None
+        late = [k for k in range(1, len(t) - command_delay) if t[k] >= 2.0]
+        ahead = {k: None for k in late}
+        for k in range(1, len(t)):
+            est = obs.update(t[k], y[k], written[k - 1])
+            if k in ahead:
+                ahead[k] = est.ahead
+        assert max(max(np.abs(a.q - q[k + command_delay]).max(), np.abs(a.v - v[k + command_delay]).max() * T)
+                   for k, a in ahead.items()) < 1e-8
 
 
 def test_gpi_delay_keys_are_checked():

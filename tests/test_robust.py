@@ -44,3 +44,10 @@ def test_robust_keeps_noise_out_of_the_command_through_the_rate_limit():
     times lower than without it."""
     noisy = {"transport.noise_std": 0.001}
     assert 3.0 * bound(noisy)[1] < bound({**noisy, "controller.rho_rate_limit": 0.0})[1]
+
+
+def test_robust_takes_a_period_of_command_delay_when_told(matched):
+    """A command acting one period late, told to the observer: the law gets the state and
+    the reference of the time it acts (Estimate.ahead), and the bound stays within 3x."""
+    status, late = bound({"transport.command_delay_ticks": 1, "observer.command_delay_ticks": 1})
+    assert status == "completed" and late <= 3.0 * matched

@@ -30,7 +30,9 @@ A known link delay (``delay_ticks``: the sample is that many periods old; ``comm
 a command acts that many periods after it was written) is compensated as a Smith predictor
 on the observer's own model: the observer runs on the old sample paired with the input that
 acted then, and its estimate is carried forward to now through the extended model (eqs. 5,
-10-11) with the inputs applied since -- exact for a degree-p polynomial disturbance.
+10-11) with the inputs applied since -- exact for a degree-p polynomial disturbance. With a
+command delay it is carried on to the time the command being computed will act
+(``Estimate.ahead``, ``lead_ticks``), where the loop also takes the reference.
 """
 
 from __future__ import annotations
@@ -91,7 +93,8 @@ class GPIParams:
     delay_ticks: int = field(default=0, metadata={
         "help": "known age of each sample, in periods: the estimate is predicted forward over it (Smith predictor)"})
     command_delay_ticks: int = field(default=0, metadata={
-        "help": "known periods between writing a command and its acting: each sample is paired with the input that acted"})
+        "help": "known periods between writing a command and its acting: each sample is paired with the input "
+                "that acted, and the law takes the state and reference of the time the command acts"})
 
     def validate(self) -> None:
         if isinstance(self.order, bool) or not isinstance(self.order, int) or not 0 <= self.order <= 6:
@@ -269,19 +272,25 @@ class GPIObserver(Observer):
         # The delay compensation: the inputs of the last d + c + 1 ticks, and the model that
         # carries a state one period forward under a held input (eqs. 5, 10-11, exactly).
         self._ahead, self._lag = params.delay_ticks, params.delay_ticks + params.command_delay_ticks
+        self.lead_ticks = params.command_delay_ticks
         self._inputs = deque(maxlen=self._lag + 1)
         self._Phi = chain_exponential(N - 1, T)
         self._Gam = np.zeros(N)
         self._Gam[:2] = 0.5 * T * T, T
 
-    def _predicted(self, x: np.ndarray) -> np.ndarray:
-        """The observer's state at the sample's time, carried to now with the inputs that
-        acted since (the oldest first)."""
+    def _carried(self, x: np.ndarray) -> Estimate:
+        """The observer's state at the sample's time carried to now, and on to the time the
+        command written now acts, with the inputs that act in between (the oldest first)."""
         X = x.reshape(self.states, self.n)
         inputs = list(self._inputs)
-        for i in range(self._ahead):
+        for i in range(self._lag):
+            if i == self._ahead:
+                now = self._estimate(X.reshape(-1))
             X = self._Phi @ X + np.outer(self._Gam, inputs[i + 1])
-        return X.reshape(-1)
+        if self._ahead == self._lag:
+            return self._estimate(X.reshape(-1))
+        now.ahead = self._estimate(X.reshape(-1))
+        return now
 
     def _estimate(self, x: np.ndarray) -> Estimate:
         return Estimate(x[self._q_part], x[self._v_part], x[self._rho_part], x[self._stacked_part])
@@ -292,7 +301,10 @@ class GPIObserver(Observer):
         w[self._q_part] = y0
         w[self._yp_part] = y0
         self._inputs.extend([np.zeros(self.n)] * (self._lag + 1))   # nothing acted before the start
-        return self._estimate(w[self._x_part].copy())
+        est = self._estimate(w[self._x_part].copy())
+        if self.lead_ticks:                  # at rest, with nothing acting: the same then as now
+            est.ahead = self._estimate(w[self._x_part].copy())
+        return est
 
     def update(self, t: float, y: np.ndarray, gu: np.ndarray) -> Estimate:
         self._w_y[...] = y
@@ -304,6 +316,6 @@ class GPIObserver(Observer):
         self._w_x[...] = x
         if self._uses_previous:
             self._w_yp[...] = y
-        if self._ahead:
-            x = self._predicted(x)
+        if self._lag:
+            return self._carried(x)
         return Estimate(x[self._q_part], x[self._v_part], x[self._rho_part], x[self._stacked_part])
