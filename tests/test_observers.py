@@ -407,3 +407,53 @@ def test_the_extended_state_does_not_wind_up_while_the_command_saturates():
     assert clipped.sum() >= 20
     rms = lambda est: np.sqrt(np.mean((est[:len(t)][clipped] - rho[clipped]) ** 2))
     assert rms(commanded) > 5.0 * rms(applied)
+
+
+def test_gpi_bandwidth_ramp_starts_slow_and_ends_at_the_full_gains():
+    """ramp_s: the first ticks use the poles scaled by ramp_from^(1 - t/ramp_s) (gains
+    l_i f^i), so an initial velocity error peaks less in rho-hat (the high-gain observer's
+    peaking, Khalil & Praly 2014); from ramp_s on, the update is the plain one."""
+    robot = Robot.from_urdf("urdf/planar_biped.urdf")
+    T = 0.005
+    t = np.arange(0.0, 1.0, T)
+    q, v, _ = double_integrator(t, [0.0], np.zeros_like(t))
+    y = np.column_stack([q + 0.5 * t] * robot.n)            # moving at 0.5 from the start, unknown to the observer
+    plain = GPIObserver(build(GPIParams, {"order": 2, "bandwidth": 150.0}, "[observer]"), context(robot, T))
+    ramped = GPIObserver(build(GPIParams, {"order": 2, "bandwidth": 150.0, "ramp_s": 0.1, "ramp_from": 0.2},
+                               "[observer]"), context(robot, T))
+    assert len(ramped._ramp) == 19
+    f = 0.2 ** (1.0 - T / 0.1)
+    expected = GPIObserver(build(GPIParams, {"order": 2, "bandwidth": 150.0 * f}, "[observer]"), context(robot, T))
+    assert np.allclose(ramped._ramp[0], expected._M, rtol=1e-9, atol=1e-12)
+    _, Vp, Rp = run(plain, y, np.zeros_like(y), t)
+    _, Vr, Rr = run(ramped, y, np.zeros_like(y), t)
+    assert np.abs(Rr[:, 0]).max() < 0.3 * np.abs(Rp[:, 0]).max()       # measured: 18.5 against 81.3
+    assert np.allclose(Vr[t >= 0.6], 0.5, atol=1e-6) and np.allclose(Vp[t >= 0.6], 0.5, atol=1e-6)
+
+
+def test_gpi_holds_the_extended_states_across_a_touchdown():
+    """touchdown_hold_s: when a tip of the nominal model at the measured q comes down to
+    touchdown_height, rho-hat keeps its value of that tick for the hold time, then follows
+    the disturbance again; without it, rho-hat takes the impact's step at once."""
+    robot = Robot.from_urdf("urdf/planar_biped.urdf")
+    T = 0.005
+    t = np.arange(0.0, 1.2, T)
+    q0 = np.array([0.0, 1.37, 0.04, -0.11, -0.09, 0.17, 0.16])
+    lowest = robot.tip_positions(q0)[:, 2].min()
+    drop = np.where(t < 0.6, 0.02, -0.01)                    # the lower tip 2 cm up, then 1 cm into the floor
+    step = np.where(t < 0.6, 0.0, 3.0)                       # and a disturbance step at the touchdown
+    d_q = np.array([0.5 * step[k] * (t[k] - 0.6) ** 2 if t[k] >= 0.6 else 0.0 for k in range(len(t))])
+    y = np.tile(q0, (len(t), 1))
+    y[:, 0] += d_q
+    y[:, 1] += drop - lowest
+    gu = np.zeros_like(y)
+    keys = {"order": 2, "bandwidth": 60.0}
+    held = GPIObserver(build(GPIParams, {**keys, "touchdown_hold_s": 0.1}, "[observer]"), context(robot, T))
+    free = GPIObserver(build(GPIParams, keys, "[observer]"), context(robot, T))
+    _, _, Rh = run(held, y, gu, t)
+    _, _, Rf = run(free, y, gu, t)
+    k0 = int(round(0.6 / T))                                 # the touchdown tick (rows of R start at tick 1)
+    window = slice(k0 - 1, k0 - 1 + 20)
+    assert np.all(Rh[window, 0] == Rh[k0 - 1, 0])            # held for 0.1 s
+    assert abs(Rf[k0 - 1 + 19, 0]) > 1.0                     # the free one follows the step meanwhile
+    assert abs(Rh[-1, 0] - 3.0) < 0.05 and abs(Rf[-1, 0] - 3.0) < 0.05

@@ -92,6 +92,16 @@ class GPIParams:
         "help": "'zoh': exact sampled-data observer (default); 'rk4': one RK4 step of eq. (12) per period"})
     delay_ticks: int = field(default=0, metadata={
         "help": "known age of each sample, in periods: the estimate is predicted forward over it (Smith predictor)"})
+    ramp_s: float = field(default=0.0, metadata={
+        "help": "bandwidth scheduling at start: the poles grow from ramp_from times their value to it over this time "
+                "(0: off)", "unit": "s"})
+    ramp_from: float = field(default=0.25, metadata={
+        "help": "the poles' scale at the start of the ramp, in (0, 1]", "unit": ""})
+    touchdown_hold_s: float = field(default=0.0, metadata={
+        "help": "after a touchdown (a tip of the nominal model at the measured q coming down to touchdown_height), "
+                "hold the extended states this long (0: off)", "unit": "s"})
+    touchdown_height: float = field(default=0.005, metadata={
+        "help": "height of a tip, world z, at and below which it counts as down", "unit": "m"})
     command_delay_ticks: int = field(default=0, metadata={
         "help": "known periods between writing a command and its acting: each sample is paired with the input "
                 "that acted, and the law takes the state and reference of the time the command acts"})
@@ -117,6 +127,12 @@ class GPIParams:
                 raise ValueError(f"key 'gains' needs lists of p+3 = {states} values [h1, h2, l0..lp], got {bad[0]}")
         if not np.all(np.asarray(self.bandwidth, dtype=float) > 0):
             raise ValueError(f"key 'bandwidth' must be positive, got {self.bandwidth}")
+        if not (self.ramp_s >= 0.0 and np.isfinite(self.ramp_s)):
+            raise ValueError(f"key 'ramp_s' must be >= 0 (0: no ramp), got {self.ramp_s}")
+        if not 0.0 < self.ramp_from <= 1.0:
+            raise ValueError(f"key 'ramp_from' must be in (0, 1], got {self.ramp_from}")
+        if not (self.touchdown_hold_s >= 0.0 and np.isfinite(self.touchdown_hold_s)):
+            raise ValueError(f"key 'touchdown_hold_s' must be >= 0 (0: off), got {self.touchdown_hold_s}")
         for key in ("delay_ticks", "command_delay_ticks"):
             value = getattr(self, key)
             if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= 100:
@@ -232,32 +248,19 @@ class GPIObserver(Observer):
         self.error_poles = np.array([
             check_hurwitz(error_matrix(l), f"observer error dynamics A_o - l c of '{names[i]}'")
             for i, l in enumerate(self.gains_per_coordinate)])
-        blocks = []
-        for i, l in enumerate(self.gains_per_coordinate):
-            if params.discretisation == "zoh":
-                F, gy, gu = sampled_design(l, T)
-                gyp = np.zeros(N)
-            else:
-                F, gyp, gy, gu = rk4_design(l, T)
-                radius = np.max(np.abs(np.linalg.eigvals(F)))
-                if radius >= 1.0:
-                    eig = np.linalg.eigvals(F)
-                    shown = ", ".join(f"{z.real:.4g}{z.imag:+.4g}j" for z in sorted(eig, key=lambda z: -abs(z))[:4])
-                    raise DesignError(f"rk4 observer map of '{names[i]}' is unstable at T = {T:g} s "
-                                      f"(spectral radius {radius:.4g} >= 1): eigenvalues {shown}; "
-                                      "lower the observer poles or use discretisation 'zoh'")
-            blocks.append((F, gyp, gy, gu))
-        # state-major layout, as eq. (12) stacks it: [q-hat; v-hat; rho0; ...; rho_p], each n long.
-        self.error_transition = np.array([blk[0] for blk in blocks])    # (n, N, N) per coordinate
+        self._M, self.error_transition = M, _ = self._stacked_map(self.gains_per_coordinate, T)
         Nn = N * n
-        M = np.zeros((Nn, Nn + 3 * n))
-        idx = np.arange(n)
-        for r in range(N):
-            for c in range(N):
-                M[r * n + idx, c * n + idx] = self.error_transition[:, r, c]
-            for j in range(3):   # inputs y_{k-1}, y_k, gu
-                M[r * n + idx, Nn + j * n + idx] = [blk[1 + j][r] for blk in blocks]
-        self._M = M
+        # Bandwidth scheduling at start: tick j of the first ramp_s has every pole scaled by
+        # f_j = ramp_from^(1 - j T / ramp_s), i.e. the gains l_i f_j^i (the coefficients of
+        # the scaled characteristic polynomial), so that the estimate's peaking is smaller.
+        ticks = int(np.ceil(params.ramp_s / T - 1e-9)) if params.ramp_s else 0
+        powers = np.arange(1, N + 1)
+        self._ramp = [self._stacked_map(self.gains_per_coordinate * params.ramp_from ** ((1.0 - j * T / params.ramp_s) * powers),
+                                        T)[0] for j in range(1, ticks)]
+        self._ramp_tick = 0
+        # Touchdowns seen in the measurement: the nominal model's tip heights at y.
+        self._hold_ticks = int(round(params.touchdown_hold_s / T))
+        self._hold_left, self._held, self._down = 0, None, None
         self._w = np.zeros(Nn + 3 * n)       # [x-hat; y_{k-1}; y_k; gu]
         # The pieces of w and of x-hat, as slices made once (the update runs every tick).
         self._x_part, self._yp_part = slice(0, Nn), slice(Nn, Nn + n)
@@ -277,6 +280,49 @@ class GPIObserver(Observer):
         self._Phi = chain_exponential(N - 1, T)
         self._Gam = np.zeros(N)
         self._Gam[:2] = 0.5 * T * T, T
+
+    def _stacked_map(self, gains: np.ndarray, T: float) -> tuple[np.ndarray, np.ndarray]:
+        """The one-product update x_k = M [x_{k-1}; y_{k-1}; y_k; gu] of every coordinate for
+        injection gains ``gains`` (n, p+3), and each coordinate's error map (n, N, N)."""
+        n, N, names = self.n, self.states, self.context.nominal.names
+        blocks = []
+        for i, l in enumerate(gains):
+            if self.params.discretisation == "zoh":
+                F, gy, gu = sampled_design(l, T)
+                gyp = np.zeros(N)
+            else:
+                F, gyp, gy, gu = rk4_design(l, T)
+                radius = np.max(np.abs(np.linalg.eigvals(F)))
+                if radius >= 1.0:
+                    eig = np.linalg.eigvals(F)
+                    shown = ", ".join(f"{z.real:.4g}{z.imag:+.4g}j" for z in sorted(eig, key=lambda z: -abs(z))[:4])
+                    raise DesignError(f"rk4 observer map of '{names[i]}' is unstable at T = {T:g} s "
+                                      f"(spectral radius {radius:.4g} >= 1): eigenvalues {shown}; "
+                                      "lower the observer poles or use discretisation 'zoh'")
+            blocks.append((F, gyp, gy, gu))
+        # state-major layout, as eq. (12) stacks it: [q-hat; v-hat; rho0; ...; rho_p], each n long.
+        transitions = np.array([blk[0] for blk in blocks])    # (n, N, N) per coordinate
+        Nn = N * n
+        M = np.zeros((Nn, Nn + 3 * n))
+        idx = np.arange(n)
+        for r in range(N):
+            for c in range(N):
+                M[r * n + idx, c * n + idx] = transitions[:, r, c]
+            for j in range(3):   # inputs y_{k-1}, y_k, gu
+                M[r * n + idx, Nn + j * n + idx] = [blk[1 + j][r] for blk in blocks]
+        return M, transitions
+
+    def _touchdown(self, y: np.ndarray, x: np.ndarray) -> None:
+        """A tip coming down holds the extended states (x[2n:]) at their values of that tick
+        for touchdown_hold_s: the impulse of the impact is not taken for a disturbance to
+        cancel (the contact-aware extended state)."""
+        down = self.context.nominal.tip_positions(y)[:, 2] <= self.params.touchdown_height
+        if np.any(down & ~self._down):
+            self._hold_left, self._held = self._hold_ticks, x[2 * self.n:].copy()
+        self._down = down
+        if self._hold_left:
+            x[2 * self.n:] = self._held
+            self._hold_left -= 1
 
     def _carried(self, x: np.ndarray) -> Estimate:
         """The observer's state at the sample's time carried to now, and on to the time the
@@ -301,6 +347,9 @@ class GPIObserver(Observer):
         w[self._q_part] = y0
         w[self._yp_part] = y0
         self._inputs.extend([np.zeros(self.n)] * (self._lag + 1))   # nothing acted before the start
+        self._ramp_tick, self._hold_left = 0, 0
+        if self._hold_ticks:
+            self._down = self.context.nominal.tip_positions(y0)[:, 2] <= self.params.touchdown_height
         est = self._estimate(w[self._x_part].copy())
         if self.lead_ticks:                  # at rest, with nothing acting: the same then as now
             est.ahead = self._estimate(w[self._x_part].copy())
@@ -312,7 +361,13 @@ class GPIObserver(Observer):
             self._inputs.append(np.array(gu))
             gu = self._inputs[0]          # the input that acted over the period the sample ends
         self._w_gu[...] = gu
-        x = self._M.dot(self._w)
+        if self._ramp_tick < len(self._ramp):
+            x = self._ramp[self._ramp_tick].dot(self._w)
+            self._ramp_tick += 1
+        else:
+            x = self._M.dot(self._w)
+        if self._hold_ticks:
+            self._touchdown(y, x)
         self._w_x[...] = x
         if self._uses_previous:
             self._w_yp[...] = y
