@@ -29,7 +29,7 @@ from collections.abc import Iterator
 from ..errors import UserError
 from ..scenario import Scenario, build
 from ..stderr_capture import stderr_captured
-from .run import run_sample
+from .run import run_samples
 from .spec import SweepSpec
 
 CONNECT_TIMEOUT_S = 10.0
@@ -77,10 +77,11 @@ class LocalExecutor(Executor):
         if not indices:
             return
         pool = cf.ProcessPoolExecutor(max_workers=min(self.workers, len(indices)), mp_context=_start_method())
-        futures = [pool.submit(run_sample, spec, i) for i in indices]
+        size = batch_size(len(indices), self.workers)
+        futures = [pool.submit(run_samples, spec, indices[i:i + size]) for i in range(0, len(indices), size)]
         try:
             for future in cf.as_completed(futures):
-                yield future.result()
+                yield from future.result()
         finally:
             for future in futures:
                 future.cancel()
@@ -146,12 +147,25 @@ class DaskExecutor(Executor):
         if not indices:
             return
         shared = self.client.scatter(spec, broadcast=True)
-        futures = self.client.map(run_sample, [shared] * len(indices), indices, pure=False)
+        size = batch_size(len(indices), len(self.client.scheduler_info()["workers"]) or self.workers)
+        batches = [indices[i:i + size] for i in range(0, len(indices), size)]
+        futures = self.client.map(run_samples, [shared] * len(batches), batches, pure=False)
         try:
             for future in self._as_completed(futures):
-                yield future.result()
+                yield from future.result()
         finally:
             self.client.cancel(futures)
+
+
+# Dask's own advice is tasks of 100 ms or more: below that its scheduler (on the same cores,
+# for a LocalCluster) and a pool's pickling of the sweep for every task cost a visible share.
+# Samples go out in batches, about four a worker, at most MAX_BATCH samples each, so that a
+# short sample is no longer a task of its own.
+MAX_BATCH = 8
+
+
+def batch_size(samples: int, workers: int) -> int:
+    return max(1, min(MAX_BATCH, samples // (4 * max(workers, 1))))
 
 
 class RayExecutor(Executor):
@@ -176,13 +190,14 @@ class RayExecutor(Executor):
 
     def map(self, spec, indices):
         ray = self.ray
-        task = ray.remote(num_cpus=1)(run_sample)
+        task = ray.remote(num_cpus=1)(run_samples)
         shared = ray.put(spec)
-        pending = [task.remote(shared, i) for i in indices]
+        size = batch_size(len(indices), int(ray.cluster_resources().get("CPU", self.workers)))
+        pending = [task.remote(shared, indices[i:i + size]) for i in range(0, len(indices), size)]
         try:
             while pending:
                 done, pending = ray.wait(pending, num_returns=1)
-                yield ray.get(done[0])
+                yield from ray.get(done[0])
         finally:
             for ref in pending:
                 ray.cancel(ref)

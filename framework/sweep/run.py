@@ -61,6 +61,11 @@ def run_sample(spec: SweepSpec, index: int) -> list[dict]:
     return rows
 
 
+def run_samples(spec: SweepSpec, indices: list[int]) -> list[list[dict]]:
+    """The rows of several samples, one list a sample (a batch sent to a worker as one task)."""
+    return [run_sample(spec, i) for i in indices]
+
+
 CERTIFIED_PREFIX = "certified_bound_"
 
 
