@@ -37,6 +37,7 @@ command delay it is carried on to the time the command being computed will act
 
 from __future__ import annotations
 
+import functools
 from collections import deque
 from dataclasses import dataclass, field
 
@@ -203,6 +204,13 @@ def sampled_design(gains, T: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]
     return F, K / S, (IKc @ Gam[:, 0]) / S
 
 
+@functools.lru_cache(maxsize=512)
+def _sampled_design_of(gains: tuple[float, ...], T: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """sampled_design, once per gains and period in a process: a sweep's runs share it (its
+    matrix exponentials were a third of a 7-s run's cost)."""
+    return sampled_design(gains, T)
+
+
 def rk4_design(gains, T: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The ``rk4`` observer of one coordinate: one RK4 step of eq. (12) with gu held and y
     linear from y_{k-1} to y_k: x_k = F x_{k-1} + g_yp y_{k-1} + g_y y_k + g_u gu_k."""
@@ -288,7 +296,7 @@ class GPIObserver(Observer):
         blocks = []
         for i, l in enumerate(gains):
             if self.params.discretisation == "zoh":
-                F, gy, gu = sampled_design(l, T)
+                F, gy, gu = _sampled_design_of(tuple(l.tolist()), T)
                 gyp = np.zeros(N)
             else:
                 F, gyp, gy, gu = rk4_design(l, T)
