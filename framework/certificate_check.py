@@ -27,17 +27,23 @@ def run_gains(exp) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return G[:, :2], G[:, 2:], np.column_stack([ctl.kp, ctl.kd])
 
 
-def check(exp, log, tuner, method: str, measured: float, gains=None) -> dict:
-    """The measured bound against the certificate of ``tuner`` (named ``method``) for the
-    disturbance ``log`` shows (``gains``: (H, L, K) of the driven coordinates; default: the run's own)."""
+def disturbance_bounds(exp, log) -> dict:
+    """Assumption 1's bound as the run meets it: f0 of the driven coordinates' lumped term over
+    the run's second half (disturbance.assumption_bounds)."""
     t, rho = lumped_disturbance(log, exp.context.input_gain)
-    act = exp.context.actuated
-    bounds = assumption_bounds(t, rho[:, act], since=0.5 * float(log["t"][-1]))
+    return assumption_bounds(t, rho[:, exp.context.actuated], since=0.5 * float(log["t"][-1]))
+
+
+def check(exp, log, tuner, method: str, measured: float, gains=None, bounds=None) -> dict:
+    """The measured bound against the certificate of ``tuner`` (named ``method``) for the
+    disturbance ``log`` shows (``gains``: (H, L, K) of the driven coordinates; default: the run's own;
+    ``bounds``: disturbance_bounds of the run, when the caller has them)."""
+    bounds = bounds or disturbance_bounds(exp, log)
     cert = tuner.certify(*(gains or run_gains(exp)), bounds["f0"])
     if cert is None:
         raise ConfigError(f"tuner '{method}' gives no certificate; use riccati or ellipsoid", "certify")
     certified = float(cert["tracking_bound"])
-    return {"since_s": bounds["since_s"], "coordinates": [exp.context.nominal.names[i] for i in act],
+    return {"since_s": bounds["since_s"], "coordinates": [exp.context.nominal.names[i] for i in exp.context.actuated],
             "f0": bounds["f0"].tolist(), "disturbance_center": bounds["center"].tolist(),
             "measured_tracking_bound": measured, "certified_tracking_bound": certified,
             "ratio": measured / certified, "holds": bool(measured <= certified),

@@ -77,8 +77,7 @@ class LocalExecutor(Executor):
         if not indices:
             return
         pool = cf.ProcessPoolExecutor(max_workers=min(self.workers, len(indices)), mp_context=_start_method())
-        size = batch_size(len(indices), self.workers)
-        futures = [pool.submit(run_samples, spec, indices[i:i + size]) for i in range(0, len(indices), size)]
+        futures = [pool.submit(run_samples, spec, batch) for batch in batches(indices, self.workers)]
         try:
             for future in cf.as_completed(futures):
                 yield from future.result()
@@ -147,9 +146,8 @@ class DaskExecutor(Executor):
         if not indices:
             return
         shared = self.client.scatter(spec, broadcast=True)
-        size = batch_size(len(indices), len(self.client.scheduler_info()["workers"]) or self.workers)
-        batches = [indices[i:i + size] for i in range(0, len(indices), size)]
-        futures = self.client.map(run_samples, [shared] * len(batches), batches, pure=False)
+        groups = batches(indices, len(self.client.scheduler_info()["workers"]) or self.workers)
+        futures = self.client.map(run_samples, [shared] * len(groups), groups, pure=False)
         try:
             for future in self._as_completed(futures):
                 yield from future.result()
@@ -164,8 +162,10 @@ class DaskExecutor(Executor):
 MAX_BATCH = 8
 
 
-def batch_size(samples: int, workers: int) -> int:
-    return max(1, min(MAX_BATCH, samples // (4 * max(workers, 1))))
+def batches(indices: list[int], workers: int) -> list[list[int]]:
+    """``indices`` in consecutive batches of about len / (4 workers), 1 to MAX_BATCH each."""
+    size = max(1, min(MAX_BATCH, len(indices) // (4 * max(workers, 1))))
+    return [indices[i:i + size] for i in range(0, len(indices), size)]
 
 
 class RayExecutor(Executor):
@@ -192,8 +192,7 @@ class RayExecutor(Executor):
         ray = self.ray
         task = ray.remote(num_cpus=1)(run_samples)
         shared = ray.put(spec)
-        size = batch_size(len(indices), int(ray.cluster_resources().get("CPU", self.workers)))
-        pending = [task.remote(shared, indices[i:i + size]) for i in range(0, len(indices), size)]
+        pending = [task.remote(shared, batch) for batch in batches(indices, int(ray.cluster_resources().get("CPU", self.workers)))]
         try:
             while pending:
                 done, pending = ray.wait(pending, num_returns=1)

@@ -84,9 +84,10 @@ def _certified(spec: SweepSpec, scenario, run) -> dict:
         gains = certificate_check.run_gains(run.exp)
     except UserError:
         return out
+    bounds = certificate_check.disturbance_bounds(run.exp, run.log)        # once, for every tuner
     for method in spec.certify:
         tuner, _ = make_tuner(scenario, run.exp.context, method)
-        check = certificate_check.check(run.exp, run.log, tuner, method, run.metrics["tracking_bound"], gains)
+        check = certificate_check.check(run.exp, run.log, tuner, method, run.metrics["tracking_bound"], gains, bounds)
         out[certified_column(method)] = check["certified_tracking_bound"]
     return out
 

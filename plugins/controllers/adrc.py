@@ -98,7 +98,8 @@ class ADRCController(Controller):
         self._E = np.zeros((m, 3 * n))
         self._E[rows, self.act], self._E[rows, n + self.act], self._E[rows, 2 * n + self.act] = -self.kp, -self.kd, -1.0
         self._limit, self._step = params.rho_limit, params.rho_rate_limit * float(context.period)
-        self._stacked = self._hold and self._cancel and not (self._limit or self._step)
+        self._limits = bool(self._limit or self._step)
+        self._stacked = self._hold and self._cancel and not self._limits
         self._rho_prev = None
 
     def reset(self) -> None:
@@ -126,5 +127,5 @@ class ADRCController(Controller):
             rho = None if rho is None else rho[a]
         nu = ff - self.kp * (q - q_ref) - self.kd * (v - v_ref)
         if rho is not None and self._cancel:
-            nu = nu - (self._limited(rho) if self._limit or self._step else rho)
+            nu = nu - (self._limited(rho) if self._limits else rho)
         return g_inv.dot(nu)
