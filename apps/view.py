@@ -15,8 +15,10 @@ def add_parser(sub) -> None:
                        description="Animate saved runs (simulate --log) in meshcat: the reference gait as a "
                                    "translucent blue ghost, the first run in red, further runs in green, orange, "
                                    "... side by side (the paper's Fig. 5; the colours of 'report'), on the ground, "
-                                   "with the contact forces as arrows. Runs are named observer+controller. The "
-                                   "page's control panel has the playback controls (Animations).")
+                                   "with the contact forces as arrows and footprints where the tips touched down. "
+                                   "A run that walks away is followed by the camera. Runs are named "
+                                   "observer+controller. The page's control panel has the playback controls "
+                                   "(Animations).")
     p.add_argument("runs", nargs="+", metavar="RUN", help="run log (.mcap or .npz); further runs are compared")
     p.add_argument("--html", metavar="OUT.html",
                    help="write a self-contained static page (meshcat's static export, with a legend; opens in "
@@ -33,6 +35,15 @@ def add_parser(sub) -> None:
                                                                     "m/N (default 0.002)")
     p.add_argument("--no-reference", action="store_true", help="leave out the reference ghost")
     p.add_argument("--no-forces", action="store_true", help="leave out the contact-force arrows")
+    p.add_argument("--no-footprints", action="store_true",
+                   help="leave out the footprints (a disc in the leg's colour where a tip touched down)")
+    follow = p.add_mutually_exclusive_group()
+    follow.add_argument("--follow", dest="follow", action="store_const", const=True, default=None,
+                        help="the camera moves along with the first run's torso (default: when that torso walks "
+                             "further than one view of the robots' first poses takes in, e.g. a walk of a few "
+                             "metres; a run that stays in place is framed whole)")
+    follow.add_argument("--no-follow", dest="follow", action="store_const", const=False,
+                        help="frame the whole run from one place, however far the robots walk")
     p.add_argument("--once", action="store_true", help="play the animation once instead of looping")
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
     p.set_defaults(func=main)
@@ -78,7 +89,8 @@ def main(args) -> int:
         with server.connect(args.zmq_url, args.port) as session:
             bar(0.2)
             review = Review(session.viewer, runs, reference=not args.no_reference, forces=not args.no_forces,
-                            spacing=args.spacing, force_scale=args.force_scale, fps=args.fps, models=models)
+                            spacing=args.spacing, force_scale=args.force_scale, fps=args.fps, models=models,
+                            follow=args.follow, footprints=not args.no_footprints)
             bar(0.4)
             review.animate(loop=not args.once)
             bar(0.7)

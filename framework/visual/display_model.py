@@ -18,8 +18,7 @@ import pinocchio as pin
 from biped_adrc.errors import ModelError
 from biped_adrc.robot import DEFAULT_URDF, Robot, resolve_urdf, scenario_robot
 
-from .geometry import visual_geometry
-
+from .geometry import DEFAULT_RGBA, visual_geometry
 
 
 @dataclass
@@ -61,6 +60,37 @@ class DisplayModel:
         ok = np.isfinite(row)
         q[self.index[ok]] = row[ok]
         return q
+
+    @property
+    def torso_joint(self) -> int:
+        """The deepest joint on every tip's chain (the planar biped's alpha: the torso);
+        the first joint of a robot without tips."""
+        chains = []
+        for f in self.tip_frames:
+            j, chain = self.model.frames[f].parentJoint, set()
+            while j > 0:
+                chain.add(j)
+                j = self.model.parents[j]
+            chains.append(chain)
+        common = set.intersection(*chains) if chains else set()
+        return max(common) if common else min(1, self.model.njoints - 1)
+
+    def tip_colors(self) -> list[tuple[float, float, float]]:
+        """Each tip's leg colour: the URDF colour of the nearest link on its chain that has
+        a <visual> of its own (the planar biped's shanks: left blue, right orange-red); grey
+        where none has."""
+        colours = []
+        for f in self.tip_frames:
+            j, rgb = self.model.frames[f].parentJoint, tuple(DEFAULT_RGBA[:3])
+            while j > 0:
+                own = [g.meshColor for g in self.visual.geometryObjects
+                       if g.parentJoint == j and not np.allclose(g.meshColor, DEFAULT_RGBA)]
+                if own:
+                    rgb = tuple(float(c) for c in own[0][:3])
+                    break
+                j = self.model.parents[j]
+            colours.append(rgb)
+        return colours
 
     def tip_positions(self, data: pin.Data, q_pin: np.ndarray) -> np.ndarray:
         """World positions (k, 3) of the tip frames at ``q_pin``."""

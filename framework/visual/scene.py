@@ -74,6 +74,11 @@ class Ghost:
             pts.extend(placement.act(corner) for corner in _box_corners(g.geometry))
         return np.array(pts) + np.array([0.0, self.lane_y, 0.0])
 
+    def torso_position(self, q_pin: np.ndarray) -> np.ndarray:
+        """The torso joint's position (world, lane offset included): what the camera follows."""
+        pin.forwardKinematics(self.model.model, self._data, q_pin)
+        return self._data.oMi[self.model.torso_joint].translation + np.array([0.0, self.lane_y, 0.0])
+
     def tip_positions(self, q_pin: np.ndarray) -> np.ndarray:
         """Tip positions (world, lane offset included), where the force arrows start."""
         return self.model.tip_positions(self._data, q_pin) + np.array([0.0, self.lane_y, 0.0])
