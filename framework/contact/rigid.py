@@ -9,7 +9,8 @@ with Baumgarte stabilisation  e'' = -K_p e - K_d e'  of the anchor error e.
 Events are handled at step boundaries only, the stance set being fixed within an RK4 step:
 
 - touchdown: a free tip at or below the ground moving down joins the stance set; the
-  velocity jumps by Pinocchio's impact map (``pin.impulseDynamics``, plastic, r = 0);
+  velocity jumps by Pinocchio's impact map (``pin.impulseDynamics``, plastic, r = 0), and a
+  stance tip the impulse would pull down is released and the impulse solved again without it;
 - lift-off: a stance tip whose normal force would pull (lambda_z < 0) is released;
 - friction: a stance tip needing more than mu lambda_z of tangential force is released
   too (sliding is not modelled); it is caught again, with a plastic impact, when it is back
@@ -111,10 +112,7 @@ class RigidContact(ContactModel):
                 c = self._constraints[i]
                 c.joint2_placement = pin.SE3(np.eye(3), np.array([pos[i, 0], pos[i, 1], self._h]))
             self._stance = sorted(self._stance + new)
-            self._rebuild()
-            v = pin.impulseDynamics(self.model, self.data, q, v, self._cms, self._cds,
-                                    self.params.restitution, self._prox).copy()
-            self.last_impulse = self._forces()
+            v = self._impact(q, v, new)
             self.impacts += 1
             if self.params.restitution > 0.0:          # bouncing tips leave the ground at once
                 _, vel, _ = self.tip_state(q, v)
@@ -140,6 +138,20 @@ class RigidContact(ContactModel):
             self._rebuild()
             self._a0 = None
         return v
+
+    def _impact(self, q, v, new):
+        """The velocity after the touchdown of tips ``new``: Pinocchio's impulse dynamics with
+        every stance tip held, less those the impulse would pull down (a tip on the ground
+        pushes, never pulls: it leaves the stance set and the impulse is solved again)."""
+        while True:
+            self._rebuild()
+            after = pin.impulseDynamics(self.model, self.data, q, v, self._cms, self._cds,
+                                        self.params.restitution, self._prox).copy()
+            self.last_impulse = self._forces()
+            pulled = [i for i in self._stance if i not in new and self.last_impulse[i, 2] < 0.0]
+            if not pulled:
+                return after
+            self._stance = [i for i in self._stance if i not in pulled]
 
     def first_acceleration(self, q, v, tau):
         return self._a0 if self._a0 is not None else self.acceleration(q, v, tau)
