@@ -5,7 +5,7 @@ from __future__ import annotations
 from biped_adrc import registry
 from biped_adrc.comparison import RUNS, compare
 from biped_adrc.errors import ConfigError
-from biped_adrc.metrics import COLUMNS
+from biped_adrc.metrics import COLUMNS, WALK_COLUMNS
 
 from .common import Progress, add_scenario_args, check_outputs, format_table, load_scenario, write_json
 
@@ -39,7 +39,8 @@ def main(args) -> int:
     for name in args.observer:
         if name not in installed:
             raise ConfigError(f"--observer {name!r}: unknown observer; installed: {', '.join(installed)}")
-    runs = tuple(dict.fromkeys(RUNS + tuple((name, "adrc") for name in args.observer)))
+    base = scenario.compare_runs or RUNS
+    runs = tuple(dict.fromkeys(base + tuple((name, base[0][1]) for name in args.observer)))
     log_path = (lambda label: f"{args.log}/{label}.{args.log_format}") if args.log else None
     result = compare(scenario, runs, progress=lambda label: Progress(label, not args.quiet), log_path=log_path)
     results = result.results
@@ -54,10 +55,13 @@ def main(args) -> int:
     if not args.quiet:
         print(f"# {scenario.source}; {result.note}")
         print(format_table(results, COLUMNS))
-        g, s, sp = results["gpi+adrc"], results["st+adrc"], results["st+pid"]
-        print(f"tracking bound st+pid / gpi+adrc = {sp['tracking_bound'] / g['tracking_bound']:.2f}; "
-              f"estimation bound st+adrc / gpi+adrc = {s['estimation_bound'] / g['estimation_bound']:.2f}")
-        print("estimation bound of each observer replayed on the gpi+adrc run (same measurements and inputs): "
-              + ", ".join(f"{k} {v:.4f}" for k, v in result.shared.items()))
+        if any(run.exp.actuation_mode == "joints" for run in result.runs.values()):
+            print(format_table(results, WALK_COLUMNS))
+        if all(label in results for label in ("gpi+adrc", "st+adrc", "st+pid")):
+            g, s, sp = results["gpi+adrc"], results["st+adrc"], results["st+pid"]
+            print(f"tracking bound st+pid / gpi+adrc = {sp['tracking_bound'] / g['tracking_bound']:.2f}; "
+                  f"estimation bound st+adrc / gpi+adrc = {s['estimation_bound'] / g['estimation_bound']:.2f}")
+        print(f"estimation bound of each observer replayed on the {'+'.join(runs[0])} run (same measurements and "
+              "inputs): " + ", ".join(f"{k} {v:.4f}" for k, v in result.shared.items()))
     write_json(args.json, {"scenario": scenario.source, "runs": results, "shared_trajectory_estimation": result.shared})
     return 0

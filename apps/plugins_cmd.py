@@ -6,7 +6,7 @@ from __future__ import annotations
 import sys
 import textwrap
 
-from biped_adrc import params, perturbation, push, registry, scenario
+from biped_adrc import fall, params, perturbation, push, registry, scenario
 from biped_adrc.contact import MODELS as CONTACT_MODELS
 from biped_adrc.errors import ConfigError
 
@@ -38,7 +38,9 @@ SCENARIO_KEYS = {
                                      "by a virtual gantry (the base coordinates locked where they start)"),
         "initial": ("str", "paper", "", "`\"paper\"`: the initial conditions of section 8 (planar biped; "
                                         "`\"neutral\"` for other robots); `\"neutral\"`: zero, and on the "
-                                        "virtual base the base raised until the lowest tip stands on the ground"),
+                                        "virtual base the base raised until the lowest tip stands on the ground; "
+                                        "`\"reference\"`: the reference's own start x*(0), v*(0) (a designed "
+                                        "gait's orbit)"),
         "q0": ("list[float]", None, "rad or m", "initial positions, one per coordinate in declared order; "
                                                 "replaces `initial`"),
         "v0": ("list[float]", None, "rad/s or m/s", "initial velocities, one per coordinate; replaces `initial`"),
@@ -63,6 +65,11 @@ SCENARIO_KEYS = {
         "limit": ("float | list[float]", 400.0, "N or N m",
                   "saturation |u_i| <= limit (eq. 6), always applied; one value or one per driven coordinate"),
     },
+    "compare": {
+        "runs": ("list[str]", None, "", "the runs of `compare`, as `\"observer+controller\"` labels (the first "
+                                        "is the one the others' observers are replayed on); none = the paper's: "
+                                        "gpi+adrc, st+adrc, st+pid, hosm+adrc"),
+    },
     "transport": {
         "control_period": ("float", 0.005, "s", "the loop's period T (every plugin is built for it)"),
         "clock": ("str", None, "", "the loop's clock (docs/concepts.md): `\"free\"` (the simulator's default), "
@@ -85,6 +92,8 @@ TABLES = {
     "tuning": "the tuner of `biped-adrc tune`: `name` and that plugin's parameters",
     "plant_perturbation": "the plant built otherwise than the controller's model (a robustness study's mismatch)",
     "push": "`[[push]]`: force impulses on the simulated robot, each on a named link",
+    "fall": "when a simulated run has fallen, besides the rules that always hold",
+    "compare": "what `biped-adrc compare` runs on this scenario",
 }
 
 PUSH_KEYS = {
@@ -261,7 +270,7 @@ def reference(builtin: bool = False) -> str:
     out += _table(_scenario_rows("", paper))
     out += ["| table | what |", "| --- | --- |"]
     out += [f"| `[{t}]` | {_cell(what)} |" for t, what in TABLES.items()] + [""]
-    for table in ("robot", "nominal", "actuation"):
+    for table in ("robot", "nominal", "actuation", "compare"):
         out += [f"### [{table}]", "", TABLES[table][0].upper() + TABLES[table][1:] + ".", ""]
         out += _table(_scenario_rows(table, paper))
     out += ["### [plant_perturbation]", "", _summary(perturbation) + " Applied to the plant only: the nominal "
@@ -270,6 +279,8 @@ def reference(builtin: bool = False) -> str:
     out += ["### [[push]]", "", _summary(push) + " The force is held over each control period it covers "
             "(J(q)^T F at the period's start).", ""]
     out += _table([{"name": k, "type": tp, "default": d, "unit": u, "help": h} for k, (tp, d, u, h) in PUSH_KEYS.items()])
+    out += ["### [fall]", "", _summary(fall.FallParams), ""]
+    out += _table(params.describe(fall.FallParams))
     out += ["### [contact]", "",
             "`model` picks the contact model: " + ", ".join(f"`\"{m}\"`" for m in CONTACT_MODELS)
             + f" (default `\"compliant\"`; the built-in scenario: `{toml(paper.get('contact', {}).get('model'))}` "

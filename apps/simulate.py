@@ -71,6 +71,8 @@ def main(args) -> int:
     if not args.quiet:
         print(f"# {scenario.source}; {run_note(exp)}")
         print(format_table({label: result}, metrics.COLUMNS))
+        if exp.actuation_mode == "joints":
+            print(format_table({label: result}, metrics.WALK_COLUMNS))
         print_events(log.events)
     write_json(args.json, {"scenario": scenario.source, "actuation": exp.actuation_mode, "run": result,
                            "events": log.events, "plugins": exp.names})

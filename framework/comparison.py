@@ -48,7 +48,7 @@ def compare(scenario: Scenario, runs=RUNS, progress: Callable[[str], Callable] |
                            log_path=log_path(label) if log_path else None)
         out.runs[label] = run
         out.note = run_note(run.exp)
-    base = out.runs.get(run_label(*RUNS[0]))
+    base = out.runs.get(run_label(*runs[0]))
     if base is not None:
         out.shared = shared_trajectory(scenario, base.log, runs)
     return out

@@ -24,6 +24,10 @@ class Controller(ABC):
         self.params = params
         self.context = context
 
+    def attach(self, reference) -> None:
+        """Told the run's Reference once, before the first tick (a law of the state, such as
+        one on virtual constraints, evaluates it itself); default: nothing."""
+
     def reset(self) -> None:
         """Clear internal state (integrators, filters)."""
 

@@ -22,7 +22,7 @@ from .logs import FLUSH_TICKS, FLUSH_TICKS_PACED, open_writer
 from .logs.meta import run_meta
 from .outcomes import RunEnded
 from .realtime import Pacer, collector_paused
-from .reference_schedule import BLOCK_TICKS, BLOCK_TICKS_PACED, ReferenceSchedule
+from .reference_schedule import BLOCK_TICKS, BLOCK_TICKS_PACED, schedule_of
 from .runlog import RunLog
 from .tick import Tick, predicted  # noqa: F401  (predicted: the loop's NaN rule, re-exported)
 
@@ -87,7 +87,7 @@ def _ticks(exp, log: RunLog, ticks: int, progress, pacer, flush, hooks) -> None:
     """The ticks, the transport open."""
     ctx, transport = exp.context, exp.transport
     paced = pacer is not None
-    schedule = ReferenceSchedule(exp.reference, ctx.period, BLOCK_TICKS_PACED if paced else BLOCK_TICKS)
+    schedule = schedule_of(exp.reference, ctx.period, BLOCK_TICKS_PACED if paced else BLOCK_TICKS)
     exp.controller.reset()
     tick = Tick(ctx, exp.observer, exp.controller, schedule, exp.saturation, read=_reader(transport),
                 write=transport.write, record=log.append, event=log.event, keep=bool(hooks))

@@ -11,6 +11,13 @@ Effort: peak |u|, the time the command spent saturated (any coordinate clipped t
 limit) and its total variation (chattering). Stance slip: the loaded tips'
 horizontal travel over the reference's last cycle (slip.py; the last second for a reference
 with no cycle), where the log has contact forces and ``tips`` gives the tips' positions.
+
+Walking, from the true state (the measured positions and the estimated velocities on a real
+robot): the torso's forward travel ``distance_m`` (its x0 -- the virtual base's base_x --
+from the first tick to the last), the mean speed over the run, the touchdowns (a tip whose
+normal force rises above TOUCHDOWN_ON of the robot's weight after having fallen below
+TOUCHDOWN_OFF of it) and the mechanical cost of transport sum_j int |u_j q'_j| dt / (m g
+distance) over the driven coordinates -- the paper's virtual base included, when it is driven.
 """
 
 from __future__ import annotations
@@ -21,12 +28,20 @@ from .runlog import RunLog
 from .slip import stance_slip
 
 WINDOW_S = 1.0
+G = 9.81                    # m/s^2: the weight m g of the cost of transport and of the touchdowns
+TOUCHDOWN_ON, TOUCHDOWN_OFF = 0.05, 0.01    # of the weight: a tip loaded, and unloaded again
+FORWARD = ("x0", "base_x")  # the torso's forward coordinate: the planar biped's, the virtual base's
 
 # The comparison table of `simulate`, `compare` and `report`: (key of summarize, header, format).
 COLUMNS = [("estimation_bound", "est.bound", ".4f"), ("tracking_bound", "trk.bound", ".4f"),
            ("convergence_time_s", "conv.t[s]", ".3f"), ("rms_tracking", "rms.trk", ".4f"),
            ("max_abs_u", "max|u|", ".1f"), ("saturation_s", "sat[s]", ".3f"),
            ("u_total_variation", "TV(u)", ".1f"), ("stance_slip_m", "slip[m]", ".5f")]
+
+
+# What a run on the joints alone is judged by besides (a walk: simulate and compare print them).
+WALK_COLUMNS = [("distance_m", "dist[m]", ".2f"), ("steps", "steps", "d"), ("speed_mps", "speed[m/s]", ".3f"),
+                ("cost_of_transport", "CoT", ".3f"), ("fell", "fell", "")]
 
 
 def cell(value, fmt: str) -> str:
@@ -92,9 +107,76 @@ def saturation_time(log: RunLog) -> float:
     return float(np.count_nonzero(clipped) * log.meta.get("period", 0.0))
 
 
-def summarize(log: RunLog, tips=None) -> dict:
+def _positions(log: RunLog) -> np.ndarray:
+    """The positions the walking metrics are of: the true ones, else (a real robot) the measured."""
+    return log["q_true"] if has_truth(log) else log["y"]
+
+
+def distance(log: RunLog) -> float | None:
+    """Forward travel of the torso (its coordinate of FORWARD, in m) from the first tick at
+    which it is known to the last; None when the log has no such coordinate (a held torso)."""
+    names = list(log.meta.get("coordinates", ()))
+    forward = next((c for c in FORWARD if c in names), None)
+    if forward is None:
+        return None
+    x = _positions(log)[:, names.index(forward)]
+    known = np.flatnonzero(np.isfinite(x))
+    return float(x[known[-1]] - x[known[0]]) if len(known) else None
+
+
+def steps(log: RunLog, mass: float | None = None) -> int | None:
+    """The steps: touchdowns of a tip other than the one that touched down last. A touchdown is
+    a tip's normal force (z) rising above TOUCHDOWN_ON of the weight after having been below
+    TOUCHDOWN_OFF of it (the gap between the two keeps a compliant floor's chatter from
+    counting), and a foot that bounces and lands again makes no new step. A tip that is above TOUCHDOWN_OFF at the first
+    tick stands from the start, and its first loading is no touchdown. The weight is ``mass``
+    times G; without a mass, the time mean of the tips' summed normal force -- which is the
+    weight when the feet alone carry the robot, and less when a virtual base carries part of
+    it. None when the log has no contact forces (a real robot's)."""
+    fz = log["tip_forces"][:, :, 2]
+    if fz.shape[1] == 0 or len(fz) == 0 or not np.isfinite(fz).any():
+        return None
+    fz = np.nan_to_num(fz)
+    weight = mass * G if mass else float(np.mean(np.sum(fz, axis=1)))
+    if not weight > 0:
+        return 0
+    # +1 where a tip is loaded, -1 where it is unloaded, 0 in between (it stays as it was).
+    mark = np.where(fz > TOUCHDOWN_ON * weight, 1, np.where(fz < TOUCHDOWN_OFF * weight, -1, 0))
+    mark[0] = np.where(fz[0] > TOUCHDOWN_OFF * weight, 1, -1)
+    ticks = np.arange(len(fz))[:, None]
+    last = np.maximum.accumulate(np.where(mark != 0, ticks, 0), axis=0)    # each tick's last decided tick
+    state = np.take_along_axis(mark, last, axis=0)
+    tick, tip = np.nonzero((state[1:] == 1) & (state[:-1] == -1))
+    if fz.shape[1] == 1:
+        return int(len(tick))
+    # A step lands the other foot: a foot that bounces back onto the ground is the same step.
+    tips = tip[np.argsort(tick, kind="stable")]
+    return int(np.count_nonzero(np.diff(tips) != 0) + (len(tips) > 0))
+
+
+def cost_of_transport(log: RunLog, mass: float | None, travelled: float | None) -> float | None:
+    """sum_j int |u_j q'_j| dt / (mass G travelled) over the driven coordinates (meta
+    "actuated"), u held over each tick (a left-rectangle sum over the ticks' intervals); q'
+    the true velocity where it is known, else the estimated one. None without a mass or with
+    no more than 1 mm travelled."""
+    if not mass or travelled is None or travelled <= 1e-3:
+        return None
+    act = np.asarray(log.meta["actuated"], dtype=int)
+    t, u = log["t"], log["u"]
+    if len(t) < 2:
+        return None
+    vt, vh = log["v_true"][:, act], log["v_hat"][:, act]
+    qdot = np.where(np.isfinite(vt), vt, vh)
+    power = np.nan_to_num(np.abs(u * qdot)).sum(axis=1)
+    work = float(np.sum(power[:-1] * np.diff(t)))
+    return work / (mass * G * travelled)
+
+
+def summarize(log: RunLog, tips=None, mass: float | None = None) -> dict:
     """The metrics of a run; ``tips``: the robot's tip positions of a configuration (for the
-    stance slip), e.g. Robot.tip_positions of the plant."""
+    stance slip), e.g. Robot.tip_positions of the plant; ``mass``: the robot's total mass in
+    kg (Robot.total_mass of the plant), for the touchdowns' weight and the cost of transport
+    (None: the touchdowns weigh by the tip forces, and there is no cost of transport)."""
     t = log["t"]
     u = log["u"]
     ended = log.status()
@@ -109,6 +191,8 @@ def summarize(log: RunLog, tips=None) -> dict:
         rms = float(np.sqrt(np.mean(trk ** 2))) if len(trk) else float("nan")
         slip = cycle_slip(log, tips) if len(t) else None
     ending = [ev for ev in log.events if ev["kind"] == ended]
+    duration = float(t[-1] - t[0]) if len(t) else 0.0
+    travelled = distance(log) if len(t) else None
     return {
         "status": ended,
         "ended_at_s": float(ending[-1]["t"]) if ending else (float(t[-1]) if len(t) else 0.0),
@@ -120,10 +204,15 @@ def summarize(log: RunLog, tips=None) -> dict:
         "saturation_s": saturation_time(log),
         "u_total_variation": float(np.sum(np.abs(np.diff(u, axis=0)))) if len(u) > 1 else 0.0,
         "stance_slip_m": slip,
-        "duration_s": float(t[-1] - t[0]) if len(t) else 0.0,
+        "duration_s": duration,
         "ticks": int(log.size),
         "nan_measurements": int(np.count_nonzero(log["flags"] & 1)),
         # What the errors are against: the true state, or (a real robot) the measured positions,
         # against which the estimation error is the observer's output error alone.
         "against": "true state" if has_truth(log) else "measured positions",
+        "distance_m": travelled,
+        "steps": steps(log, mass),
+        "fell": ended == "fell",
+        "speed_mps": travelled / duration if travelled is not None and duration > 0 else None,
+        "cost_of_transport": cost_of_transport(log, mass, travelled),
     }

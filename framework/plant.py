@@ -20,7 +20,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from .contact.base import ContactModel
-from .fall import FallWatch
+from .fall import FallParams, FallWatch
 from .outcomes import PlantDiverged
 from .push import Push, PushForces
 from .robot import Robot
@@ -39,14 +39,17 @@ class Plant:
     """The true robot: rigid-body dynamics (Robot: ABA/CRBA), ground contact, fixed-step RK4."""
 
     def __init__(self, robot: Robot, contact: ContactModel, actuated: np.ndarray, pushes: tuple[Push, ...] = (),
-                 watch_fall: bool = True):
+                 watch_fall: bool = True, fall: FallParams | None = None):
         self.robot = robot
         self.contact = contact
         self.pushes = tuple(pushes)
+        self.fall = fall if fall is not None else FallParams()
         self._push_forces = PushForces(robot, list(pushes)) if pushes else None
-        # A free robot on a ground is watched for a fall (fall.py); a held base cannot fall.
+        # A free robot on a ground is watched for a fall (fall.py: the rules that always hold,
+        # and those of ``fall``, the scenario's [fall]); a held base cannot fall.
         watched = watch_fall and len(robot.base_index) and contact.has_ground
-        self._fall = FallWatch(robot, getattr(contact.params, "ground_height", 0.0)) if watched else None
+        self._fall = FallWatch(robot, getattr(contact.params, "ground_height", 0.0),
+                               self.fall.torso_min_height) if watched else None
         self._next_fall_check = 0.0
         self.n = robot.n
         self.actuated = np.asarray(actuated, dtype=int)

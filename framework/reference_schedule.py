@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .reference import PhaseReference
 from .types import ReferenceSample
 
 BLOCK_TICKS = 512          # free-running (simulation): 2.6 s at 5 ms
@@ -43,3 +44,25 @@ class ReferenceSchedule:
             self.fill(k)
             i = 0
         return ReferenceSample(self._q[i], self._v[i], self._a[i], self._hold[i], self._stacked[i])
+
+
+class PhaseSchedule:
+    """A PhaseReference on the loop's ticks: each tick's reference from the estimate
+    (``needs_state``: the tick calls ``at_state(k, estimate)`` instead of ``at_tick(k)``)."""
+
+    needs_state = True
+
+    def __init__(self, reference: PhaseReference, period: float):
+        self.reference, self.period = reference, period
+        reference.reset()
+
+    def at_state(self, k: int, est) -> ReferenceSample:
+        return self.reference.at_state(k * self.period, est.q, est.v)
+
+
+def schedule_of(reference, period: float, block: int = BLOCK_TICKS):
+    """The schedule a loop asks ``reference`` through: by the estimate for a PhaseReference,
+    else by time, a block at a time."""
+    if isinstance(reference, PhaseReference):
+        return PhaseSchedule(reference, period)
+    return ReferenceSchedule(reference, period, block)

@@ -257,6 +257,13 @@ class Robot:
         vel = jac @ (self._v if v is None else v)
         return pos, vel, jac
 
+    def tip_bias_accelerations(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """(k, 3) J'(q, v) v of the tips: their world linear acceleration when q'' = 0."""
+        qp, vp = self.to_pin(q), self.to_pin(v)
+        pin.forwardKinematics(self.model, self.data, qp, vp, np.zeros(self.n))
+        return np.array([pin.getFrameClassicalAcceleration(self.model, self.data, f, pin.LOCAL_WORLD_ALIGNED).linear
+                         for f in self.tip_frames])
+
     def tip_positions(self, q: np.ndarray) -> np.ndarray:
         pin.framesForwardKinematics(self.model, self.data, self.to_pin(q))
         return np.array([self.data.oMf[f].translation for f in self.tip_frames])

@@ -58,7 +58,7 @@ def run_scenario(scenario: Scenario, observer: str | None = None, controller: st
     pacer = Pacer(exp.context.period, priority=priority) if paced else None
     stolen = steal_seconds() if paced else None
     log = loop.run(exp, progress=progress, log_path=log_path, hooks=hooks, pacer=pacer)
-    summary = metrics.summarize(log, tips=exp.plant_robot.tip_positions)
+    summary = metrics.summarize(log, tips=exp.plant_robot.tip_positions, mass=exp.plant_robot.total_mass())
     result = dict(summary)
     result["clock"] = str(exp.transport.clock)
     result["rate_hz"] = 1.0 / exp.context.period

@@ -25,6 +25,7 @@ from . import registry, toml
 from .contact import make_contact
 from .context import Context
 from .errors import ConfigError
+from .fall import FallParams
 from .input_gain import InputGain
 from .limits import Saturation
 from .perturbation import PlantPerturbation, perturbed
@@ -35,11 +36,13 @@ from .robot import DEFAULT_URDF, Robot, scenario_robot
 # Tables whose other keys belong to the thing they name: switching the name drops them.
 PLUGIN_TABLES = {"observer": "name", "controller": "name", "reference": "name", "transport": "name", "contact": "model"}
 TOP_KEYS = {"duration", "seed", "robot", "nominal", "contact", "actuation", "reference", "observer",
-            "controller", "transport", "observers", "controllers", "tuning", "plant_perturbation", "push"}
+            "controller", "transport", "observers", "controllers", "tuning", "plant_perturbation", "push", "fall",
+            "compare"}
 TABLE_KEYS = {
     "robot": {"urdf", "torso", "initial", "q0", "v0", "q0_spread", "v0_spread", "armature"},
     "nominal": {"urdf", "input_gain", "b0", "armature"},
     "actuation": {"mode", "limit"},
+    "compare": {"runs"},
 }
 
 
@@ -180,6 +183,23 @@ class Scenario:
             raise ConfigError(f"must be a positive number of seconds, got {value!r}", self.where("transport", "control_period"))
         return float(value)
 
+    @property
+    def compare_runs(self) -> tuple[tuple[str, str], ...] | None:
+        """``[compare] runs``: the (observer, controller) pairs ``compare`` runs; None: the paper's."""
+        runs = self.config.get("compare", {}).get("runs")
+        if runs is None:
+            return None
+        where = self.where("compare", "runs")
+        if not isinstance(runs, list) or not runs or not all(isinstance(r, str) and r.count("+") == 1 for r in runs):
+            raise ConfigError(f'needs a list of "observer+controller" labels, e.g. ["gpi+adrc"], got {runs!r}', where)
+        pairs = tuple(tuple(r.split("+")) for r in runs)
+        for kind, index in (("observer", 0), ("controller", 1)):
+            installed = registry.names(kind)
+            for pair in pairs:
+                if pair[index] not in installed:
+                    raise ConfigError(f"{'+'.join(pair)}: unknown {kind} '{pair[index]}'; installed: {', '.join(installed)}", where)
+        return pairs
+
     def plugin_table(self, kind: str, name: str | None = None) -> tuple[str, dict, str]:
         """(name, table, where) for the main plugin of ``kind`` or for a named one (compare)."""
         main = self.config.get(kind, {})
@@ -252,9 +272,15 @@ def initial_state(scenario: Scenario, full: Robot) -> tuple[np.ndarray, np.ndarr
     initial = rob.get("initial", "paper")
     if initial == "paper" and full.names == ("x0", "y0", "alpha", "beta_L", "beta_R", "gamma_L", "gamma_R"):
         return paper_initial_state(full)
-    if initial in ("paper", "neutral"):
+    if initial in ("paper", "neutral", "reference"):      # "reference": replaced by the reference's own (build)
         return standing(scenario, full), np.zeros(full.n)
-    raise ConfigError(f"'{initial}' is not allowed; allowed: 'paper', 'neutral', or give q0/v0", scenario.where("robot", "initial"))
+    raise ConfigError(f"'{initial}' is not allowed; allowed: 'paper', 'neutral', 'reference', or give q0/v0",
+                      scenario.where("robot", "initial"))
+
+
+def _starts_on_reference(scenario: Scenario) -> bool:
+    rob = scenario.config.get("robot", {})
+    return rob.get("initial") == "reference" and "q0" not in rob and "v0" not in rob
 
 
 def spread_initial_state(scenario: Scenario, robot: Robot, q0: np.ndarray, v0: np.ndarray):
@@ -292,6 +318,10 @@ def build(scenario: Scenario, observer: str | None = None, controller: str | Non
     # The plant may be built otherwise than the nominal model: [plant_perturbation].
     perturbation = params_mod.build(PlantPerturbation, cfg.get("plant_perturbation", {}),
                                     scenario.where("plant_perturbation"))
+    fall_table = cfg.get("fall", {})
+    if not isinstance(fall_table, dict):
+        raise ConfigError("must be a table", scenario.where("fall"))
+    fall = params_mod.build(FallParams, fall_table, scenario.where("fall"))
     full = scenario_robot(rob, scenario.base_dir)
     full = perturbed(full, perturbation, scenario.where("plant_perturbation"))
     q0_full, v0_full = initial_state(scenario, full)
@@ -337,9 +367,11 @@ def build(scenario: Scenario, observer: str | None = None, controller: str | Non
 
     contact_table = dict(cfg.get("contact", {}))
     period = scenario.control_period
-    context = Context(nominal=nominal, actuated=actuated, input_gain=input_gain, period=period,
-                      seed=scenario.seed, base_dir=scenario.base_dir,
-                      extras={"actuation_mode": mode, "q0": q0, "v0": v0, "duration": scenario.duration})
+
+    def context_of(q0, v0) -> Context:
+        return Context(nominal=nominal, actuated=actuated, input_gain=input_gain, period=period,
+                       seed=scenario.seed, base_dir=scenario.base_dir,
+                       extras={"actuation_mode": mode, "q0": q0, "v0": v0, "duration": scenario.duration})
 
     def plugin(kind: str, name: str | None, table_override: dict | None = None):
         name, table, where = scenario.plugin_table(kind, name)
@@ -348,12 +380,22 @@ def build(scenario: Scenario, observer: str | None = None, controller: str | Non
         cls = registry.load(kind, name, where + " name")
         return name, cls, params_mod.build(cls.Params, table, where)
 
+    if _starts_on_reference(scenario):
+        # The reference's own start, x*(0) and v*(0) (a designed gait's orbit), spread as any.
+        if supported:
+            raise ConfigError("'reference' needs torso = \"free\"", scenario.where("robot", "initial"))
+        _, cls, p = plugin("reference", None)
+        start = cls(p, context_of(q0, v0)).at(0.0)
+        q0, v0 = spread_initial_state(scenario, plant_robot, np.array(start.q, float), np.array(start.v, float))
+    context = context_of(q0, v0)
+
     names = {}
     made = {}
     for kind, choice, override in (("reference", None, None), ("observer", observer, observer_table),
                                    ("controller", controller, None)):
         names[kind], cls, p = plugin(kind, choice, override)
         made[kind] = cls(p, context)
+    made["controller"].attach(made["reference"])
     names["transport"], cls, p = plugin("transport", None)
     plant = None
     if cls.needs_plant(p):
@@ -363,7 +405,7 @@ def build(scenario: Scenario, observer: str | None = None, controller: str | Non
             contact = make_contact({**contact_table, "friction": contact.params.friction * perturbation.friction_scale},
                                    plant_robot, where=scenario.where("contact"))
         pushes = pushes_from(cfg.get("push"), plant_robot, f"{scenario.source}: [[push]]")
-        plant = Plant(plant_robot, contact, actuated, pushes)
+        plant = Plant(plant_robot, contact, actuated, pushes, fall=fall)
         plant.reset(q0, v0, 0.0)
         transport = cls(p, context, plant=plant)
     else:

@@ -5,6 +5,7 @@ what ``replay`` feeds other observers with.
     y    = meas.q, a NaN coordinate predicted from the estimate (predicted)
     est  = observer.update(t, y, g(y_prev) u_prev)   # eq. (12), fed the *applied* input
     ref  = schedule.at_tick(k)                       # eq. (14) on the loop's t_k = k T
+           (a PhaseReference: schedule.at_state(k, est), from the estimate)
     u    = saturation(controller.compute(t, est, ref, g_aa(y)^-1))   # eq. (13); always saturated
            (with a known command delay of L = observer.lead_ticks periods, from est.ahead and
            schedule.at_tick(k + L): the state and reference of the time the command acts)
@@ -64,7 +65,12 @@ class Tick:
         """The tick as one closure over bound methods: the body runs every period, and a
         closure's cells cost less than an object's attributes."""
         gain_at = self.context.input_gain.at
-        update, reset, at_tick = observer.update, observer.reset, schedule.at_tick
+        update, reset = observer.update, observer.reset
+        if getattr(schedule, "needs_state", False):            # a PhaseReference: from the estimate
+            at_state = schedule.at_state
+            at_tick = None
+        else:
+            at_tick = schedule.at_tick
         compute, saturate, saturated = controller.compute, saturation.apply, controller.saturated
         lead = observer.lead_ticks
         gu = np.zeros(self.context.n)
@@ -87,9 +93,14 @@ class Tick:
                     event(t, "nan_measurement", f"coordinates {np.flatnonzero(bad).tolist()} predicted from the estimate")
             t_prev = t
             est = reset(t, y) if est is None else update(t, y, gu)
-            ref = at_tick(k)
+            est.y = y
             g, g_inv = gain_at(y)
-            u_cmd = compute(t, est.ahead, at_tick(k + lead), g_inv) if lead else compute(t, est, ref, g_inv)
+            if at_tick is None:
+                ref = at_state(k, est)
+                u_cmd = compute(t, est.ahead, at_state(k + lead, est.ahead), g_inv) if lead else compute(t, est, ref, g_inv)
+            else:
+                ref = at_tick(k)
+                u_cmd = compute(t, est.ahead, at_tick(k + lead), g_inv) if lead else compute(t, est, ref, g_inv)
             u = saturate(u_cmd)
             saturated(u)
             if write is not None:

@@ -32,6 +32,9 @@ class Estimate:
     # The estimate at the time the command computed from it will act, Observer.lead_ticks
     # periods on (a known command delay); None when that is now.
     ahead: "Estimate | None" = None
+    # The measured positions this estimate was corrected to (set by the tick), for a law that
+    # transforms them itself (an observer of its own outputs, e.g. hzd_adrc).
+    y: np.ndarray | None = None
 
 
 @dataclass(slots=True)

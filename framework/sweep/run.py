@@ -20,7 +20,8 @@ from ..tuner import make_tuner
 from .spec import SweepSpec
 
 METRICS = ("estimation_bound", "tracking_bound", "convergence_time_s", "rms_tracking", "max_abs_u",
-           "saturation_s", "u_total_variation", "stance_slip_m")
+           "saturation_s", "u_total_variation", "stance_slip_m", "distance_m", "steps", "fell", "speed_mps",
+           "cost_of_transport")
 
 
 def cell(value):
@@ -93,7 +94,9 @@ def _certified(spec: SweepSpec, scenario, run) -> dict:
 
 
 def _number(value) -> float | None:
-    return None if value is None else float(value)       # null: a value that does not exist
+    """A metric as a float column's cell: a count as its number, a flag (``fell``) as 1.0 or
+    0.0, and null for a value that does not exist."""
+    return None if value is None else float(value)
 
 
 def _failed(head: dict, observer: str, controller: str, message: str, wall: float) -> dict:

@@ -103,6 +103,9 @@ class GPIParams:
                 "hold the extended states this long (0: off)", "unit": "s"})
     touchdown_height: float = field(default=0.005, metadata={
         "help": "height of a tip, world z, at and below which it counts as down", "unit": "m"})
+    start_velocity: str = field(default="rest", metadata={
+        "help": "v-hat at the start: 'rest' (zero), or 'scenario': the scenario's initial velocity, for a robot "
+                "launched by a known motion (a gait's orbit)", "unit": ""})
     command_delay_ticks: int = field(default=0, metadata={
         "help": "known periods between writing a command and its acting: each sample is paired with the input "
                 "that acted, and the law takes the state and reference of the time the command acts"})
@@ -130,6 +133,8 @@ class GPIParams:
             raise ValueError(f"key 'bandwidth' must be positive, got {self.bandwidth}")
         if not (self.ramp_s >= 0.0 and np.isfinite(self.ramp_s)):
             raise ValueError(f"key 'ramp_s' must be >= 0 (0: no ramp), got {self.ramp_s}")
+        if self.start_velocity not in ("rest", "scenario"):
+            raise ValueError(f"key 'start_velocity' = {self.start_velocity!r} is not allowed; allowed: 'rest', 'scenario'")
         if not 0.0 < self.ramp_from <= 1.0:
             raise ValueError(f"key 'ramp_from' must be in (0, 1], got {self.ramp_from}")
         if not (self.touchdown_hold_s >= 0.0 and np.isfinite(self.touchdown_hold_s)):
@@ -354,6 +359,8 @@ class GPIObserver(Observer):
         w[:] = 0.0
         w[self._q_part] = y0
         w[self._yp_part] = y0
+        if self.params.start_velocity == "scenario":
+            w[self._v_part] = self.context.extras["v0"]
         self._inputs.extend([np.zeros(self.n)] * (self._lag + 1))   # nothing acted before the start
         self._ramp_tick, self._hold_left = 0, 0
         if self._hold_ticks:
