@@ -16,7 +16,7 @@ import warnings  # noqa: E402
 from biped_adrc import __version__  # noqa: E402
 from biped_adrc.errors import UserError  # noqa: E402
 
-from . import bench, compare, emulate, hil, plugins_cmd, report, scenarios, simulate, sweep, tune, view
+from . import bench, compare, emulate, gait, hil, plugins_cmd, report, scenarios, simulate, sweep, tune, view
 
 EXIT_STATUSES = """exit statuses:
   0  success
@@ -24,7 +24,9 @@ EXIT_STATUSES = """exit statuses:
   2  bad input (scenario, URDF, gains, arguments) or a design that fails; one line on stderr
   3  the run diverged: the simulated robot blew up (simulate, hil; the log and JSON are kept)
   4  the run ended in a safe stop: the link to the robot was lost (simulate, hil; kept too)
-  5  the simulated robot fell: a link's centre of mass went below the ground (simulate; kept too)
+  5  the simulated robot fell: a link's centre of mass, a hip or a knee went below the ground, or the
+     torso below [fall] torso_min_height (simulate; kept too)
+  6  gait check: the walking orbit is not exponentially stable
   130 interrupted"""
 
 
@@ -50,7 +52,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--markdown-help", action="store_true",
                    help="print every command's options as markdown (docs/cli.md) and exit")
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
-    for mod in (simulate, compare, sweep, hil, emulate, view, report, tune, scenarios, plugins_cmd, bench):
+    for mod in (simulate, compare, sweep, gait, hil, emulate, view, report, tune, scenarios, plugins_cmd, bench):
         mod.add_parser(sub)
     return p
 

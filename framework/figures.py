@@ -41,11 +41,7 @@ def run_figures(logs: dict, out_dir, progress=None) -> list[Path]:
     ``progress(k)`` is called after the k-th figure."""
     if not logs:
         raise ConfigError("no runs to draw")
-    out = Path(out_dir)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise ConfigError(f"cannot create the figure folder ({exc.strerror})", str(out)) from None
+    out = figure_folder(out_dir)
     plt = pyplot()
     first = next(iter(logs.values()))
     sketch, q_fill, index = stick_figure.figure_of_run(first.meta)
@@ -58,20 +54,36 @@ def run_figures(logs: dict, out_dir, progress=None) -> list[Path]:
     paths = []
     with plt.rc_context(STYLE):
         for name, make in zip(NAMES, draw):
-            fig = make()
-            for fmt in FORMATS:
-                path = out / f"{name}.{fmt}"
-                try:
-                    if fmt == "png":
-                        save_png(fig, path)
-                    else:
-                        fig.savefig(path, metadata={"Date": None})
-                except OSError as exc:
-                    raise ConfigError(f"cannot write the figure ({exc.strerror})", str(path)) from None
-                paths.append(path)
-            plt.close(fig)
+            paths += save_figure(plt, make(), out, name)
             if progress is not None:
                 progress(len(paths) // len(FORMATS))
+    return paths
+
+
+def figure_folder(out_dir) -> Path:
+    """``out_dir``, made if missing; a one-line error when it cannot be."""
+    out = Path(out_dir)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ConfigError(f"cannot create the figure folder ({exc.strerror})", str(out)) from None
+    return out
+
+
+def save_figure(plt, fig, out: Path, name: str) -> list[Path]:
+    """``fig`` as out/name.png and .svg (closed after); the paths."""
+    paths = []
+    for fmt in FORMATS:
+        path = out / f"{name}.{fmt}"
+        try:
+            if fmt == "png":
+                save_png(fig, path)
+            else:
+                fig.savefig(path, metadata={"Date": None})
+        except OSError as exc:
+            raise ConfigError(f"cannot write the figure ({exc.strerror})", str(path)) from None
+        paths.append(path)
+    plt.close(fig)
     return paths
 
 

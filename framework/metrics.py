@@ -30,6 +30,7 @@ from .slip import stance_slip
 WINDOW_S = 1.0
 G = 9.81                    # m/s^2: the weight m g of the cost of transport and of the touchdowns
 TOUCHDOWN_ON, TOUCHDOWN_OFF = 0.05, 0.01    # of the weight: a tip loaded, and unloaded again
+SETTLING_S = 0.05           # a tip loaded this soon after the start stood there: no step
 FORWARD = ("x0", "base_x")  # the torso's forward coordinate: the planar biped's, the virtual base's
 
 # The comparison table of `simulate`, `compare` and `report`: (key of summarize, header, format).
@@ -128,8 +129,10 @@ def steps(log: RunLog, mass: float | None = None) -> int | None:
     """The steps: touchdowns of a tip other than the one that touched down last. A touchdown is
     a tip's normal force (z) rising above TOUCHDOWN_ON of the weight after having been below
     TOUCHDOWN_OFF of it (the gap between the two keeps a compliant floor's chatter from
-    counting), and a foot that bounces and lands again makes no new step. A tip that is above TOUCHDOWN_OFF at the first
-    tick stands from the start, and its first loading is no touchdown. The weight is ``mass``
+    counting), and a foot that bounces and lands again makes no new step. A tip above
+    TOUCHDOWN_OFF at the first tick stands from the start, and one that takes its load within
+    SETTLING_S of it was set on the ground there (a rigid floor holds it from its first
+    physics step on): neither is a step. The weight is ``mass``
     times G; without a mass, the time mean of the tips' summed normal force -- which is the
     weight when the feet alone carry the robot, and less when a virtual base carries part of
     it. None when the log has no contact forces (a real robot's)."""
@@ -147,6 +150,9 @@ def steps(log: RunLog, mass: float | None = None) -> int | None:
     last = np.maximum.accumulate(np.where(mark != 0, ticks, 0), axis=0)    # each tick's last decided tick
     state = np.take_along_axis(mark, last, axis=0)
     tick, tip = np.nonzero((state[1:] == 1) & (state[:-1] == -1))
+    t = log["t"]
+    keep = t[tick + 1] - t[0] >= SETTLING_S         # a foot set on the ground at the start takes its load
+    tick, tip = tick[keep], tip[keep]
     if fz.shape[1] == 1:
         return int(len(tick))
     # A step lands the other foot: a foot that bounces back onto the ground is the same step.
