@@ -122,13 +122,16 @@ def test_gait_design_finds_a_gait_that_meets_its_constraints(tmp_path, shipped):
 
 
 @pytest.mark.slow
-def test_gait_check_finds_the_shipped_orbit_exponentially_stable(cli, tmp_path, shipped):
-    res = cli("gait", "check", "planar_walk", "--json", tmp_path / "c.json", "--quiet")
+@pytest.mark.parametrize("controller", ["hzd-adrc", "hzd-pd"])
+def test_gait_check_finds_the_shipped_orbit_exponentially_stable(cli, tmp_path, shipped, controller):
+    res = cli("gait", "check", "planar_walk", "--set", f"controller.name={controller}",
+              "--json", tmp_path / "c.json", "--quiet")
     assert res.returncode == 0, res.stderr
     out = json.loads((tmp_path / "c.json").read_text())
     assert out["stable"] is True and out["largest_modulus"] < 1.0
-    assert abs(out["step_time_s"] - shipped[0].orbit.step_time_s) < 0.05 * shipped[0].orbit.step_time_s
     assert out["residual"] < 0.01 and out["scatter"] < 0.05
+    if controller == "hzd-pd":        # exact on the nominal model: the designed orbit itself
+        assert abs(out["step_time_s"] - shipped[0].orbit.step_time_s) < 0.02 * shipped[0].orbit.step_time_s
 
 
 def test_gait_check_of_a_scenario_that_does_not_walk_is_one_line(cli):

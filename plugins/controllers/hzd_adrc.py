@@ -35,7 +35,7 @@ from ._hzd_outputs import OutputController, OutputGains
 @dataclass(frozen=True)
 class HZDADRCParams(OutputGains):
     observer_order: int = field(default=2, metadata={"help": "extension order p of the outputs' GPI observer", "unit": ""})
-    observer_bandwidth: float = field(default=100.0, metadata={
+    observer_bandwidth: float = field(default=60.0, metadata={
         "help": "the outputs' observer poles at -observer_bandwidth (all p + 3)", "unit": "rad/s"})
 
     def validate(self) -> None:

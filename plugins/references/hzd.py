@@ -6,8 +6,10 @@ h_d(theta) and their rates h_d'(theta) theta' (framework/hzd/gait.py); the refer
 is the estimate with its four joints replaced by those, so the loop's tracking error is the
 outputs' y = h(q). The stance leg changes when the swing foot comes down past mid-step
 (its height above the stance foot, from the nominal model's kinematics at the estimate,
-below ``touchdown_height`` with s >= ``touchdown_phase``): the legs swap roles as in the
-gait's impact map. ``at(t)`` is the designed orbit in time: the initial state and the
+below ``touchdown_height`` with s >= ``touchdown_phase``), or when the phase reaches the
+step's end (s = 1: where the gait puts the impact, should the foot's height be read too high,
+e.g. through encoder noise or a sunk stance foot): the legs swap roles as in the gait's impact
+map. ``at(t)`` is the designed orbit in time: the initial state and the
 review's ghost.
 """
 
@@ -91,10 +93,11 @@ class HZDReferencePlugin(HZDReference):
     def at_state(self, t: float, q: np.ndarray, v: np.ndarray) -> ReferenceSample:
         vc, gait = self._vc, self.gait
         stance = self._stance
-        if gait.s_of(vc.phase(q, stance)) >= self.params.touchdown_phase:
+        s = gait.s_of(vc.phase(q, stance))
+        if s >= self.params.touchdown_phase:
             tips = self.context.nominal.tip_positions(q)
             st, sw = vc.tips[stance], vc.tips[1 - stance]
-            if tips[sw, 2] - tips[st, 2] <= self.params.touchdown_height:
+            if s >= 1.0 or tips[sw, 2] - tips[st, 2] <= self.params.touchdown_height:
                 stance = self._stance = 1 - stance
                 self.touchdowns += 1
         c, out = vc.c[stance], vc.outputs[stance]
