@@ -26,6 +26,7 @@ import numpy as np
 
 from .runlog import RunLog
 from .slip import stance_slip
+from .touchdowns import touchdowns
 
 WINDOW_S = 1.0
 G = 9.81                    # m/s^2: the weight m g of the cost of transport and of the touchdowns
@@ -143,20 +144,13 @@ def steps(log: RunLog, mass: float | None = None) -> int | None:
     weight = mass * G if mass else float(np.mean(np.sum(fz, axis=1)))
     if not weight > 0:
         return 0
-    # +1 where a tip is loaded, -1 where it is unloaded, 0 in between (it stays as it was).
-    mark = np.where(fz > TOUCHDOWN_ON * weight, 1, np.where(fz < TOUCHDOWN_OFF * weight, -1, 0))
-    mark[0] = np.where(fz[0] > TOUCHDOWN_OFF * weight, 1, -1)
-    ticks = np.arange(len(fz))[:, None]
-    last = np.maximum.accumulate(np.where(mark != 0, ticks, 0), axis=0)    # each tick's last decided tick
-    state = np.take_along_axis(mark, last, axis=0)
-    tick, tip = np.nonzero((state[1:] == 1) & (state[:-1] == -1))
     t = log["t"]
-    keep = t[tick + 1] - t[0] >= SETTLING_S         # a foot set on the ground at the start takes its load
-    tick, tip = tick[keep], tip[keep]
+    found = [(row, tip) for row, tip in touchdowns(fz, TOUCHDOWN_ON * weight, TOUCHDOWN_OFF * weight)
+             if t[row] - t[0] >= SETTLING_S]          # a foot set on the ground at the start takes its load
     if fz.shape[1] == 1:
-        return int(len(tick))
+        return len(found)
     # A step lands the other foot: a foot that bounces back onto the ground is the same step.
-    tips = tip[np.argsort(tick, kind="stable")]
+    tips = np.array([tip for _, tip in found])
     return int(np.count_nonzero(np.diff(tips) != 0) + (len(tips) > 0))
 
 

@@ -326,11 +326,14 @@ def test_report_of_a_folder_that_is_not_a_sweep_is_one_line(cli, tmp_path):
 def test_the_shipped_studies_are_valid_sweeps_by_name(tmp_path):
     names = spec_mod.shipped()
     assert set(names) == {"mass-inertia", "noise", "quantization", "delay", "pushes", "ground", "observer-noise",
-                          "targets", "robust-targets", "robust-mass-inertia"}
+                          "targets", "robust-targets", "robust-mass-inertia",
+                          "walk-mass-inertia", "walk-pushes", "walk-noise", "walk-ground"}
     sizes = {name: spec_mod.load(name).size for name in names}        # each builds its sample 0
     assert sizes == {"mass-inertia": 35, "noise": 24, "quantization": 5, "delay": 6, "pushes": 6, "ground": 5,
-                     "observer-noise": 72, "targets": 11, "robust-targets": 11, "robust-mass-inertia": 35}
+                     "observer-noise": 72, "targets": 11, "robust-targets": 11, "robust-mass-inertia": 35,
+                     "walk-mass-inertia": 24, "walk-pushes": 13, "walk-noise": 20, "walk-ground": 5}
     assert spec_mod.load("robust-targets").base == "robust" and spec_mod.load("mass-inertia").certify
+    assert spec_mod.load("walk-pushes").base == "planar-walk"
     with pytest.raises(ConfigError, match="sweep file not found \\(nor a shipped study: delay, ground"):
         spec_mod.load(tmp_path / "nosuch.toml")
 

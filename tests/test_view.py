@@ -10,9 +10,7 @@ the playwright package.
 from __future__ import annotations
 
 import io
-import os
 import re
-import shutil
 import signal
 import socket
 import subprocess
@@ -33,33 +31,10 @@ from biped_adrc.visual import animation, scene, server
 from biped_adrc.visual.display_model import DisplayModel
 from biped_adrc.visual.geometry import visual_geometry
 
-CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking", "--disable-component-update",
-                 "--disable-sync", "--no-first-run", "--disable-quic"]
 VIEWPORT = {"width": 800, "height": 600}
 WIDE = {"width": 1280, "height": 800}      # the window of the issue where the torso was cut off
 MIN_PIXELS = 300        # robot-coloured pixels a view of the robot has (thousands at 800 x 600)
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def _missing(what: str):
-    if os.environ.get("CI") == "true":
-        pytest.fail(f"{what} is missing (CI must have it: tests/run.sh installs it)")
-    pytest.skip(f"{what} is missing")
-
-
-@pytest.fixture(scope="module")
-def browser():
-    try:
-        from playwright.sync_api import sync_playwright
-    except ImportError:
-        _missing("the playwright package")
-    exe = shutil.which("chromium") or ("/usr/bin/chromium" if Path("/usr/bin/chromium").exists() else None)
-    if exe is None:
-        _missing("Debian's chromium")
-    with sync_playwright() as p:
-        b = p.chromium.launch(executable_path=exe, args=CHROMIUM_ARGS)
-        yield b
-        b.close()
 
 
 @pytest.fixture(scope="module")

@@ -20,6 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..touchdowns import touchdowns as touch
+
 ON_SHARE = 0.05         # of the median positive normal force: a touchdown
 OFF_SHARE = 0.01        # of it: the tip is lifted again
 RADIUS = 0.04           # m
@@ -41,19 +43,7 @@ def touchdowns(forces: np.ndarray) -> list[tuple[int, int]]:
     if positive.size == 0:
         return []
     scale = float(np.median(positive))
-    on, off = ON_SHARE * scale, OFF_SHARE * scale
-    found = []
-    for k in range(normal.shape[1]):
-        down = False
-        for row, f in enumerate(normal[:, k]):
-            if not np.isfinite(f):
-                continue
-            if not down and f > on:
-                down = True
-                found.append((row, k))
-            elif down and f < off:
-                down = False
-    return sorted(found)
+    return touch(normal, ON_SHARE * scale, OFF_SHARE * scale, standing=False)
 
 
 def place(found: list[tuple[int, int]], tip_at, ground_height: float) -> list[Footprint]:
