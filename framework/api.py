@@ -15,9 +15,12 @@ deprecation first; a minor version only adds):
       ``update(t, y, gu) -> Estimate`` (eq. 12's inputs: the measured positions and g(q)u
       of the command applied over the period that just ended);
     * ``Controller``: ``__init__(params, context)``, ``reset()``,
-      ``compute(t, estimate, ref, g_inv) -> u`` (eq. 13's inputs), ``saturated(u_applied)``;
+      ``compute(t, estimate, ref, g_inv) -> u`` (eq. 13's inputs), ``saturated(u_applied)``,
+      ``attach(reference)`` (told the run's reference once, before the first tick; 1.2);
     * ``Reference``: ``__init__(params, context)``, ``at(t) -> ReferenceSample`` (eq. 14),
-      optionally ``sample(times)`` (many times at once);
+      optionally ``sample(times)`` (many times at once); ``PhaseReference`` (1.2), a
+      reference of the state: ``at_state(t, q, v) -> ReferenceSample``, asked every tick
+      with the estimate, ``reset()`` at a run's start, ``at(t)`` its nominal motion;
     * ``Transport``: ``__init__(params, context, plant=None)``, the lifecycle ``configure`` /
       ``activate`` / ``deactivate`` / ``cleanup`` with the hooks ``on_configure``,
       ``on_activate``, ``on_deactivate``, ``on_cleanup``, ``on_safe_stop``, the states of
@@ -40,7 +43,8 @@ deprecation first; a minor version only adds):
   the scenario table has filled the fields. ``build_params`` and ``describe_params`` are
   the helpers the framework itself uses.
 - The data types ``Measurement``, ``Estimate``, ``ReferenceSample`` and ``Design``: their
-  fields (float64 arrays in the robot's declared coordinate order, SI units, radians).
+  fields (float64 arrays in the robot's declared coordinate order, SI units, radians);
+  ``Estimate.y`` (1.2) is the measurement the tick corrected it to.
 - ``Context``: its fields ``nominal``, ``actuated``, ``input_gain``, ``period``, ``seed``,
   ``base_dir``, ``extras`` and the properties ``n`` and ``m``. Of ``context.nominal`` (the
   controller's robot model) the attributes ``n``, ``names`` and ``tip_names`` and the
@@ -74,7 +78,7 @@ from .observer import Observer
 from .outcomes import PlantDiverged, PlantFell, RunEnded
 from .params import build as build_params
 from .params import describe as describe_params
-from .reference import Reference
+from .reference import PhaseReference, Reference
 from .registry import KINDS as ENTRY_POINT_GROUPS
 from .transport import Counters, LinkLost, Transport, TransportError
 from .transport import State as TransportState
@@ -82,12 +86,12 @@ from .tuner import Design, Tuner
 from .types import Estimate, Measurement, ReferenceSample
 
 #: The version of this contract (semantic versioning): a plugin may require ``API_VERSION[0] == 1``.
-API_VERSION = (1, 1)
+API_VERSION = (1, 2)
 
 __all__ = [
     "API_VERSION",
     # plugin base classes, one per kind
-    "Observer", "Controller", "Reference", "Transport", "Tuner",
+    "Observer", "Controller", "Reference", "Transport", "Tuner", "PhaseReference",
     # the transport's lifecycle, link and clock
     "TransportState", "Counters", "TransportError", "Clock", "LIVENESS_TIMEOUT_S",
     # what ends a run early

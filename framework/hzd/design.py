@@ -90,7 +90,8 @@ def _rows(alpha: np.ndarray) -> tuple[tuple[float, ...], ...]:
 
 def initial_guess(spec: DesignSpec) -> np.ndarray:
     """x0: a symmetric step of the asked length, stance knee slightly bent, swing knee
-    flexed at mid-step, torso leaning 0.05 rad, fitted by Bezier coefficients."""
+    flexed at mid-step, torso leaning 0.05 rad, fitted by Bezier coefficients (the leg's
+    length from the planar biped's 0.5-m thigh and shank; a guess only)."""
     half = math.asin(min(0.9, spec.step_length / 2 / (2 * 0.5 * math.cos(0.075))))
     s = np.linspace(0.0, 1.0, 41)
     theta = -half + 2 * half * s

@@ -107,14 +107,16 @@ class OrbitInTime:
     """The orbit as a walk in time: step j is the solution's step with the legs' roles
     swapped j times and the robot a step length further on (the designed gait's motion)."""
 
-    def __init__(self, sol: OrbitSolution, relabel):
+    def __init__(self, sol: OrbitSolution, relabel, forward: int):
+        """``relabel``: the legs' swap of a state (VirtualConstraints.relabel); ``forward``: the
+        index of the torso's forward coordinate (x0)."""
         rate = sol.theta_dot
         self.step_time = sol.step_time
         self.times = np.concatenate([[0.0], np.cumsum(0.5 * (1 / rate[1:] + 1 / rate[:-1]) * np.diff(sol.theta))])
         self.q, self.v = sol.q, sol.dq * rate[:, None]
         self.step_length = sol.step_length
         self.relabel = relabel
-        self.x0 = 0
+        self.forward = forward
 
     def at(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         j, tau = divmod(max(t, 0.0), self.step_time)
@@ -122,5 +124,5 @@ class OrbitInTime:
         v = np.array([np.interp(tau, self.times, self.v[:, i]) for i in range(self.v.shape[1])])
         if int(j) % 2:
             q, v = self.relabel(q), self.relabel(v)
-        q[self.x0] += j * self.step_length
+        q[self.forward] += j * self.step_length
         return q, v

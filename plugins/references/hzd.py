@@ -64,8 +64,7 @@ class HZDReferencePlugin(HZDReference):
         if not solution.exists:
             raise ConfigError(f"{path}: the gait has no periodic orbit on this robot (its zero dynamics stop "
                               "within the step)", "[reference] gait")
-        self.orbit = OrbitInTime(solution, self._vc.relabel)
-        self.orbit.x0 = robot.names.index("x0")
+        self.orbit = OrbitInTime(solution, self._vc.relabel, robot.names.index("x0"))
         self.cycle = 2 * solution.step_time
         self._first = 0 if params.stance == "L" else 1
         self.reset()
