@@ -55,12 +55,7 @@ def load_scenario(args, extra: dict | None = None) -> Scenario:
     overrides = dict(extra or {})
     if getattr(args, "gains", None):
         overrides.update(_gains_overrides(args.gains))
-    for item in args.overrides:
-        if "=" not in item:
-            raise ConfigError(f"--set {item!r}: expected KEY=VALUE, e.g. observer.bandwidth=60")
-        key, value = item.split("=", 1)
-        overrides.pop(key.strip(), None)          # keep the user's key last
-        overrides[key.strip()] = parse_value(value.strip(), key.strip())
+    set_overrides(overrides, args.overrides)
     if args.duration is not None:
         if not (args.duration > 0 and math.isfinite(args.duration)):
             raise ConfigError(f"--duration {args.duration}: must be a positive number of seconds")
@@ -70,6 +65,17 @@ def load_scenario(args, extra: dict | None = None) -> Scenario:
             raise ConfigError(f"--seed {args.seed}: must be a non-negative integer")
         overrides["seed"] = args.seed
     return Scenario.load(args.scenario, overrides)
+
+
+def set_overrides(overrides: dict, items: list[str]) -> dict:
+    """``overrides`` with the --set KEY=VALUE ``items`` applied, each the last of its key."""
+    for item in items:
+        if "=" not in item:
+            raise ConfigError(f"--set {item!r}: expected KEY=VALUE, e.g. observer.bandwidth=60")
+        key, value = item.split("=", 1)
+        overrides.pop(key.strip(), None)          # keep the user's key last
+        overrides[key.strip()] = parse_value(value.strip(), key.strip())
+    return overrides
 
 
 def _gains_overrides(path: str) -> dict:

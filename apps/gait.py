@@ -5,16 +5,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from biped_adrc.errors import ConfigError
 from biped_adrc.hzd.design import DesignSpec, GaitDesign
 from biped_adrc.hzd.figures import gait_figures
 from biped_adrc.hzd.gait import Gait, VirtualConstraints, resolve_gait
 from biped_adrc.hzd.poincare import describe, return_map
 from biped_adrc.hzd.stance import PinnedStance
 from biped_adrc.robot import Robot
-from biped_adrc.scenario import parse_value
 
-from .common import Progress, check_outputs, make_parent, write_json
+from .common import Progress, check_outputs, make_parent, set_overrides, write_json
 
 
 def add_parser(sub) -> None:
@@ -103,12 +101,7 @@ def design(args) -> int:
 def check(args) -> int:
     check_outputs({"--json": args.json})
     path = resolve_gait(args.gait)
-    overrides = {"reference.gait": str(path.resolve())}
-    for item in args.overrides:
-        if "=" not in item:
-            raise ConfigError(f"--set {item!r}: expected KEY=VALUE, e.g. controller.name=hzd-pd")
-        key, value = item.split("=", 1)
-        overrides[key.strip()] = parse_value(value.strip(), key.strip())
+    overrides = set_overrides({"reference.gait": str(path.resolve())}, args.overrides)
     bar = Progress("gait check", not args.quiet)
     try:
         result = return_map(args.scenario, overrides, progress=lambda what, done: bar(done))

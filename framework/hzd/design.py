@@ -28,7 +28,7 @@ from scipy import optimize
 from ..errors import UserError
 from . import bezier
 from .gait import SWAP, Gait, Orbit
-from .orbit import NODES, OrbitSolution, periodic_orbit
+from .orbit import NODES, OrbitSolution, periodic_orbit, trapezoid
 from .stance import PinnedStance
 
 
@@ -143,10 +143,10 @@ class GaitDesign:
             return Candidate(None, None, 1e3, np.full(n_eq, 10.0), np.full(n_in, -1.0))
         o = periodic_orbit(self.model, gait)
         zeta = o.zeta
-        safe = np.maximum(zeta, 1e-4)
+        safe = np.maximum(zeta, 1e-4)        # finite where a candidate's phase rate would stop
         rate = np.sqrt(2 * safe)
-        step_time = float(np.sum(0.5 * (1 / rate[1:] + 1 / rate[:-1]) * np.diff(o.theta)))
-        effort = float(np.sum(0.5 * ((o.u ** 2).sum(1)[1:] / rate[1:] + (o.u ** 2).sum(1)[:-1] / rate[:-1]) * np.diff(o.theta)))
+        step_time = trapezoid(1 / rate, o.theta)           # dt = dtheta / theta'
+        effort = trapezoid((o.u ** 2).sum(1) / rate, o.theta)
         cost = effort / max(spec.step_length, 1e-3) / (mg * mg)
         s = (o.theta - gait.theta_plus) / (gait.theta_minus - gait.theta_plus)
         inner = slice(2, -2)

@@ -89,17 +89,18 @@ def periodic_orbit(model: PinnedStance, gait: Gait, nodes: int = NODES) -> Orbit
     swing = tips[:, sw][:, [0, 2]] - tips[:, st][:, [0, 2]]
     theta_nodes = thetas[::2]
     if np.all(zeta > 0):
-        step_time = float(_trapezoid(1.0 / np.sqrt(2.0 * zeta), theta_nodes))
+        step_time = float(trapezoid(1.0 / np.sqrt(2.0 * zeta), theta_nodes))
     else:
         step_time = math.nan
     power = np.abs(u * dq[:, model.vc.outputs[0]]).sum(axis=1)      # per unit theta
-    work = float(_trapezoid(power, theta_nodes))
+    work = float(trapezoid(power, theta_nodes))
     theta_dot_minus = math.sqrt(max(2.0 * zeta[-1], 0.0))
     return OrbitSolution(theta_nodes, q, dq, zeta, u, force, swing, impulse * theta_dot_minus, release_vz * theta_dot_minus,
                          delta, slope, step_time, work)
 
 
-def _trapezoid(y: np.ndarray, x: np.ndarray) -> float:
+def trapezoid(y: np.ndarray, x: np.ndarray) -> float:
+    """The trapezoid rule's integral of samples y at x."""
     return float(np.sum(0.5 * (y[1:] + y[:-1]) * np.diff(x)))
 
 

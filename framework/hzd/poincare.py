@@ -98,15 +98,10 @@ class Section:
 
     def state(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(q, v) of section point x: the left foot at the origin and still."""
-        robot, pinned = self.pinned.robot, self.pinned
-        q, v = np.zeros(robot.n), np.zeros(robot.n)
+        n = self.pinned.robot.n
+        q, v = np.zeros(n), np.zeros(n)
         q[self.angles], v[self.angles] = x[:5], x[5:]
-        pos, _, jac = robot.tip_kinematics(q)
-        k = pinned.tip(0)
-        q[pinned.base] = -pos[k, [0, 2]]
-        J = jac[k][[0, 2]][:, pinned.angles]
-        v[pinned.base] = -J @ v[pinned.angles]
-        return q, v
+        return self.pinned.hold_foot(q, v, 0)
 
     def walk(self, x: np.ndarray, steps: int) -> list[tuple[float, np.ndarray]]:
         """The crossings (time, x) of ``steps`` steps walked from x (fewer if it falls)."""

@@ -60,13 +60,24 @@ class PinnedStance:
         q[vc.torso] = (theta - c[out] @ hd) / ct
         dq[vc.torso] = (1.0 - c[out] @ dhd) / ct
         ddq[vc.torso] = -(c[out] @ ddhd) / ct
-        pos, _, jac = robot.tip_kinematics(q)
-        k = self.tip(stance)
-        q[self.base] = np.array([foot_x, 0.0]) - pos[k, PLANAR]
-        J = jac[k][PLANAR][:, self.angles]           # the base columns are the identity
+        J = self._place_base(q, stance, foot_x)
         dq[self.base] = -J @ dq[self.angles]
-        ddq[self.base] = -(J @ ddq[self.angles] + robot.tip_bias_accelerations(q, dq)[k, PLANAR])
+        ddq[self.base] = -(J @ ddq[self.angles] + robot.tip_bias_accelerations(q, dq)[self.tip(stance), PLANAR])
         return q, dq, ddq
+
+    def hold_foot(self, q, v, stance: int = 0, foot_x: float = 0.0):
+        """(q, v) with the base coordinates moved so that the stance tip is at (foot_x, 0), still."""
+        q, v = np.array(q, dtype=float), np.array(v, dtype=float)
+        v[self.base] = -self._place_base(q, stance, foot_x) @ v[self.angles]
+        return q, v
+
+    def _place_base(self, q, stance: int, foot_x: float) -> np.ndarray:
+        """Move q's base (in place) to put the stance tip at (foot_x, 0); the tip's planar
+        Jacobian on the other coordinates (its base columns are the identity)."""
+        pos, _, jac = self.robot.tip_kinematics(q)
+        k = self.tip(stance)
+        q[self.base] += np.array([foot_x, 0.0]) - pos[k, PLANAR]
+        return jac[k][PLANAR][:, self.angles]
 
     def zero_dynamics(self, q, dq, ddq, stance: int = 0):
         """(z0, z1): [theta'', u (output order), lambda_x, lambda_z] = z0 + theta'^2 z1."""
