@@ -172,12 +172,14 @@ def sweep_costs(args, say) -> dict:
             rows[label] = sweeps.measure_local(runs, args.repeat, progress=bar)
         finally:
             bar.close()
-    for label, runs in SWEEP_RUNS.items() if dask else ():
-        bar = Progress(f"sweep bench, {label}, dask", not args.quiet)
-        try:
-            rows[label].update(sweeps.measure_dask(runs, args.repeat, progress=bar))
-        finally:
-            bar.close()
+    if dask:
+        with sweeps.DaskBench() as cluster:
+            for label, runs in SWEEP_RUNS.items():
+                bar = Progress(f"sweep bench, {label}, dask", not args.quiet)
+                try:
+                    rows[label].update(cluster.measure(runs, args.repeat, progress=bar))
+                finally:
+                    bar.close()
     say(f"{sweeps.SAMPLES} samples of the paper scenario, {rows[label]['workers']} workers; overhead/run: what a "
         "sample costs outside its runs, over one run (target <= 0.05); eff.: sequential time over workers x the "
         "sweep's (target >= 0.85); eff.machine: the same runs split over forked processes, no sweep machinery")

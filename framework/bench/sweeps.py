@@ -5,7 +5,9 @@
   scenario overrides, rows, journal, table), as a fraction of one run;
 - on the local pool and on a Dask LocalCluster (already started, as a user's cluster would
   be, its start timed apart), with every worker: the parallel efficiency, the floor's time
-  over ``workers`` x the sweep's;
+  over ``workers`` x the sweep's. Beside a cluster the floor is taken in a fork of this
+  process made before the cluster started: a LocalCluster's scheduler is a thread of the
+  process that starts it, and its event loop slows what else that process runs;
 - the machine's own parallel efficiency beside it: the same runs split over ``workers``
   forked processes with no sweep machinery at all (a 2-core virtual machine does not run
   two processes at twice the speed of one).
@@ -46,11 +48,13 @@ def _split(args) -> float:
     return _sequential(spec, indices)
 
 
+def _fork_context():
+    return multiprocessing.get_context("fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn")
+
 def machine_floor(spec, workers: int) -> float:
     """Wall time of the samples split over ``workers`` forked processes, no sweep machinery."""
     chunks = [list(range(spec.size))[w::workers] for w in range(workers)]
-    ctx = multiprocessing.get_context("fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn")
-    with ctx.Pool(workers) as pool:
+    with _fork_context().Pool(workers) as pool:
         start = time.perf_counter()
         pool.map(_split, [(spec, c) for c in chunks])
         return time.perf_counter() - start
@@ -99,25 +103,40 @@ def measure_local(runs: list[str], repeat: int = 3, workers: int | None = None, 
     return out
 
 
-def measure_dask(runs: list[str], repeat: int = 3, workers: int | None = None, progress=None) -> dict:
-    """The Dask LocalCluster's start, and its parallel efficiency against the sequential time
-    measured beside each sweep (the cluster started first, as a user's would be)."""
-    workers = workers or default_workers()
-    spec = bench_spec(runs)
-    n = spec.size
-    start = time.perf_counter()
-    cluster = dask_local_cluster(workers)
-    out = {"dask_cluster_start_s": time.perf_counter() - start}
-    walls, effs = [], []
-    try:
+class DaskBench:
+    """A Dask LocalCluster of ``workers`` for the bench, and beside it a fork of this process
+    made before the cluster started, where the sequential floor is timed (the module's
+    docstring); a context manager: the cluster's start is timed on enter."""
+
+    def __init__(self, workers: int | None = None):
+        self.workers = workers or default_workers()
+
+    def __enter__(self) -> "DaskBench":
+        self._floor = _fork_context().Pool(1)
+        start = time.perf_counter()
+        try:
+            self.cluster = dask_local_cluster(self.workers)
+        except BaseException:
+            self._floor.terminate()
+            raise
+        self.start_s = time.perf_counter() - start
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.cluster.close()
+        self._floor.terminate()
+
+    def measure(self, runs: list[str], repeat: int = 3, progress=None) -> dict:
+        """The cluster's parallel efficiency on ``runs``: each repeat the sequential floor, then
+        a sweep on the cluster, back to back; medians."""
+        spec = bench_spec(runs)
+        self._floor.apply(_split, ((spec, [0]),))              # warm, as measure_local's floor is
+        walls, effs = [], []
         for r in range(repeat):
-            seq = _sequential(spec, range(n))
-            par, _ = _sweep(spec, "dask", workers, cluster.scheduler_address)
+            seq = self._floor.apply(_split, ((spec, list(range(spec.size))),))
+            par, _ = _sweep(spec, "dask", self.workers, self.cluster.scheduler_address)
             walls.append(par)
-            effs.append(seq / (workers * par))
+            effs.append(seq / (self.workers * par))
             if progress is not None:
                 progress((r + 1) / repeat)
-    finally:
-        cluster.close()
-    out.update(dask_n_s=_median(walls), dask_parallel_efficiency=_median(effs))
-    return out
+        return {"dask_cluster_start_s": self.start_s, "dask_n_s": _median(walls), "dask_parallel_efficiency": _median(effs)}

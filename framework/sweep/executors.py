@@ -105,18 +105,25 @@ def dask_setup(worker=None) -> None:
     build(Scenario.load(None))
 
 
-# A worker's own monitors share the GIL with the sample it runs: the statistical profiler
-# walks the worker thread's stack every 10 ms, the GIL monitor samples every 1 ms. A sweep's
-# samples are short CPU-bound runs that nobody profiles, so the cluster started here has none.
-QUIET_WORKERS = {"distributed.worker.profile.enabled": False,
-                 "distributed.admin.system-monitor.gil.enabled": False}
+# A Dask server's periodic callbacks share the GIL with what its process computes: the
+# statistical profiler walks the worker thread's stack every 10 ms, the GIL monitor samples
+# every 1 ms, the event-loop tick runs every 20 ms, the system and memory monitors every 0.5
+# and 0.1 s. Measured on the paper scenario: with them, a sample in a worker took ~10 % longer
+# than in a bare process, and this process's own work ~18 % longer beside an idle cluster
+# (its scheduler is a thread here); with the profiler and the GIL monitor off and the rest at
+# 1 s, 1-3 %. A sweep's samples are short CPU-bound runs that nobody profiles.
+QUIET_CLUSTER = {"distributed.worker.profile.enabled": False,
+                 "distributed.admin.system-monitor.gil.enabled": False,
+                 "distributed.admin.tick.interval": "1s",
+                 "distributed.admin.system-monitor.interval": "1s",
+                 "distributed.worker.memory.monitor-interval": "1s"}
 
 
 def dask_local_cluster(workers: int):
-    """A LocalCluster of ``workers`` single-threaded processes, preloaded, no dashboard, no
-    profiler (QUIET_WORKERS)."""
+    """A LocalCluster of ``workers`` single-threaded processes, preloaded, no dashboard, its
+    monitors quiet (QUIET_CLUSTER)."""
     distributed, dask = _require("dask.distributed", "dask"), _require("dask", "dask")
-    with dask.config.set(QUIET_WORKERS):
+    with dask.config.set(QUIET_CLUSTER):
         return distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                                         dashboard_address=None, preload=[DASK_PRELOAD])
 
@@ -145,9 +152,9 @@ class DaskExecutor(Executor):
     def map(self, spec, indices):
         if not indices:
             return
-        shared = self.client.scatter(spec, broadcast=True)
         groups = batches(indices, len(self.client.scheduler_info()["workers"]) or self.workers)
-        futures = self.client.map(run_samples, [shared] * len(groups), groups, pure=False)
+        # The sweep goes with each task: it is a few hundred bytes, a scatter a round trip to every worker.
+        futures = self.client.map(run_samples, [spec] * len(groups), groups, pure=False)
         try:
             for future in self._as_completed(futures):
                 yield from future.result()
