@@ -14,7 +14,7 @@ from biped_adrc.scenario import build
 from biped_adrc.sweep import spec as sweep_spec
 from biped_adrc.sweep.drive import run_sweep
 from biped_adrc.sweep.executors import EXECUTORS
-from biped_adrc.sweep.summary import summarize
+from biped_adrc.sweep.summary import FRACTIONS, SPREAD, summarize
 
 from .common import check_outputs, format_table, write_json
 
@@ -33,7 +33,7 @@ def add_parser(sub) -> None:
                               "DIR/sweep.toml keeps the sweep as run. A failing sample is a row with its status "
                               "(error, diverged, safe_stop) and message, never the end of the sweep. 'biped-adrc "
                               "report DIR' draws the study. JSON: the summary per run and per axis value (median, "
-                              "quartiles, 95th percentile, fraction completed).")
+                              "quartiles, 95th percentile, fractions completed and fell).")
     p.add_argument("sweep", metavar="SWEEP.toml", help="the sweep file, or a shipped study's name: "
                                                        + ", ".join(sweep_spec.shipped()))
     p.add_argument("--out", required=True, metavar="DIR", help="the study's folder: results.parquet and sweep.toml")
@@ -65,10 +65,11 @@ def main(args) -> int:
         note = physics_note(build(spec.scenario_of(spec.sample(0)), *spec.runs[0])) or "no simulated robot"
         print(f"# {spec.source}: {spec.size} samples x {len(spec.runs)} runs, executor {args.executor}; "
               f"{results.path}; sample 0: {note}")
-        rows = {run: {"status": "completed", **{k: s[k]["median"] for k, _, _ in COLUMNS if k in s},
-                      "completed": s["completed"]} for run, s in summary["runs"].items()}
-        columns = [("completed", "completed", ".2f"), *[c for c in COLUMNS if c[0] != "convergence_time_s"]]
-        print("medians over the samples that completed:")
+        rows = {run: {"status": "completed", **{k: s[k]["median"] for k in SPREAD if k in s},
+                      **{f: s[f] for f in FRACTIONS}} for run, s in summary["runs"].items()}
+        columns = [*[(f, f, ".2f") for f in FRACTIONS],
+                   *[c for c in COLUMNS if c[0] in SPREAD and c[0] != "convergence_time_s"]]
+        print("fractions of the samples, and medians over the samples that completed:")
         print(format_table(rows, columns))
     write_json(args.json, {"sweep": spec.as_dict(), "digest": spec.digest, "results": str(results.path),
                            "summary": summary})

@@ -215,6 +215,16 @@ def test_the_summary_is_the_medians_and_quartiles_of_the_rows(tmp_path):
     assert point["samples"] == 4 and point["completed"] == 1.0
 
 
+
+def test_the_summary_tells_falls_as_a_fraction_of_the_samples():
+    # a fallen run's flag is 1 and its status "fell": over the completed samples the flag is
+    # always 0, so the summary gives the fraction of the samples that fell instead
+    statuses = ("completed", "fell", "fell", "diverged")
+    rows = [{"sample": i, "run": "gpi+hzd-adrc", "status": status,
+             **{m: float(status == "fell") if m == "fell" else 1.0 for m in METRICS}} for i, status in enumerate(statuses)]
+    g = summarize(rows, [])["runs"]["gpi+hzd-adrc"]
+    assert g["fell"] == 0.5 and g["completed"] == 0.25 and g["tracking_bound"]["n"] == 1
+
 # --- executors ---------------------------------------------------------------------------
 def test_local_dask_and_ray_give_the_same_rows(tmp_path):
     needs("dask.distributed")

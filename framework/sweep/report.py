@@ -2,7 +2,7 @@
 
 For each axis, one figure: every metric against the axis, a band per run (the median and the
 interquartile range over the samples that completed, log scale where the values span more
-than a decade), and the fraction of samples that completed. A grid axis is drawn at its
+than a decade), and the fractions of samples that completed and that fell. A grid axis is drawn at its
 values; a drawn (random) axis in bins of equal counts. With exactly two grid axes, a heat
 map of each run's median tracking bound and fraction completed. PNG and SVG, with report.md
 and a self-contained report.html, written whole or not at all (report.staged).
@@ -19,8 +19,8 @@ import numpy as np
 from .. import figures, palette
 from ..metrics import COLUMNS
 from ..report import inline_svg, staged, write_text
-from .run import METRICS, cell
-from .summary import stats, summarize, value_order
+from .run import cell
+from .summary import FRACTIONS, SPREAD, fraction, stats, summarize, value_order
 
 BINS = 6
 HEADERS = {key: header for key, header, _ in COLUMNS}
@@ -75,7 +75,7 @@ def _num(x) -> str:
 
 
 def axis_figure(plt, rows: list[dict], axis: Axis, runs: list[str]):
-    panels = [*METRICS, "completed"]
+    panels = [*SPREAD, *FRACTIONS]
     keyed = axis.categorical and axis.ticks != axis.labels     # long values: numbered, spelled out in a slot
     columns = 5
     rows_of_panels = -(-(len(panels) + keyed) // columns)
@@ -88,8 +88,8 @@ def axis_figure(plt, rows: list[dict], axis: Axis, runs: list[str]):
             points = axis.points([r for r in rows if r["run"] == run])
             xs = [x for x, _ in points]
             color = palette.run_color(i)
-            if metric == "completed":          # markers shrinking run by run: equal fractions stay visible
-                ys = [sum(r["status"] == "completed" for r in rs) / len(rs) for _, rs in points]
+            if metric in FRACTIONS:            # markers shrinking run by run: equal fractions stay visible
+                ys = [fraction(rs, metric) for _, rs in points]
                 a.plot(xs, ys, "o-", color=color, label=run, markersize=max(3.0, 9.0 - 2.0 * i))
                 continue
             s = [stats(r[metric] for r in rs if r["status"] == "completed") for _, rs in points]
@@ -98,9 +98,9 @@ def axis_figure(plt, rows: list[dict], axis: Axis, runs: list[str]):
             hi = np.array([np.nan if x["q3"] is None else x["q3"] for x in s])
             a.plot(xs, med, "o-", color=color, label=run)
             a.fill_between(xs, lo, hi, color=color, alpha=0.2, linewidth=0)
-        if metric == "completed":
+        if metric in FRACTIONS:
             a.set_ylim(-0.05, 1.05)
-            a.set_title("fraction completed")
+            a.set_title(f"fraction {metric}")
         else:
             a.set_title(HEADERS.get(metric, metric))
             _log_if_decades(a, [r[metric] for r in rows if r["status"] == "completed"])

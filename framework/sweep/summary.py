@@ -1,6 +1,7 @@
 """What a sweep's table says, per run and per axis value: for each metric the median, the
-quartiles and the 95th percentile over the samples that completed, and the fraction of
-samples that completed."""
+quartiles and the 95th percentile over the samples that completed, and the fractions of
+samples that completed and that fell (``fell``, a run's flag, is 0 on every completed run:
+it is told as a fraction of the samples instead)."""
 
 from __future__ import annotations
 
@@ -9,6 +10,14 @@ import math
 import numpy as np
 
 from .run import CERTIFIED_PREFIX, METRICS
+
+
+FRACTIONS = ("completed", "fell")                     # statuses told as fractions of the samples
+SPREAD = tuple(m for m in METRICS if m not in FRACTIONS)   # the metrics told by their spread
+
+
+def fraction(rows: list[dict], status: str) -> float | None:
+    return sum(r["status"] == status for r in rows) / len(rows) if rows else None
 
 
 def stats(values) -> dict:
@@ -20,12 +29,12 @@ def stats(values) -> dict:
 
 
 def group(rows: list[dict]) -> dict:
-    """{'completed': fraction, 'samples': n, metric: stats} of some rows; with a sweep's
-    certificates, also each certified bound's stats and ``holds_<method>``: the fraction of
-    the certified samples whose measured tracking bound is within it."""
+    """{'samples': n, 'completed': fraction, 'fell': fraction, metric: stats} of some rows;
+    with a sweep's certificates, also each certified bound's stats and ``holds_<method>``: the
+    fraction of the certified samples whose measured tracking bound is within it."""
     done = [r for r in rows if r["status"] == "completed"]
-    out = {"samples": len(rows), "completed": len(done) / len(rows) if rows else None,
-           **{m: stats(r[m] for r in done) for m in METRICS}}
+    out = {"samples": len(rows), **{f: fraction(rows, f) for f in FRACTIONS},
+           **{m: stats(r[m] for r in done) for m in SPREAD}}
     for column in sorted(k for k in (rows[0] if rows else {}) if k.startswith(CERTIFIED_PREFIX)):
         checked = [r for r in done if r[column] is not None]
         out[column] = stats(r[column] for r in checked)
