@@ -171,6 +171,20 @@ def test_the_torso_height_catches_the_joints_only_fall_earlier():
     assert "torso_min_height = 1 m" in early.log.events[-1]["detail"]
 
 
+
+def test_an_emulators_copy_of_the_plant_keeps_the_fall_rules():
+    """A board or actuators emulated in a process of their own rebuild the scenario's plant
+    from its pickled parts (emulator_process.py): [fall] goes with it."""
+    from biped_adrc.plugins.transports.emulator_process import plant_parts, rebuild_plant
+    from biped_adrc.scenario import build
+
+    exp = build(Scenario.load(None, {"fall.torso_min_height": 1.4}))
+    copy = rebuild_plant(plant_parts(exp.plant))
+    assert copy.fall == exp.plant.fall and copy.fall.torso_min_height == 1.4
+    with pytest.raises(PlantFell, match="below \\[fall\\] torso_min_height = 1.4 m"):
+        for _ in range(int(FALL_CHECK_S / 0.005) + 1):           # held still, the torso at 1.375 m
+            copy.step(np.zeros(len(copy.actuated)), 0.005, 0.005)
+
 @pytest.mark.parametrize("value, message", [
     (-1.0, "built-in paper scenario: [fall] torso_min_height: must be a positive number of metres above the "
            "ground, got -1.0"),

@@ -143,14 +143,15 @@ class Truth:
 # --- the child --------------------------------------------------------------------------------
 
 def plant_parts(plant) -> bytes:
-    """What rebuilds ``plant`` in another process: robot, contact model, actuated coordinates
-    and state (a Plant's own row views into its work space do not survive pickling)."""
-    return pickle.dumps((plant.robot, plant.contact, plant.actuated, plant.pushes, plant.q, plant.v, plant.t))
+    """What rebuilds ``plant`` in another process: robot, contact model, actuated coordinates,
+    pushes, the scenario's fall rules and state (a Plant's own row views into its work space
+    do not survive pickling)."""
+    return pickle.dumps((plant.robot, plant.contact, plant.actuated, plant.pushes, plant.fall, plant.q, plant.v, plant.t))
 
 
 def rebuild_plant(parts: bytes):
-    robot, contact, actuated, pushes, q, v, t = pickle.loads(parts)
-    plant = Plant(robot, contact, actuated, pushes)
+    robot, contact, actuated, pushes, fall, q, v, t = pickle.loads(parts)
+    plant = Plant(robot, contact, actuated, pushes, fall=fall)
     plant.reset(q, v, t)
     return plant
 
