@@ -1,4 +1,5 @@
-"""`biped-adrc view` of a walking run: the camera follows the torso, the feet leave footprints.
+"""`biped-adrc view` of a walking run: the camera follows the torso, the feet leave footprints;
+and `simulate --meshcat`'s live view follows it too.
 
 The runs are the built-in paper scenario, which walks (its virtual base carries x0 forward
 by metres), and the same scenario stepping in place (`reference.speed = 0`), logged with
@@ -19,7 +20,9 @@ import pytest
 from biped_adrc.apps import cli
 from biped_adrc.apps.view import load_runs
 from biped_adrc.logs import open_log
-from biped_adrc.visual import footprints, server
+from biped_adrc.runner import run_scenario
+from biped_adrc.scenario import Scenario
+from biped_adrc.visual import footprints, live, server
 from biped_adrc.visual.review import Review
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -117,6 +120,38 @@ def test_the_camera_follows_the_torso_of_a_walking_run(logs, viewer):
     assert np.abs(np.diff(target[:, 0], 2)).max() < 0.2 * np.abs(np.diff(torso, 2)).max()
     assert np.all(np.diff(target[:, 0]) >= -1e-9)
 
+
+
+def _live(viewer, monkeypatch, over: dict):
+    """A run drawn live into the real server (in simulated time), with the camera's targets."""
+    targets = []
+    sent = live.shift_scene
+    monkeypatch.setattr(live, "shift_scene", lambda node, centre: (targets.append(np.array(centre)), sent(node, centre)))
+    view = live.LiveView(viewer, LABEL)
+    run = run_scenario(Scenario.load(None, {"duration": DURATION, **over}), hooks=(view,))
+    return view, np.array(targets), run.log
+
+
+def test_the_live_view_follows_a_walking_run(viewer, monkeypatch):
+    view, targets, log = _live(viewer, monkeypatch, {})
+    x = log["q_true"][:, 0]
+    assert view.following and len(targets) > 0.5 * view.drawn
+    drawn = np.asarray(log["t"])[::view.every][-len(targets):] - log["t"][0]     # the draws that followed
+    torso = _torso_x(log, drawn)
+    # It starts where the first framing looked, the torso then at its edge, and glides onto
+    # it; then it stays on it, with no lag on the steady walk (the filter predicts with the
+    # walk's speed).
+    assert targets[0, 0] - view.offset < torso[0] - 1.0
+    late = drawn > drawn[0] + 1.2
+    assert np.abs(targets[late, 0] - torso[late] - view.offset).max() < 0.1
+    assert targets[-1, 0] == pytest.approx(x[-1] + view.offset, abs=0.1)
+    np.testing.assert_allclose(targets[:, 1:], np.tile(targets[0, 1:], (len(targets), 1)), atol=1e-9)
+    assert np.abs(np.diff(targets[late, 0], 2)).max() < 0.5 * np.abs(np.diff(torso[late], 2)).max()
+
+
+def test_the_live_view_of_a_run_in_place_does_not_move(viewer, monkeypatch):
+    view, targets, log = _live(viewer, monkeypatch, {"reference.speed": 0})
+    assert not view.following and len(targets) == 0 and view.drawn > 50
 
 def test_a_run_that_stays_in_place_keeps_the_fixed_framing(logs, viewer):
     for name in ("in_place", "short"):               # short: 1 s of the walk, 1.4 m, fits in one framing
