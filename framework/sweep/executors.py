@@ -73,18 +73,26 @@ class LocalExecutor(Executor):
             raise UserError("--address is for the dask and ray executors; the local one uses this machine")
         super().__init__(workers)
 
+    def __enter__(self):
+        self._pools = []
+        return self
+
+    def __exit__(self, *exc):
+        for pool in self._pools:            # the workers have been told to end (map): wait for them
+            pool.shutdown(wait=True)
+
     def map(self, spec, indices):
         if not indices:
             return
         pool = cf.ProcessPoolExecutor(max_workers=min(self.workers, len(indices)), mp_context=_start_method())
+        self._pools.append(pool)
         futures = [pool.submit(run_samples, spec, batch) for batch in batches(indices, self.workers)]
         try:
             for future in cf.as_completed(futures):
                 yield from future.result()
         finally:
-            for future in futures:
-                future.cancel()
-            pool.shutdown(wait=True, cancel_futures=True)
+            # The workers end while the caller writes its table; leaving the executor waits for them.
+            pool.shutdown(wait=False, cancel_futures=True)
 
 
 def _start_method():
