@@ -173,11 +173,11 @@ def sweep_costs(args, say) -> dict:
         finally:
             bar.close()
     if dask:
-        with sweeps.DaskBench() as cluster:
+        with sweeps.DaskBench() as dask_bench:
             for label, runs in SWEEP_RUNS.items():
                 bar = Progress(f"sweep bench, {label}, dask", not args.quiet)
                 try:
-                    rows[label].update(cluster.measure(runs, args.repeat, progress=bar))
+                    rows[label].update(dask_bench.measure(runs, args.repeat, progress=bar))
                 finally:
                     bar.close()
     say(f"{sweeps.SAMPLES} samples of the paper scenario, {rows[label]['workers']} workers; overhead/run: what a "

@@ -51,6 +51,7 @@ def _split(args) -> float:
 def _fork_context():
     return multiprocessing.get_context("fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn")
 
+
 def machine_floor(spec, workers: int) -> float:
     """Wall time of the samples split over ``workers`` forked processes, no sweep machinery."""
     chunks = [list(range(spec.size))[w::workers] for w in range(workers)]

@@ -2,9 +2,9 @@
 
 For each axis, one figure: every metric against the axis, a band per run (the median and the
 interquartile range over the samples that completed, log scale where the values span more
-than a decade), and the fractions of samples that completed and that fell. A grid axis is drawn at its
-values; a drawn (random) axis in bins of equal counts. With exactly two grid axes, a heat
-map of each run's median tracking bound and fraction completed. PNG and SVG, with report.md
+than a decade), and the fractions of samples that completed and that fell. A grid axis is
+drawn at its values; a drawn (random) axis in bins of equal counts. With exactly two grid
+axes, a heat map of each run's median tracking bound and fraction completed. PNG and SVG, with report.md
 and a self-contained report.html, written whole or not at all (report.staged).
 """
 

@@ -17,6 +17,7 @@ SPREAD = tuple(m for m in METRICS if m not in FRACTIONS)   # the metrics told by
 
 
 def fraction(rows: list[dict], status: str) -> float | None:
+    """The share of ``rows`` that ended with ``status``; None of no rows."""
     return sum(r["status"] == status for r in rows) / len(rows) if rows else None
 
 

@@ -112,12 +112,17 @@ def smooth(x: np.ndarray, half: int) -> np.ndarray:
     return np.convolve(padded, np.ones(2 * half + 1) / (2 * half + 1), mode="valid")
 
 
-def frame_robots(viewer, points: np.ndarray, ground_height: float) -> np.ndarray:
-    """A ground slab under the robots' ``points`` (world, (p, 3)), 0.75 m beyond them each
-    side, and the view on both; return the camera's target."""
+def slab_under(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(centre, size) in x-y of the ground slab under ``points``: 0.75 m beyond them each side."""
     lo, hi = points.min(axis=0), points.max(axis=0)
-    centre = (hi + lo) / 2
-    add_ground(viewer, ground_height, centre[:2], hi[:2] - lo[:2] + 1.5)
+    return (hi[:2] + lo[:2]) / 2, hi[:2] - lo[:2] + 1.5
+
+
+def frame_robots(viewer, points: np.ndarray, ground_height: float) -> np.ndarray:
+    """A ground slab under the robots' ``points`` (world, (p, 3)) and the view on both;
+    return the camera's target."""
+    centre, size = slab_under(points)
+    add_ground(viewer, ground_height, centre, size)
     return look_at_points(viewer, np.vstack([points, [[centre[0], centre[1], ground_height]]]))
 
 

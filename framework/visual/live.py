@@ -21,9 +21,9 @@ from __future__ import annotations
 import numpy as np
 
 from .arrows import ForceArrow
-from .camera import FOLLOW_WINDOW, frame_robots, light_background, reach_margin, shift_scene, walks_away
-from .ground import add_ground
+from .camera import FOLLOW_WINDOW, frame_robots, light_background, reach_margin, shift_scene, slab_under, walks_away
 from .display_model import DisplayModel
+from .ground import add_ground
 from .review import Review
 from .scene import REFERENCE_RGBA, Ghost, run_color
 
@@ -56,8 +56,7 @@ class LiveView:
         ref0 = self.model.pin_q(np.asarray(exp.reference.at(0.0).q, dtype=float))
         self.anchor = np.vstack([self.ref_ghost.world_points(ref0), self.run_ghost.world_points(q0)])
         self.target = frame_robots(viewer, self.anchor, self.model.ground_height)
-        lo, hi = self.anchor.min(axis=0), self.anchor.max(axis=0)
-        self.slab = (hi[:2] - lo[:2] + 1.5, (hi[:2] + lo[:2]) / 2)       # as frame_robots lays it: size, centre
+        self.slab = slab_under(self.anchor)                                # (centre, size), as frame_robots laid it
         self.dt = self.every * exp.context.period                          # s between draws
         self.alpha = min(1.0, self.dt / (FOLLOW_WINDOW / 2))
         self.beta = self.alpha ** 2 / (2.0 - self.alpha)                    # critically damped
@@ -96,11 +95,11 @@ class LiveView:
         self.target[0] = predicted + self.alpha * residual
         self.speed += self.beta * residual / self.dt
         shift_scene(self.viewer, self.target)
-        size, centre = self.slab
+        centre, size = self.slab
         if abs(self.target[0] - centre[0]) > size[0] / 4:                 # the slab goes along
             centre = np.array([self.target[0], centre[1]])
             add_ground(self.viewer, self.model.ground_height, centre, size)
-            self.slab = (size, centre)
+            self.slab = (centre, size)
 
 
 def review(session, run, live: LiveView) -> None:
