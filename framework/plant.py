@@ -21,7 +21,7 @@ from scipy.optimize import brentq
 
 from .contact.base import ContactModel
 from .fall import FallParams, FallWatch
-from .outcomes import PlantDiverged
+from .outcomes import PlantDiverged, PlantFell, RunEnded
 from .push import Push, PushForces
 from .robot import Robot
 
@@ -51,6 +51,7 @@ class Plant:
         self._fall = FallWatch(robot, getattr(contact.params, "ground_height", 0.0),
                                self.fall.torso_min_height) if watched else None
         self._next_fall_check = 0.0
+        self.on_end = None      # called with the RunEnded (a fall, a blow-up) the plant is about to raise
         self.n = robot.n
         self.actuated = np.asarray(actuated, dtype=int)
         self._decl_pin = robot.from_pin(np.arange(self.n))                 # declared -> Pinocchio index
@@ -140,7 +141,7 @@ class Plant:
             tau[self._act_pin] = u              # generalised_force(u)
         if self._native is not None:
             if not self._native.step(h, nsub):
-                raise self._diverged(duration)
+                self._end(self._diverged(duration))
             self.t += duration
             if self._fall is not None and self.t >= self._next_fall_check:
                 self._watch_fall()
@@ -165,14 +166,24 @@ class Plant:
             B[:2] = X
             contact.end_step(q, v, tau)
         if not math.isfinite(v.dot(v)):
-            raise self._diverged(duration)
+            self._end(self._diverged(duration))
         self.t += duration
         if self._fall is not None and self.t >= self._next_fall_check:
             self._watch_fall()
 
     def _watch_fall(self) -> None:
         self._next_fall_check = self.t + FALL_CHECK_S - 1e-9      # k*T in floating point
-        self._fall.check(self._rows[0], self.t)
+        try:
+            self._fall.check(self._rows[0], self.t)
+        except PlantFell as exc:
+            self._end(exc)
+
+    def _end(self, outcome: RunEnded) -> None:
+        """Raise ``outcome``, told to ``on_end`` first: a plant in an emulator's process tells
+        its host so (emulator_process.py), whose replies then stop."""
+        if self.on_end is not None:
+            self.on_end(outcome)
+        raise outcome
 
     def _diverged(self, duration: float) -> PlantDiverged:
         return PlantDiverged(f"the simulated robot blew up in the step from t = {self.t:.3f} s to "

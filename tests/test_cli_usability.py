@@ -100,6 +100,21 @@ def test_a_fallen_robot_exits_5_and_a_held_one_does_not_fall(cli, tmp_path):
     assert held.returncode == 0 and json.loads(out.read_text())["run"]["status"] == "completed", held.stderr
 
 
+
+@pytest.mark.parametrize("transport, argv, code, status", [
+    ("can", ["paper", "--set", "fall.torso_min_height=1.4"], 5, "fell"),     # under 1.4 m at the first check
+    ("serial", ["--set", "robot.armature=0.0"], 3, "diverged"),               # the Brat's stiff motors, no rotor
+])
+def test_an_emulated_robot_that_falls_or_blows_up_ends_the_hil_run_so(cli, tmp_path, transport, argv, code, status):
+    # Its emulator goes silent with it: the host asks why (emulator_process.Truth.ended)
+    # instead of calling it a lost link after the liveness timeout.
+    out = tmp_path / "h.json"
+    res = cli("hil", *argv, "--transport", transport, "--emulate", "--duration", "1", "--json", out)
+    assert res.returncode == code, res.stderr
+    run = json.loads(out.read_text())["run"]
+    assert run["status"] == status and run["ended_at_s"] < 0.1 and run["safe_stop"] is None
+    assert f"{status}: the simulated robot " in res.stderr and "not answered" not in res.stderr
+
 def test_a_safe_stop_exits_4(monkeypatch, tmp_path, capsys):
     read = SimTransport.read
 

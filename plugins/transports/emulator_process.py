@@ -53,7 +53,7 @@ class Truth:
     """(time, q, v) of the plant, written by one process and read by another, and -- for a
     lockstep emulator -- how far it has served the host.
 
-    Layout of the shared doubles: [consumed, written, seq, t, q (n), v (n)]. The writer makes
+    Layout of the shared doubles: [consumed, written, seq, t, ended, q (n), v (n)]. The writer makes
     seq odd while it writes the state, so a reader that sees the same even seq before and
     after copying has a consistent state. ``t`` is the ``time.perf_counter()`` instant the
     state belongs to (CLOCK_MONOTONIC on Linux: the same clock in every process), or, in
@@ -62,9 +62,13 @@ class Truth:
     ``consumed`` counts what the emulator has taken from the host and finished with (bytes
     of a serial stream, CAN frames), ``written`` what it has sent back. A lockstep host that
     has sent ``consumed`` and received ``written`` knows no answer is still coming: an
-    answer missing then is missing, at once, whatever the machine's speed."""
+    answer missing then is missing, at once, whatever the machine's speed.
 
-    HEAD = 4
+    ``ended`` is set once the plant has ended the run (it fell, it blew up): its emulator
+    then goes silent, and the host asks why (EmulatorProcess.ending) instead of waiting for
+    answers that will not come."""
+
+    HEAD = 5
 
     def __init__(self, n: int, fd: int | None = None):
         self.n = n
@@ -79,6 +83,7 @@ class Truth:
         self._map = mmap.mmap(fd, size)
         self._buf = np.frombuffer(self._map, dtype=np.float64)
         self._last_progress = (0.0, 0.0)
+        self._last_ended = False
 
     def close(self) -> None:
         """Unmap; later reads return the last state."""
@@ -86,6 +91,7 @@ class Truth:
             return
         self._last = self.read()
         self._last_progress = self.progress()
+        self._last_ended = self.ended
         self._buf = None
         try:
             self._map.close()
@@ -110,6 +116,13 @@ class Truth:
             buf[1] += written
         if consumed:
             buf[0] += consumed
+
+    def end(self) -> None:
+        self._buf[4] = 1.0
+
+    @property
+    def ended(self) -> bool:
+        return self._last_ended if self._buf is None else bool(self._buf[4])
 
     def progress(self) -> tuple[float, float]:
         """(consumed, written) so far."""
@@ -167,6 +180,12 @@ def _child(conn: Connection, mem_fd: int) -> None:
     try:
         plant = rebuild_plant(parts)
         truth = Truth(plant.n, mem_fd)
+        endings = []                           # what ended the plant's run, for the host to ask
+
+        def ended(outcome):
+            endings.append(outcome)
+            truth.end()
+        plant.on_end = ended
         truth.publish(time.perf_counter(), plant.q, plant.v)
         obj, info = _resolve(target)(plant, truth, **kwargs)
         # An emulator is a real-time loop too: a collection of the older generations stopped
@@ -192,7 +211,9 @@ def _child(conn: Connection, mem_fd: int) -> None:
             if op == "stop":
                 break
             try:
-                if op == "call":
+                if op == "ending":
+                    result = endings[0] if endings else None
+                elif op == "call":
                     result = getattr(obj, name)(*args)
                 elif op == "get":
                     result = getattr(obj, name)
@@ -257,6 +278,7 @@ class EmulatorProcess:
         self._lock = threading.Lock()
         self._stopped = False
         self.final: dict = {}            # the emulator's public state when it stopped (get still reads it)
+        self._ending = None
         try:
             self.process = subprocess.Popen(
                 [sys.executable, "-m", MODULE, str(theirs.fileno()), str(self.plant_state.fd)],
@@ -303,6 +325,15 @@ class EmulatorProcess:
 
     def set(self, attribute: str, value) -> None:
         self._request("set", attribute, value)
+
+    def ending(self):
+        """The RunEnded (PlantFell, PlantDiverged) with which the emulated plant ended the
+        run, or None while it runs: read from the shared memory, asked only once it is set."""
+        if not self.plant_state.ended:
+            return None
+        if self._ending is None:
+            self._ending = self._request("ending", "")
+        return self._ending
 
     # --- life -----------------------------------------------------------------------------------
     @property
