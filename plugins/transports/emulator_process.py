@@ -335,6 +335,13 @@ class EmulatorProcess:
             self._ending = self._request("ending", "")
         return self._ending
 
+    def raise_ending(self) -> None:
+        """Raise :meth:`ending` if the plant has ended the run: the emulator went silent with
+        it, and the run ends with the plant's status (fell, diverged), not as a lost link."""
+        ending = self.ending()
+        if ending is not None:
+            raise ending
+
     # --- life -----------------------------------------------------------------------------------
     @property
     def alive(self) -> bool:

@@ -371,7 +371,8 @@ class SerialTransport(Transport):
             self._misses += 1
             if self._misses >= self.max_missed:
                 self.lost_at = self._clock()
-                self._end_if_plant_ended()
+                if self.board is not None:
+                    self.board.raise_ending()
                 raise LinkLost(f"no STATE from the board on {self.port_name} for {self._misses} periods "
                                f"({self._misses * self.period * 1e3:g} ms); [transport] max_missed sets how many "
                                "make a lost link")
@@ -409,13 +410,6 @@ class SerialTransport(Transport):
     def _expect(self, seq: int) -> None:
         self._await_seq, self._await_time = seq, self._clock()
         self._answered = False
-
-    def _end_if_plant_ended(self) -> None:
-        """An emulated robot that fell or blew up ends the run so, not as a lost link (its
-        board went silent with it)."""
-        ending = self.board.ending() if self.board is not None else None
-        if ending is not None:
-            raise ending
 
     def _lost(self, why: str) -> LinkLost:
         """The device is gone: nothing more is sent to it (not even the safe stop's COMMAND)."""
@@ -463,7 +457,7 @@ class SerialTransport(Transport):
             consumed, written = self.board.progress()
             if consumed >= self._bytes_sent and self._bytes_received >= written:
                 return
-            self._end_if_plant_ended()
+            self.board.raise_ending()
             if not self.board.alive:
                 raise self._lost(f"is gone: its emulator process ended (exit code {self.board.process.poll()})")
             if self._clock() > give_up:

@@ -371,7 +371,8 @@ class CanTransport(Transport):
             got = self._collect(until)
             missing = [j for j in range(self.m) if j not in got]
             if missing:
-                self._end_if_plant_ended()
+                if self.emulator is not None:
+                    self.emulator.raise_ending()
                 if not poll:
                     # Late or lost, the replies still owed are forgotten; a late one may then
                     # pass for the answer to the next command: a sample one period older.
@@ -493,13 +494,6 @@ class CanTransport(Transport):
             got.add(j)
             self._q[self._coords[j]] = self.direction[j] * p + self.offset[j]
         return got & want
-
-    def _end_if_plant_ended(self) -> None:
-        """An emulated robot that fell or blew up ends the run so, not as a lost link (its
-        motors went silent with it)."""
-        ending = self.emulator.ending() if self.emulator is not None else None
-        if ending is not None:
-            raise ending
 
     def _served(self) -> bool:
         """Lockstep: the emulator has served every frame sent, and every reply it sent is in."""
