@@ -56,6 +56,7 @@ class LiveView:
         ref0 = self.model.pin_q(np.asarray(exp.reference.at(0.0).q, dtype=float))
         self.anchor = np.vstack([self.ref_ghost.world_points(ref0), self.run_ghost.world_points(q0)])
         self.target = frame_robots(viewer, self.anchor, self.model.ground_height)
+        self.margin = reach_margin(self.anchor)                           # how far the first framing reaches
         self.slab = slab_under(self.anchor)                                # (centre, size), as frame_robots laid it
         self.dt = self.every * exp.context.period                          # s between draws
         self.alpha = min(1.0, self.dt / (FOLLOW_WINDOW / 2))
@@ -83,9 +84,8 @@ class LiveView:
 
     def _follow(self, q: np.ndarray, ref: np.ndarray) -> None:
         """Move the view along x with the run's torso once it has walked out of reach."""
-        margin = reach_margin(self.anchor)
         ref_x = self.ref_ghost.torso_position(ref)[0]
-        x = float(np.clip(self.run_ghost.torso_position(q)[0], ref_x - margin, ref_x + margin))
+        x = float(np.clip(self.run_ghost.torso_position(q)[0], ref_x - self.margin, ref_x + self.margin))
         if not self.following:
             self.following = walks_away(np.array([x]), self.anchor)
             if not self.following:
