@@ -15,10 +15,10 @@ import numpy as np
 import pinocchio as pin
 
 from biped_adrc.bench import pacing, physics, sweeps, ticks, tuners
-from biped_adrc.bench.mujoco_twin import NoTwin
-from biped_adrc.contact.compliant_native import NativeToolchainMissing
-from biped_adrc.errors import ConfigError
-from biped_adrc.runner import physics_note, run_scenario, take_realtime_priority
+from biped_adrc.core.errors import ConfigError
+from biped_adrc.model.contact.compliant_native import NativeToolchainMissing
+from biped_adrc.model.mjcf import NoTwin
+from biped_adrc.run.runner import physics_note, run_scenario, take_realtime_priority
 
 from .common import (Progress, add_realtime_arg, add_scenario_args, check_outputs, format_table, hil_scenario,
                      load_average, load_scenario, transport_overrides, write_json)

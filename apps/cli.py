@@ -14,7 +14,7 @@ import sys  # noqa: E402
 import warnings  # noqa: E402
 
 from biped_adrc import __version__  # noqa: E402
-from biped_adrc.errors import UserError  # noqa: E402
+from biped_adrc.core.errors import UserError  # noqa: E402
 
 from . import bench, compare, emulate, gait, hil, plugins_cmd, report, scenarios, simulate, sweep, tune, view
 

@@ -12,11 +12,11 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from biped_adrc import toml
-from biped_adrc.errors import ConfigError, UserError
+from biped_adrc.analysis.metrics import cell
+from biped_adrc.core import toml
+from biped_adrc.core.errors import ConfigError, UserError
 from biped_adrc.logs.formats import format_for_writing
-from biped_adrc.metrics import cell
-from biped_adrc.scenario import Scenario, parse_value
+from biped_adrc.run.scenario import Scenario, parse_value
 
 # No tqdm monitor thread: a process with a thread of its own cannot fork safely, and a
 # sweep's local pool forks its workers (biped_adrc.sweep.executors).

@@ -7,8 +7,8 @@ import signal
 import sys
 import threading
 
-from biped_adrc.runner import start_emulator
-from biped_adrc.scenario import Scenario
+from biped_adrc.run.runner import start_emulator
+from biped_adrc.run.scenario import Scenario
 
 from .common import hil_scenario
 

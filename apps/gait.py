@@ -10,7 +10,7 @@ from biped_adrc.hzd.figures import gait_figures
 from biped_adrc.hzd.gait import Gait, VirtualConstraints, resolve_gait
 from biped_adrc.hzd.poincare import describe, return_map
 from biped_adrc.hzd.stance import PinnedStance
-from biped_adrc.robot import Robot
+from biped_adrc.model.robot import Robot
 
 from .common import Progress, check_outputs, make_parent, set_overrides, write_json
 

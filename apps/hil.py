@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from biped_adrc.metrics import COLUMNS
-from biped_adrc.runlog import ENDINGS
-from biped_adrc.runner import run_scenario
+from biped_adrc.analysis.metrics import COLUMNS
+from biped_adrc.logs.runlog import ENDINGS
+from biped_adrc.run.runner import run_scenario
 
 from .common import (Progress, add_realtime_arg, add_scenario_args, check_outputs, format_table, hil_scenario,
                      load_scenario, print_events, run_exit, transport_overrides, write_json)
@@ -13,7 +13,7 @@ from .common import (Progress, add_realtime_arg, add_scenario_args, check_output
 def add_parser(sub) -> None:
     p = sub.add_parser("hil", help="run a scenario on a hardware transport (serial Arduino, CAN)",
                        description="Run the control loop against a robot over a hardware transport. Default "
-                                   "scenario: the Lynxmotion Brat on a stand (framework/scenarios/brat_hil.toml). "
+                                   "scenario: the Lynxmotion Brat on a stand (framework/run/scenarios/brat_hil.toml). "
                                    "A real device runs paced to the wall clock at the scenario's control period. "
                                    "Without a robot, --emulate runs an emulated board or actuators coupled to the "
                                    "simulated robot, in lockstep by default (the emulator advances one control "

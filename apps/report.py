@@ -5,8 +5,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from biped_adrc import metrics
-from biped_adrc.errors import ConfigError
+from biped_adrc.analysis import metrics
+from biped_adrc.core.errors import ConfigError
 from biped_adrc.sweep import results as sweep_results
 
 from .common import Progress, check_outputs, format_table, write_json
@@ -35,7 +35,7 @@ def main(args) -> int:
         return study(args)
     if not args.out:
         raise ConfigError("--out DIR is required for recorded runs (the report's folder)")
-    from biped_adrc import report     # matplotlib: only when a report is drawn
+    from biped_adrc.report import runs as report  # matplotlib: only when a report is drawn
     check_outputs({"--json": args.json}, {"--out": args.out})
     logs, sources = report.open_runs(args.runs)
     results = report.summaries(logs)
@@ -54,7 +54,7 @@ def main(args) -> int:
 
 def study(args) -> int:
     """A sweep's folder: the robustness figures."""
-    from biped_adrc.sweep.report import write_study_report   # matplotlib: only when a report is drawn
+    from biped_adrc.sweep.report import write_study_report  # matplotlib: only when a report is drawn
     folder = Path(args.runs[0])
     out = args.out or str(folder / "report")
     check_outputs({"--json": args.json}, {"--out": out})

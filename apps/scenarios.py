@@ -3,7 +3,7 @@ where a scenario file goes."""
 
 from __future__ import annotations
 
-from biped_adrc.scenario import catalogue
+from biped_adrc.run.scenario import catalogue
 
 from .common import write_json
 

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import sys
 
-from biped_adrc import metrics
-from biped_adrc.errors import ConfigError
-from biped_adrc.runner import run_label, run_note, run_scenario
+from biped_adrc.analysis import metrics
+from biped_adrc.core.errors import ConfigError
+from biped_adrc.run.runner import run_label, run_note, run_scenario
 
 from .common import (Progress, add_live_args, add_scenario_args, check_outputs, format_table, live_session,
                      load_scenario, print_events, run_exit, serve, write_json)
@@ -53,7 +53,7 @@ def main(args) -> int:
     try:
         run = run_scenario(scenario, args.observer, args.controller, progress=progress, log_path=args.log, hooks=hooks)
         if session is not None:
-            from biped_adrc.visual.live import review     # meshcat's viewer takes ~0.6 s to import: only when used
+            from biped_adrc.visual.live import review  # meshcat's viewer takes ~0.6 s to import: only when used
             review(session, run, hooks[0])
     except BaseException:
         if session is not None:
@@ -61,7 +61,7 @@ def main(args) -> int:
         raise
     exp, log, result = run.exp, run.log, run.metrics
     if args.plots:
-        from biped_adrc import report
+        from biped_adrc.report import runs as report
         bar = Progress("figures", not args.quiet)
         try:
             report.write_report({label: log}, args.plots, {label: args.log} if args.log else None, progress=bar,

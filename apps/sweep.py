@@ -7,10 +7,10 @@ import time
 
 from tqdm import tqdm
 
-from biped_adrc.errors import ConfigError
-from biped_adrc.metrics import COLUMNS
-from biped_adrc.runner import physics_note
-from biped_adrc.scenario import build
+from biped_adrc.analysis.metrics import COLUMNS
+from biped_adrc.core.errors import ConfigError
+from biped_adrc.run.runner import physics_note
+from biped_adrc.run.scenario import build
 from biped_adrc.sweep import spec as sweep_spec
 from biped_adrc.sweep.drive import run_sweep
 from biped_adrc.sweep.executors import EXECUTORS

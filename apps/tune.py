@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from biped_adrc import certificate_check, loop, metrics
-from biped_adrc.errors import ConfigError
-from biped_adrc.scenario import build
-from biped_adrc.tuner import make_tuner
+from biped_adrc.analysis import certificate_check, metrics
+from biped_adrc.core import loop
+from biped_adrc.core.errors import ConfigError
+from biped_adrc.core.tuner import make_tuner
+from biped_adrc.run.scenario import build
 
 from .common import Progress, add_scenario_args, check_outputs, load_scenario, make_parent, write_json
 
@@ -110,7 +111,7 @@ def _gains_table(design, where: str | None = None) -> dict:
 def _check(args, tuner, design, method: str) -> dict:
     """The certificate against the nonlinear closed loop: simulate with the designed gains,
     measure f0 of Assumption 1 on the second half of the run, certify the gains for it and
-    compare the ultimate bounds over the driven coordinates (biped_adrc.certificate_check)."""
+    compare the ultimate bounds over the driven coordinates (biped_adrc.analysis.certificate_check)."""
     scenario = load_scenario(args, _gains_table(design))
     exp = build(scenario)
     log = loop.run(exp, progress=Progress("check", not args.quiet))

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from biped_adrc.errors import ConfigError, UserError
+from biped_adrc.core.errors import ConfigError, UserError
 
 from .common import Progress, check_outputs, make_parent, serve
 
@@ -61,7 +61,7 @@ def _check(args) -> None:
 def load_runs(paths: list[str]) -> dict:
     """label -> RunLog, labelled as `report` labels them ('gpi+adrc', 'gpi+adrc (2)'; the
     file name for a run whose meta names no plugins)."""
-    from biped_adrc.report import open_runs
+    from biped_adrc.report.runs import open_runs
     for path in paths:
         if not Path(path).is_file():
             raise ConfigError("run log not found (write one with 'biped-adrc simulate --log RUN.npz')", path)
@@ -71,7 +71,7 @@ def load_runs(paths: list[str]) -> dict:
 def main(args) -> int:
     _check(args)
     runs = load_runs(args.runs)
-    from biped_adrc import palette
+    from biped_adrc.report import palette
     from biped_adrc.visual import server
     from biped_adrc.visual.display_model import DisplayModel
     from biped_adrc.visual.page import page_title, static_page

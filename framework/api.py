@@ -70,20 +70,20 @@ is still called, without it), ``Context.plant`` (always None: see ``Transport.pl
 
 from __future__ import annotations
 
-from .clock import LIVENESS_TIMEOUT_S, Clock
-from .context import Context
-from .controller import Controller
-from .errors import ConfigError, DesignError, ModelError, UserError
-from .observer import Observer
-from .outcomes import PlantDiverged, PlantFell, RunEnded
-from .params import build as build_params
-from .params import describe as describe_params
-from .reference import PhaseReference, Reference
-from .registry import KINDS as ENTRY_POINT_GROUPS
-from .transport import Counters, LinkLost, Transport, TransportError
-from .transport import State as TransportState
-from .tuner import Design, Tuner
-from .types import Estimate, Measurement, ReferenceSample
+from .core.clock import LIVENESS_TIMEOUT_S, Clock
+from .core.context import Context
+from .core.controller import Controller
+from .core.errors import ConfigError, DesignError, ModelError, UserError
+from .core.observer import Observer
+from .core.outcomes import PlantDiverged, PlantFell, RunEnded
+from .core.params import build as build_params
+from .core.params import describe as describe_params
+from .core.reference import PhaseReference, Reference
+from .core.registry import KINDS as ENTRY_POINT_GROUPS
+from .core.transport import Counters, LinkLost, Transport, TransportError
+from .core.transport import State as TransportState
+from .core.tuner import Design, Tuner
+from .core.types import Estimate, Measurement, ReferenceSample
 
 #: The version of this contract (semantic versioning): a plugin may require ``API_VERSION[0] == 1``.
 API_VERSION = (1, 2)

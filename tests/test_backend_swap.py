@@ -3,7 +3,7 @@ simulator, the serial board emulated in Python, the real firmware on simavr, and
 actuators. Swapping the transport must not change how well the loop (eq. 12 observer, eq. 13
 controller) tracks, beyond what the backend itself explains.
 
-The emulated backends run in lockstep (framework/clock.py): each emulator advances its plant
+The emulated backends run in lockstep (framework/core/clock.py): each emulator advances its plant
 (simavr its AVR cycles) one control period per command and the host waits for every answer,
 so a run depends on nothing but the scenario -- the same on any machine, under any load,
 and two runs give the same log to the last bit. The bytes and frames are those of the real
@@ -11,7 +11,7 @@ links (the serial protocol through a pty, the firmware on simavr, MIT frames thr
 python-can); only the waiting differs from a real-time run.
 
 Metrics: ``pos`` = RMS over t >= 1 s of the joint position tracking error ||q - q*|| (the
-reference is 0.81 rad RMS), ``bound`` = the tracking bound of framework/metrics.py (max of
+reference is 0.81 rad RMS), ``bound`` = the tracking bound of framework/analysis/metrics.py (max of
 ||(q - q*, q' - q'*)|| over the last second; the velocity error dominates it).
 
 Each backend is compared with a deterministic simulated model of what it does differently,
@@ -60,15 +60,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from biped_adrc import loop, metrics
-from biped_adrc.clock import Clock
-from biped_adrc.motor import DCMotor, DCMotorParams
+from biped_adrc.analysis import metrics
+from biped_adrc.core import loop
+from biped_adrc.core.clock import Clock
+from biped_adrc.core.types import Measurement
+from biped_adrc.model.actuators.dc_motor import DCMotor, DCMotorParams
 from biped_adrc.plugins.transports.arduino import protocol
 from biped_adrc.plugins.transports.arduino.board_model import BoardPlant
 from biped_adrc.plugins.transports.arduino.calibration import Calibration
 from biped_adrc.plugins.transports.arduino.simavr_board import ToolchainMissing, build_firmware, build_harness
-from biped_adrc.scenario import Scenario, build
-from biped_adrc.types import Measurement
+from biped_adrc.run.scenario import Scenario, build
 
 SWAP = str(Path(__file__).resolve().parent / "data" / "swap.toml")
 IN_CI = os.environ.get("CI", "").lower() == "true"

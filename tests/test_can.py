@@ -1,7 +1,7 @@
 """The CAN backend: MIT frame codec, the transport's lifecycle and faults, and closed loops
 against emulated actuators driving the real Plant.
 
-The emulated motors run in lockstep (framework/clock.py): the host stamps its frames with
+The emulated motors run in lockstep (framework/core/clock.py): the host stamps its frames with
 its tick's time, the emulator serves them on that clock, and a read waits until every frame
 sent has been served, so every count below -- frames, replies, timeouts, the tick a link is
 lost at -- is exact, on any machine. Faults are injected between a tick's read and its write,
@@ -17,19 +17,17 @@ from pathlib import Path
 import can
 import numpy as np
 import pytest
+from faults import faults_before_write
 
-from biped_adrc import loop
-from biped_adrc.clock import Clock
-from biped_adrc.errors import ConfigError
+from biped_adrc.core import loop
+from biped_adrc.core.clock import Clock
+from biped_adrc.core.errors import ConfigError
+from biped_adrc.core.transport import LinkLost, State, TransportError
 from biped_adrc.plugins.transports.can import mit
 from biped_adrc.plugins.transports.can.emulator import ActuatorEmulator
 from biped_adrc.plugins.transports.can.pipe_bus import PipeBus, socket_pair
-from biped_adrc.plugins.transports.can.transport import (BusLoadWarning, CanTransport, bus_load,
-                                                         frame_bits)
-from biped_adrc.scenario import Scenario, build
-from biped_adrc.transport import LinkLost, State, TransportError
-
-from faults import faults_before_write
+from biped_adrc.plugins.transports.can.transport import BusLoadWarning, CanTransport, bus_load, frame_bits
+from biped_adrc.run.scenario import Scenario, build
 
 SUPPORTED = {"robot.torso": "supported", "contact.model": "none"}
 _channels = itertools.count()
@@ -161,7 +159,7 @@ def test_scenario_builds_the_transport_and_rejects_bad_keys():
     assert isinstance(tr, CanTransport) and tr.clock is Clock.LOCKSTEP
     assert tr.ids == (11, 12, 13, 14) and tr.torque_limit == 20.0
     assert tr.reply_timeout == pytest.approx(0.5 * exp.context.period)
-    assert tr.max_missed == 2                             # 10 ms at 200 Hz (framework/transport.py)
+    assert tr.max_missed == 2                             # 10 ms at 200 Hz (framework/core/transport.py)
     assert _experiment(transport={"control_period": 0.001}).transport.max_missed == 10
     with pytest.raises(ConfigError, match="max_missed"):
         _experiment(transport={"max_missed": 0})
@@ -443,7 +441,7 @@ def test_the_torque_limit_is_never_exceeded_on_the_wire():
 
 
 # --- one bus a leg, and the emulator's process ------------------------------------------------
-BRAT_HIL = str(Path(__file__).resolve().parents[1] / "framework" / "scenarios" / "brat_hil.toml")
+BRAT_HIL = str(Path(__file__).resolve().parents[1] / "framework" / "run" / "scenarios" / "brat_hil.toml")
 
 
 def test_one_bus_a_leg_splits_the_joints_and_the_load():

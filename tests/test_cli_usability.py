@@ -13,13 +13,13 @@ import termios
 import numpy as np
 import pytest
 
-from biped_adrc import loop
+from biped_adrc.analysis.metrics import COLUMNS, summarize
 from biped_adrc.apps import cli as cli_module
 from biped_adrc.apps.common import format_table
-from biped_adrc.metrics import COLUMNS, summarize
-from biped_adrc.outcomes import LinkLost
+from biped_adrc.core import loop
+from biped_adrc.core.outcomes import LinkLost
 from biped_adrc.plugins.transports.sim import SimTransport
-from biped_adrc.scenario import Scenario, build
+from biped_adrc.run.scenario import Scenario, build
 
 
 def one_line(res, *needles, code=2):

@@ -5,8 +5,9 @@ from pathlib import Path
 
 import pytest
 
-from biped_adrc import params, registry, scenario
 from biped_adrc.apps import plugins_cmd
+from biped_adrc.core import params, registry
+from biped_adrc.run import scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 COMMITTED = ROOT / "docs" / "config-reference.md"

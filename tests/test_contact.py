@@ -8,12 +8,12 @@ import os
 import numpy as np
 import pytest
 
-from biped_adrc.contact import CompliantContact, RigidContact, make_contact
-from biped_adrc.contact.compliant import rk4_stable_step
-from biped_adrc.contact.compliant_native import NativeToolchainMissing
-from biped_adrc.errors import ConfigError
-from biped_adrc.plant import Plant, paper_initial_state
-from biped_adrc.robot import Robot
+from biped_adrc.core.errors import ConfigError
+from biped_adrc.model.contact import CompliantContact, RigidContact, make_contact
+from biped_adrc.model.contact.compliant import rk4_stable_step
+from biped_adrc.model.contact.compliant_native import NativeToolchainMissing
+from biped_adrc.model.plant import Plant, paper_initial_state
+from biped_adrc.model.robot import Robot
 
 PERIOD = 0.005
 KP, KD = 300.0, 5.0          # a joint PD that holds a posture at the 5-ms period
@@ -317,8 +317,9 @@ def test_the_native_step_runs_a_reduced_model_and_keeps_the_friction_cone(native
 
 
 def test_the_paper_scenario_on_the_native_step_gives_the_same_run(native):
-    from biped_adrc import loop, metrics
-    from biped_adrc.scenario import Scenario, build
+    from biped_adrc.analysis import metrics
+    from biped_adrc.core import loop
+    from biped_adrc.run.scenario import Scenario, build
 
     runs = [metrics.summarize(loop.run(build(Scenario.load(None, {"duration": 1.5, "contact.step": step}))))
             for step in ("python", "native")]
@@ -327,7 +328,7 @@ def test_the_paper_scenario_on_the_native_step_gives_the_same_run(native):
 
 
 def test_the_native_step_without_a_compiler_names_what_to_install(monkeypatch, tmp_path):
-    from biped_adrc.contact import compliant_native
+    from biped_adrc.model.contact import compliant_native
 
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))        # nothing built yet
     monkeypatch.setattr(compliant_native.shutil, "which", lambda name: None)
@@ -352,7 +353,7 @@ def test_a_plant_on_the_native_step_crosses_to_an_emulators_process(biped, nativ
 
 
 def test_auto_is_the_native_step_where_it_builds_and_says_so_else_python(monkeypatch, tmp_path, biped, native):
-    from biped_adrc.contact import compliant_native
+    from biped_adrc.model.contact import compliant_native
 
     assert make_contact({}, biped).native_step is not None            # the default: 'auto'
     assert make_contact({}, biped).step_note == "contact step 'native' (compiled)"

@@ -1,13 +1,13 @@
 import numpy as np
 import pytest
 
-from biped_adrc.context import Context
-from biped_adrc.errors import ConfigError
-from biped_adrc.input_gain import InputGain
-from biped_adrc.params import build
-from biped_adrc.robot import Robot
-from biped_adrc.types import Estimate, ReferenceSample
-from biped_adrc.plugins.controllers.adrc import ADRCController, controller_gain_matrix, ADRCParams
+from biped_adrc.core.context import Context
+from biped_adrc.core.errors import ConfigError
+from biped_adrc.core.params import build
+from biped_adrc.core.types import Estimate, ReferenceSample
+from biped_adrc.model.input_gain import InputGain
+from biped_adrc.model.robot import Robot
+from biped_adrc.plugins.controllers.adrc import ADRCController, ADRCParams, controller_gain_matrix
 from biped_adrc.plugins.controllers.pid import PIDController, PIDParams
 
 

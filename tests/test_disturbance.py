@@ -1,11 +1,11 @@
-"""The lumped disturbance measured on the truth (biped_adrc.disturbance) against the GPI
+"""The lumped disturbance measured on the truth (biped_adrc.analysis.disturbance) against the GPI
 observer's own estimate of it (eq. 12): two independent computations of rho."""
 
 import numpy as np
 
-from biped_adrc import loop
-from biped_adrc.disturbance import assumption_bounds, lumped_disturbance
-from biped_adrc.scenario import Scenario, build
+from biped_adrc.analysis.disturbance import assumption_bounds, lumped_disturbance
+from biped_adrc.core import loop
+from biped_adrc.run.scenario import Scenario, build
 
 
 def test_measured_disturbance_matches_the_gpi_estimate():

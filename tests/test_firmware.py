@@ -23,13 +23,13 @@ import numpy as np
 import pytest
 import serial
 
-from biped_adrc.motor import DCMotor, DCMotorParams
+from biped_adrc.model.actuators.dc_motor import DCMotor, DCMotorParams
 from biped_adrc.plugins.transports.arduino import protocol as P
 from biped_adrc.plugins.transports.arduino.board_model import BoardPlant
 from biped_adrc.plugins.transports.arduino.calibration import Calibration
-from biped_adrc.plugins.transports.arduino.simavr_board import (FIRMWARE_DIR, STEP_US, SimavrBoard,
-                                                               ToolchainMissing, build_firmware, build_harness)
-from biped_adrc.scenario import Scenario, build
+from biped_adrc.plugins.transports.arduino.simavr_board import (FIRMWARE_DIR, STEP_US, SimavrBoard, ToolchainMissing,
+                                                                build_firmware, build_harness)
+from biped_adrc.run.scenario import Scenario, build
 
 BAUDS = (115_200, 1_000_000)
 IN_CI = os.environ.get("CI", "").lower() == "true"
@@ -48,7 +48,7 @@ def _need_toolchain(make):
 
 @pytest.fixture(scope="module")
 def experiment():
-    return build(Scenario.load(str(ir.files("biped_adrc") / "scenarios" / "brat_hil.toml")))
+    return build(Scenario.load(str(ir.files("biped_adrc.run") / "scenarios" / "brat_hil.toml")))
 
 
 @pytest.fixture(scope="module")

@@ -2,8 +2,8 @@ import numpy as np
 import pytest
 from scipy.signal import place_poles
 
-from biped_adrc.errors import DesignError
-from biped_adrc.gains import ackermann, chain, check_hurwitz, controller_gains, observer_ackermann, observer_gains
+from biped_adrc.core.errors import DesignError
+from biped_adrc.core.gains import ackermann, chain, check_hurwitz, controller_gains, observer_ackermann, observer_gains
 
 
 @pytest.mark.parametrize("poles", [[-3.0, -5.0], [-2.0, -4.0, -6.0], [-1 + 2j, -1 - 2j, -7.0, -8.0]])

@@ -7,14 +7,14 @@ import json
 import numpy as np
 import pytest
 
-from biped_adrc.errors import ConfigError, UserError
+from biped_adrc.core.errors import ConfigError, UserError
 from biped_adrc.hzd.design import DesignSpec, GaitDesign
 from biped_adrc.hzd.gait import Gait, VirtualConstraints, resolve_gait
 from biped_adrc.hzd.orbit import periodic_orbit
 from biped_adrc.hzd.stance import PinnedStance
-from biped_adrc.robot import Robot
-from biped_adrc.runner import run_scenario
-from biped_adrc.scenario import Scenario, build
+from biped_adrc.model.robot import Robot
+from biped_adrc.run.runner import run_scenario
+from biped_adrc.run.scenario import Scenario, build
 
 
 @pytest.fixture(scope="module")

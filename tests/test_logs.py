@@ -15,12 +15,12 @@ from mcap.reader import NonSeekingReader, make_reader
 from mcap.writer import Writer
 
 import biped_adrc
-from biped_adrc import loop
-from biped_adrc.errors import ConfigError
+from biped_adrc.core import loop
+from biped_adrc.core.errors import ConfigError
+from biped_adrc.core.transport import LinkLost
 from biped_adrc.logs import FLUSH_TICKS, FLUSH_TICKS_PACED, open_log, open_writer, schemas
-from biped_adrc.runlog import RunLog
-from biped_adrc.scenario import Scenario, build
-from biped_adrc.transport import LinkLost
+from biped_adrc.logs.runlog import RunLog
+from biped_adrc.run.scenario import Scenario, build
 
 FORMATS = ("mcap", "npz")
 

@@ -1,10 +1,11 @@
 import numpy as np
 import pytest
 
-from biped_adrc import loop, metrics
-from biped_adrc.runlog import FLAG_NAN_MEASUREMENT
-from biped_adrc.scenario import Scenario, build
-from biped_adrc.types import Estimate
+from biped_adrc.analysis import metrics
+from biped_adrc.core import loop
+from biped_adrc.core.types import Estimate
+from biped_adrc.logs.runlog import FLAG_NAN_MEASUREMENT
+from biped_adrc.run.scenario import Scenario, build
 
 
 def _exp(**over):
@@ -64,7 +65,7 @@ def test_runs_are_deterministic():
 def test_a_paced_run_keeps_the_cyclic_garbage_collector_off_and_restores_it():
     import gc
 
-    from biped_adrc.realtime import Pacer
+    from biped_adrc.core.realtime import Pacer
 
     class Recorder(Pacer):                # the loop's Pacer, noting what the loop runs with
         def __init__(self, period):
@@ -84,7 +85,7 @@ def test_a_paced_run_keeps_the_cyclic_garbage_collector_off_and_restores_it():
 
 
 def test_a_paced_loop_gives_each_read_its_deadline():
-    from biped_adrc.realtime import READ_SHARE, Pacer
+    from biped_adrc.core.realtime import READ_SHARE, Pacer
 
     exp = _exp(duration=0.02, **{"transport.clock": "realtime"})
     pacer = Pacer(exp.context.period)
@@ -106,8 +107,8 @@ def test_the_loop_paces_a_realtime_transport_and_only_that():
     a pacer given for a free transport is refused."""
     import time
 
-    from biped_adrc.clock import Clock
-    from biped_adrc.realtime import Pacer
+    from biped_adrc.core.clock import Clock
+    from biped_adrc.core.realtime import Pacer
 
     exp = _exp(duration=0.1, **{"transport.clock": "realtime"})
     assert exp.transport.clock is Clock.REALTIME
@@ -121,7 +122,7 @@ def test_the_loop_paces_a_realtime_transport_and_only_that():
 
 
 def test_a_transport_says_its_clock_and_refuses_another():
-    from biped_adrc.errors import ConfigError
+    from biped_adrc.core.errors import ConfigError
 
     with pytest.raises(ConfigError, match=r"\[transport\] clock: 'lockstep' is not allowed for this backend .*allowed: "
                                           r"'free', 'realtime'"):
@@ -133,7 +134,7 @@ def test_a_transport_says_its_clock_and_refuses_another():
 def test_replay_predicts_a_missing_sample_as_the_loop_did():
     """The one Tick: replaying a run that had NaN measurements through the same observer
     gives back the loop's own estimates, NaN ticks included."""
-    from biped_adrc import replay
+    from biped_adrc.analysis import replay
 
     exp, log = _run_with_missing({40, 41, 42})
     fresh = build(Scenario.load(None, {"duration": 0.5}))

@@ -1,14 +1,13 @@
-"""Run metrics (framework/metrics.py): the convergence time exists only for an error that
+"""Run metrics (framework/analysis/metrics.py): the convergence time exists only for an error that
 comes down into its band and stays there; the stance slip counts what loaded tips slide."""
 
 import numpy as np
 import pytest
 
-from biped_adrc.metrics import cell, convergence_time
-from biped_adrc.runner import run_scenario
-from biped_adrc.scenario import Scenario
-from biped_adrc.slip import stance_slip
-
+from biped_adrc.analysis.metrics import cell, convergence_time
+from biped_adrc.analysis.slip import stance_slip
+from biped_adrc.run.runner import run_scenario
+from biped_adrc.run.scenario import Scenario
 
 T = np.arange(0.0, 3.0, 0.01)
 

@@ -1,15 +1,15 @@
-"""The noise arm of the high-gain observer trade-off (framework/noise_floor.py): the GPI
+"""The noise arm of the high-gain observer trade-off (framework/analysis/noise_floor.py): the GPI
 observer's estimation error from measurement noise grows as noise times bandwidth."""
 
 import numpy as np
 import pytest
 
-from biped_adrc.context import Context
-from biped_adrc.input_gain import InputGain
-from biped_adrc.noise_floor import noise_floor
+from biped_adrc.analysis.noise_floor import noise_floor
+from biped_adrc.core.context import Context
+from biped_adrc.core.gains import bandwidth_poles, observer_gains
+from biped_adrc.model.input_gain import InputGain
+from biped_adrc.model.robot import Robot
 from biped_adrc.plugins.observers.gpi import GPIObserver, GPIParams, sampled_design
-from biped_adrc.gains import bandwidth_poles, observer_gains
-from biped_adrc.robot import Robot
 
 
 @pytest.fixture(scope="module")

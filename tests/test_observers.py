@@ -5,20 +5,20 @@ import numpy as np
 import pytest
 import scipy.signal
 
-from biped_adrc import registry
-from biped_adrc.context import Context
-from biped_adrc.disturbance import lumped_disturbance
-from biped_adrc.errors import ConfigError, DesignError
-from biped_adrc.gains import chain
-from biped_adrc.input_gain import InputGain
-from biped_adrc.params import build
+from biped_adrc.analysis.disturbance import lumped_disturbance
+from biped_adrc.core import registry
+from biped_adrc.core.context import Context
+from biped_adrc.core.errors import ConfigError, DesignError
+from biped_adrc.core.gains import chain
+from biped_adrc.core.params import build
+from biped_adrc.model.input_gain import InputGain
+from biped_adrc.model.robot import Robot
 from biped_adrc.plugins.observers.gpi import (PAPER_H, PAPER_L, GPIObserver, GPIParams, error_matrix,
                                               paper_observer_poles)
 from biped_adrc.plugins.observers.hosm import LevantObserver, LevantParams
 from biped_adrc.plugins.observers.st import SuperTwistingObserver, SuperTwistingParams
-from biped_adrc.robot import Robot
-from biped_adrc.runner import run_scenario
-from biped_adrc.scenario import Scenario
+from biped_adrc.run.runner import run_scenario
+from biped_adrc.run.scenario import Scenario
 
 N = 7
 

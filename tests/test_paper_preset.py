@@ -2,10 +2,11 @@
 
 import numpy as np
 
-from biped_adrc import loop, metrics
+from biped_adrc.analysis import metrics
+from biped_adrc.core import loop
 from biped_adrc.plugins.controllers.adrc import ADRCParams, controller_gain_matrix
-from biped_adrc.plugins.observers.gpi import PAPER_H, PAPER_L, error_matrix, gain_matrix, GPIParams
-from biped_adrc.scenario import Scenario, build
+from biped_adrc.plugins.observers.gpi import PAPER_H, PAPER_L, GPIParams, error_matrix, gain_matrix
+from biped_adrc.run.scenario import Scenario, build
 
 
 def coupled_error_matrix(obs_gains: np.ndarray, k: np.ndarray) -> np.ndarray:

@@ -7,9 +7,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from biped_adrc import loop
-from biped_adrc.errors import ConfigError
-from biped_adrc.scenario import Scenario, build
+from biped_adrc.core import loop
+from biped_adrc.core.errors import ConfigError
+from biped_adrc.run.scenario import Scenario, build
 
 
 def exp_of(**over):

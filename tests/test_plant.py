@@ -8,12 +8,12 @@ import math
 import numpy as np
 import pytest
 
-from biped_adrc.context import Context
-from biped_adrc.contact import make_contact
-from biped_adrc.input_gain import InputGain
-from biped_adrc.plant import Plant, PlantDiverged, paper_initial_state
-from biped_adrc.robot import Robot
-from biped_adrc.transport import TransportError
+from biped_adrc.core.context import Context
+from biped_adrc.core.transport import TransportError
+from biped_adrc.model.contact import make_contact
+from biped_adrc.model.input_gain import InputGain
+from biped_adrc.model.plant import Plant, PlantDiverged, paper_initial_state
+from biped_adrc.model.robot import Robot
 
 G = 9.81
 # The paper's link data (section 8): thigh and shank masses, lengths, COM at half length.
@@ -187,8 +187,9 @@ def test_paper_initial_state(biped, paper_state):
 
 # --- the MuJoCo twin -------------------------------------------------------------------
 def test_mujoco_twin_has_the_same_rigid_body_dynamics(biped):
-    import mujoco   # installed by tests/run.sh (the bench extra); a missing one is a failure
-    from biped_adrc.bench import mujoco_twin
+    import mujoco  # installed by tests/run.sh (the bench extra); a missing one is a failure
+
+    from biped_adrc.model import mjcf as mujoco_twin
 
     model, data = mujoco_twin.load(biped, 0.005)
     assert [model.joint(i).name for i in range(model.njnt)] == [biped.model.names[j] for j in range(1, 8)]
@@ -213,7 +214,7 @@ def test_mujoco_twin_has_the_same_rigid_body_dynamics(biped):
 
 # --- the sim transport -----------------------------------------------------------------
 def _sim(biped, paper_state, seed=0, contact=None, **params):
-    from biped_adrc.params import build
+    from biped_adrc.core.params import build
     from biped_adrc.plugins.transports.sim import SimTransport
 
     q0, v0 = paper_state

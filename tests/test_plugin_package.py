@@ -40,7 +40,8 @@ def _json(res) -> dict:
 # --- the API module -------------------------------------------------------------------------
 
 def test_api_reexports_the_framework_objects_themselves():
-    from biped_adrc import context, controller, errors, observer, params, reference, registry, transport, tuner, types
+    from biped_adrc.core import (context, controller, errors, observer, params, reference, registry, transport, tuner,
+                                 types)
     assert api.Observer is observer.Observer and api.Controller is controller.Controller
     assert api.Reference is reference.Reference and api.Tuner is tuner.Tuner and api.Design is tuner.Design
     assert api.Transport is transport.Transport and api.TransportState is transport.State
@@ -146,10 +147,9 @@ def test_unstable_euler_leso_is_a_one_line_error(cli, leso_installed):
 
 def test_zoh_leso_is_the_gpi_observer_of_order_zero(leso_installed):
     """Gao's LESO is eq. (12) with p = 0: with the same poles both give the same estimates."""
-    from biped_adrc_leso import LinearESO, LinearESOParams
-
     from biped_adrc.plugins.observers.gpi import GPIObserver, GPIParams
-    from biped_adrc.scenario import Scenario, build
+    from biped_adrc.run.scenario import Scenario, build
+    from biped_adrc_leso import LinearESO, LinearESOParams
 
     ctx = build(Scenario.load(None, {"duration": 0.1})).context
     w = np.array([60.0, 80.0, 100.0, 120.0, 140.0, 160.0, 180.0])[: ctx.n]

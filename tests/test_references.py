@@ -8,11 +8,11 @@ import pinocchio as pin
 import pytest
 from scipy.interpolate import CubicSpline, PchipInterpolator
 
-from biped_adrc.context import Context
-from biped_adrc.errors import ConfigError
-from biped_adrc.input_gain import InputGain
-from biped_adrc.params import build
-from biped_adrc.robot import Robot
+from biped_adrc.core.context import Context
+from biped_adrc.core.errors import ConfigError
+from biped_adrc.core.params import build
+from biped_adrc.model.input_gain import InputGain
+from biped_adrc.model.robot import Robot
 from biped_adrc.plugins.references._joint_mapping import SIGNALS, resolve
 from biped_adrc.plugins.references._periodic_cubic import PeriodicCubic
 from biped_adrc.plugins.references.gait import GaitParams, GaitReference, gait_table
@@ -450,7 +450,7 @@ def test_sit_stand_keeps_the_tips_on_the_ground(planar, balance):
 def test_the_schedule_gives_each_tick_its_reference_and_the_hold_feedforward(planar, make):
     """Block by block (gait: one batched evaluation; sit_stand: the default, at() per time),
     whatever the block size: x*(k T), s(x*(k T)), and a_hold = (v*((k+1) T) - v*(k T)) / T."""
-    from biped_adrc.reference_schedule import ReferenceSchedule
+    from biped_adrc.core.reference_schedule import ReferenceSchedule
 
     ref, period = make(planar), 0.005
     small, large = ReferenceSchedule(ref, period, block=3), ReferenceSchedule(ref, period, block=128)

@@ -1,4 +1,4 @@
-"""`biped-adrc report` and the figure set (framework/figures.py, stick_figure.py, report.py)."""
+"""`biped-adrc report` and the figure set (framework/report/figures.py, stick_figure.py, report.py)."""
 
 from __future__ import annotations
 
@@ -9,10 +9,13 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pytest
 
-from biped_adrc import figures, loop, metrics, palette, report, stick_figure
+from biped_adrc.analysis import metrics
 from biped_adrc.apps import cli
-from biped_adrc.runlog import RunLog
-from biped_adrc.scenario import Scenario, build
+from biped_adrc.core import loop
+from biped_adrc.logs.runlog import RunLog
+from biped_adrc.report import figures, palette, stick_figure
+from biped_adrc.report import runs as report
+from biped_adrc.run.scenario import Scenario, build
 
 RUNS = (("gpi", "adrc"), ("st", "pid"))
 
@@ -104,7 +107,7 @@ def test_repeated_labels_are_numbered(runs):
 
 
 def test_figures_draw_in_the_palette_of_the_view(runs, written):
-    """Reference blue, then the runs red, green in their order (biped_adrc.palette, as `view`)."""
+    """Reference blue, then the runs red, green in their order (biped_adrc.report.palette, as `view`)."""
     out, _ = written
     assert figures.run_colors(list(runs)) == {"gpi+adrc": palette.run_color(0), "st+pid": palette.run_color(1)}
     for name in ("fig3_tracking", "fig4_coordinates", "fig5_posture"):

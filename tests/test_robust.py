@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import pytest
 
-from biped_adrc.runner import run_scenario
-from biped_adrc.scenario import Scenario
+from biped_adrc.run.runner import run_scenario
+from biped_adrc.run.scenario import Scenario
 
 
 def bound(overrides=None, observer=None, controller=None, scenario="robust"):

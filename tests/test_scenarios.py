@@ -7,8 +7,9 @@ import json
 import numpy as np
 import pytest
 
-from biped_adrc import loop, metrics
-from biped_adrc.scenario import Scenario, build
+from biped_adrc.analysis import metrics
+from biped_adrc.core import loop
+from biped_adrc.run.scenario import Scenario, build
 
 
 def _run(over, observer=None, controller=None):

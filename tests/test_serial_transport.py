@@ -2,7 +2,7 @@
 the Brat plant behind it: the board's protocol behaviour, handshake, a 200-Hz run that
 tracks, a vanishing or silent device, corrupted links, duty limits.
 
-Everything that is judged runs in lockstep (framework/clock.py): the board's time is
+Everything that is judged runs in lockstep (framework/core/clock.py): the board's time is
 virtual and advances one control period per COMMAND, and the host waits until the board has
 served every byte it sent, so each outcome -- a frame answered or not, a watchdog tripped or
 not, a lost link at a given tick -- is the same on any machine. Faults are injected between
@@ -19,21 +19,21 @@ from pathlib import Path
 import numpy as np
 import pytest
 import serial
+from faults import faults_before_write
 
-from biped_adrc import loop, metrics
-from biped_adrc.clock import Clock
-from biped_adrc.errors import ConfigError
-from biped_adrc.motor import DCMotor, DCMotorParams
+from biped_adrc.analysis import metrics
+from biped_adrc.core import loop
+from biped_adrc.core.clock import Clock
+from biped_adrc.core.errors import ConfigError
+from biped_adrc.core.transport import State, TransportError
+from biped_adrc.model.actuators.dc_motor import DCMotor, DCMotorParams
 from biped_adrc.plugins.transports.arduino import protocol as P
 from biped_adrc.plugins.transports.arduino.board_model import BoardPlant
 from biped_adrc.plugins.transports.arduino.calibration import Calibration
 from biped_adrc.plugins.transports.arduino.python_board import FrameTamper, PythonBoard
-from biped_adrc.scenario import Scenario, build
-from biped_adrc.transport import State, TransportError
+from biped_adrc.run.scenario import Scenario, build
 
-from faults import faults_before_write
-
-BRAT = str(Path(__file__).resolve().parents[1] / "framework" / "scenarios" / "brat_hil.toml")
+BRAT = str(Path(__file__).resolve().parents[1] / "framework" / "run" / "scenarios" / "brat_hil.toml")
 JOINTS = ("hip_L", "knee_L", "ankle_L", "hip_R", "knee_R", "ankle_R")
 PERIOD = 0.005
 PATIENCE_S = 10.0            # the most a test waits for a board that is expected to answer

@@ -16,7 +16,7 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
-from biped_adrc.errors import ConfigError
+from biped_adrc.core.errors import ConfigError
 from biped_adrc.sweep import results as results_mod
 from biped_adrc.sweep import spec as spec_mod
 from biped_adrc.sweep.drive import run_sweep

@@ -1,7 +1,7 @@
 """`biped-adrc view` and `simulate --meshcat`: real meshcat servers, real headless Chromium.
 
 The page is looked at, not parsed: a screenshot must show the robots in their colours
-(biped_adrc.palette: reference blue, first run red, second run green), two instants of the
+(biped_adrc.report.palette: reference blue, first run red, second run green), two instants of the
 animation must differ, the whole robot must be inside the window and the reference ghost
 must let what is behind it show through. Chromium is Debian's `chromium`, driven through
 the playwright package.
@@ -21,12 +21,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from biped_adrc import figures, loop, palette, report
 from biped_adrc.apps import cli
 from biped_adrc.apps.view import load_runs
+from biped_adrc.core import loop
 from biped_adrc.logs import open_log
-from biped_adrc.runlog import RunLog
-from biped_adrc.scenario import Scenario, build
+from biped_adrc.logs.runlog import RunLog
+from biped_adrc.report import figures, palette
+from biped_adrc.report import runs as report
+from biped_adrc.run.scenario import Scenario, build
 from biped_adrc.visual import animation, scene, server
 from biped_adrc.visual.display_model import DisplayModel
 from biped_adrc.visual.geometry import visual_geometry
@@ -431,7 +433,7 @@ def test_links_without_visuals_are_drawn_as_rods(tmp_path):
 
 
 def test_a_supported_torso_holds_the_base_where_the_plant_locked_it():
-    from biped_adrc.plant import paper_initial_state
+    from biped_adrc.model.plant import paper_initial_state
     exp = build(Scenario.load(None, {"duration": 0.05, "robot.torso": "supported", "actuation.mode": "joints"}))
     log = loop.run(exp)
     model = DisplayModel.from_meta(log.meta)

@@ -20,8 +20,8 @@ import pytest
 from biped_adrc.apps import cli
 from biped_adrc.apps.view import load_runs
 from biped_adrc.logs import open_log
-from biped_adrc.runner import run_scenario
-from biped_adrc.scenario import Scenario
+from biped_adrc.run.runner import run_scenario
+from biped_adrc.run.scenario import Scenario
 from biped_adrc.visual import footprints, live, server
 from biped_adrc.visual.review import Review
 

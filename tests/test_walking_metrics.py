@@ -9,15 +9,15 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from biped_adrc import metrics
-from biped_adrc.errors import ConfigError
-from biped_adrc.fall import FallWatch
-from biped_adrc.outcomes import PlantFell
-from biped_adrc.plant import FALL_CHECK_S
-from biped_adrc.robot import Robot
-from biped_adrc.runlog import RunLog
-from biped_adrc.runner import run_scenario
-from biped_adrc.scenario import Scenario
+from biped_adrc.analysis import metrics
+from biped_adrc.core.errors import ConfigError
+from biped_adrc.core.outcomes import PlantFell
+from biped_adrc.logs.runlog import RunLog
+from biped_adrc.model.fall import FallWatch
+from biped_adrc.model.plant import FALL_CHECK_S
+from biped_adrc.model.robot import Robot
+from biped_adrc.run.runner import run_scenario
+from biped_adrc.run.scenario import Scenario
 from biped_adrc.sweep.run import METRICS, _number
 
 WALKING = ("distance_m", "steps", "fell", "speed_mps", "cost_of_transport")
@@ -176,7 +176,7 @@ def test_an_emulators_copy_of_the_plant_keeps_the_fall_rules():
     """A board or actuators emulated in a process of their own rebuild the scenario's plant
     from its pickled parts (emulator_process.py): [fall] goes with it."""
     from biped_adrc.plugins.transports.emulator_process import plant_parts, rebuild_plant
-    from biped_adrc.scenario import build
+    from biped_adrc.run.scenario import build
 
     exp = build(Scenario.load(None, {"fall.torso_min_height": 1.4}))
     copy = rebuild_plant(plant_parts(exp.plant))

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from biped_adrc.realtime import Pacer, collector_paused, steal_ms_since, steal_seconds
+from biped_adrc.core.realtime import Pacer, collector_paused, steal_ms_since, steal_seconds
 
 
 def measure(rate_hz: float, duration_s: float, priority: int | None) -> dict:

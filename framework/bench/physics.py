@@ -7,11 +7,11 @@ import time
 
 import numpy as np
 
-from biped_adrc.contact import make_contact
-from biped_adrc.plant import Plant
-from biped_adrc.robot import Robot
+from biped_adrc.model.contact import make_contact
+from biped_adrc.model.plant import Plant
+from biped_adrc.model.robot import Robot
 
-from . import mujoco_twin
+from ..model import mjcf as mujoco_twin
 
 BIPED = ("x0", "y0", "alpha", "beta_L", "beta_R", "gamma_L", "gamma_R")
 

@@ -21,10 +21,10 @@ import tempfile
 import time
 from pathlib import Path
 
-from biped_adrc.runner import run_scenario
+from biped_adrc.run.runner import run_scenario
 from biped_adrc.sweep import spec as sweep_spec
 from biped_adrc.sweep.drive import run_sweep
-from biped_adrc.sweep.executors import default_workers, dask_local_cluster
+from biped_adrc.sweep.executors import dask_local_cluster, default_workers
 
 SAMPLES = 16
 

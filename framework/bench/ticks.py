@@ -1,4 +1,4 @@
-"""The control tick timed: the loop's own Tick (framework/tick.py) replayed on the
+"""The control tick timed: the loop's own Tick (framework/core/tick.py) replayed on the
 measurements of a real run, against the bare Pinocchio + numpy calls it cannot avoid, and
 the paper scenario end to end.
 
@@ -23,12 +23,12 @@ import time
 import numpy as np
 import pinocchio as pin
 
-from biped_adrc import loop
-from biped_adrc.input_gain import inverse
-from biped_adrc.reference_schedule import BLOCK_TICKS, ReferenceSchedule
-from biped_adrc.scenario import build
-from biped_adrc.tick import Tick
-from biped_adrc.types import Measurement
+from biped_adrc.core import loop
+from biped_adrc.core.reference_schedule import BLOCK_TICKS, ReferenceSchedule
+from biped_adrc.core.tick import Tick
+from biped_adrc.core.types import Measurement
+from biped_adrc.model.input_gain import inverse
+from biped_adrc.run.scenario import build
 
 
 def scenario_walls(scenario, repeat: int):

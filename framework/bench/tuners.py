@@ -13,8 +13,8 @@ import time
 
 import numpy as np
 
-from biped_adrc.scenario import build
-from biped_adrc.tuner import make_tuner
+from biped_adrc.core.tuner import make_tuner
+from biped_adrc.run.scenario import build
 
 TARGETS = {"riccati_coupled_ms": 50.0, "ellipsoid_decoupled_s": 2.0, "ellipsoid_coupled_s": 20.0}
 

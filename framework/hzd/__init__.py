@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from abc import abstractmethod
 
-from ..reference import PhaseReference
+from ..core.reference import PhaseReference
 from .gait import Gait, VirtualConstraints
 from .stance import PinnedStance
 

@@ -25,7 +25,7 @@ from typing import Callable
 import numpy as np
 from scipy import optimize
 
-from ..errors import UserError
+from ..core.errors import UserError
 from . import bezier
 from .gait import SWAP, Gait, Orbit
 from .orbit import NODES, OrbitSolution, periodic_orbit, trapezoid

@@ -8,8 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..figures import STYLE, figure_folder, pyplot, save_figure
-from ..palette import run_color
+from ..report.figures import STYLE, figure_folder, pyplot, save_figure
+from ..report.palette import run_color
 from .gait import OUTPUTS, Gait
 from .orbit import OrbitSolution
 

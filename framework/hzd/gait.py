@@ -23,9 +23,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import toml
-from ..errors import ConfigError
-from ..robot import Robot
+from ..core import toml
+from ..core.errors import ConfigError
+from ..model.robot import Robot
 from . import bezier
 
 OUTPUTS = ("stance hip", "swing hip", "stance knee", "swing knee")
@@ -128,7 +128,7 @@ def shipped_gaits() -> list[str]:
 
 
 def _gait_dir() -> Path:
-    return Path(__file__).resolve().parent.parent / "scenarios" / "gaits"
+    return Path(__file__).resolve().parent.parent / "run" / "scenarios" / "gaits"
 
 
 def resolve_gait(spec: str, base_dir: Path | None = None) -> Path:

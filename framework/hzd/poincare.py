@@ -30,9 +30,9 @@ from typing import Callable
 
 import numpy as np
 
-from ..errors import UserError
-from ..runner import run_scenario
-from ..scenario import Scenario, build
+from ..core.errors import UserError
+from ..run.runner import run_scenario
+from ..run.scenario import Scenario, build
 from .gait import VirtualConstraints
 from .stance import PinnedStance
 

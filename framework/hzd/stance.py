@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from ..robot import Robot
+from ..model.robot import Robot
 from .gait import Gait, VirtualConstraints
 
 PLANAR = [0, 2]      # the world x and z rows of a tip's Jacobian

@@ -32,7 +32,7 @@ def open_writer(path, meta: dict, columns: dict):
     """A log writer for ``path`` (parents created); ``columns``: RunLog.columns."""
     from pathlib import Path
 
-    from biped_adrc.errors import ConfigError
+    from biped_adrc.core.errors import ConfigError
     kind = format_for_writing(path)
     try:
         Path(path).parent.mkdir(parents=True, exist_ok=True)
@@ -47,7 +47,7 @@ def open_writer(path, meta: dict, columns: dict):
 
 def open_log(path):
     """The RunLog stored in ``path`` (MCAP or NPZ, finished or cut at a flush)."""
-    from biped_adrc.runlog import RunLog
+    from biped_adrc.logs.runlog import RunLog
     if format_of_content(path) == "mcap":
         from .mcap_log import read_mcap as read
     else:

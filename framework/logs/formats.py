@@ -6,7 +6,7 @@ import codecs
 from contextlib import contextmanager
 from pathlib import Path
 
-from biped_adrc.errors import ConfigError
+from biped_adrc.core.errors import ConfigError
 
 FORMAT = "biped-adrc run log 1"      # the "format" an MCAP and an NPZ log both record
 MCAP_MAGIC = b"\x89MCAP0\r\n"

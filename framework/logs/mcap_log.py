@@ -29,7 +29,7 @@ from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 
 from biped_adrc import __version__
-from biped_adrc.errors import ConfigError
+from biped_adrc.core.errors import ConfigError
 
 from . import schemas
 from .encoding import dumps, encode_payloads, to_array

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from biped_adrc.errors import ConfigError
+from biped_adrc.core.errors import ConfigError
 
 from .encoding import dumps
 from .formats import FORMAT, writing

@@ -26,9 +26,9 @@ import socket
 import threading
 from collections.abc import Iterator
 
-from ..errors import UserError
-from ..scenario import Scenario, build
-from ..stderr_capture import stderr_captured
+from ..core.errors import UserError
+from ..core.stderr_capture import stderr_captured
+from ..run.scenario import Scenario, build
 from .run import run_samples
 from .spec import SweepSpec
 

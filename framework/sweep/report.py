@@ -16,9 +16,9 @@ import math
 
 import numpy as np
 
-from .. import figures, palette
-from ..metrics import COLUMNS
-from ..report import inline_svg, staged, write_text
+from ..analysis.metrics import COLUMNS
+from ..report import figures, palette
+from ..report.runs import inline_svg, staged, write_text
 from .run import cell
 from .summary import FRACTIONS, SPREAD, fraction, stats, summarize, value_order
 

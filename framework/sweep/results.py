@@ -21,8 +21,9 @@ from pathlib import Path
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from .. import __version__, toml
-from ..errors import ConfigError
+from .. import __version__
+from ..core import toml
+from ..core.errors import ConfigError
 from .run import METRICS, certified_column
 from .spec import SweepSpec
 

@@ -13,10 +13,10 @@ import json
 import time
 import traceback
 
-from .. import certificate_check
-from ..errors import UserError
-from ..runner import run_label, run_scenario
-from ..tuner import make_tuner
+from ..analysis import certificate_check
+from ..core.errors import UserError
+from ..core.tuner import make_tuner
+from ..run.runner import run_label, run_scenario
 from .spec import SweepSpec
 
 METRICS = ("estimation_bound", "tracking_bound", "convergence_time_s", "rms_tracking", "max_abs_u",

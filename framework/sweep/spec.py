@@ -40,10 +40,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import registry, toml
-from ..errors import ConfigError, UserError
-from ..runner import run_label
-from ..scenario import Scenario, build
+from ..core import registry, toml
+from ..core.errors import ConfigError, UserError
+from ..run.runner import run_label
+from ..run.scenario import Scenario, build
 
 TOP_KEYS = ("base", "runs", "samples", "seed", "scenario", "axes", "certify")
 DISTRIBUTIONS = {"uniform": 2, "normal": 2, "loguniform": 2}
@@ -151,9 +151,9 @@ def sample_seed(seed: int, index: int) -> int:
 
 
 def shipped() -> dict:
-    """The studies shipped in framework/scenarios/sweeps/, by name ('mass-inertia' for
+    """The studies shipped in framework/run/scenarios/sweeps/, by name ('mass-inertia' for
     mass_inertia.toml)."""
-    folder = ir.files("biped_adrc") / "scenarios" / "sweeps"
+    folder = ir.files("biped_adrc.run") / "scenarios" / "sweeps"
     return {p.name[:-5].replace("_", "-"): p for p in sorted(folder.iterdir(), key=lambda p: p.name)
             if p.name.endswith(".toml")}
 

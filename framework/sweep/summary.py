@@ -11,7 +11,6 @@ import numpy as np
 
 from .run import CERTIFIED_PREFIX, METRICS
 
-
 FRACTIONS = ("completed", "fell")                     # statuses told as fractions of the samples
 SPREAD = tuple(m for m in METRICS if m not in FRACTIONS)   # the metrics told by their spread
 

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..touchdowns import touchdowns as touch
+from ..analysis.touchdowns import touchdowns as touch
 
 ON_SHARE = 0.05         # of the median positive normal force: a touchdown
 OFF_SHARE = 0.01        # of it: the tip is lifted again

@@ -12,7 +12,7 @@ from __future__ import annotations
 import html
 import re
 
-from biped_adrc.palette import hex_color
+from biped_adrc.report.palette import hex_color
 
 LEGEND_ID = "legend"
 LEGEND_STYLE = ("position:fixed;top:10px;left:10px;z-index:10;pointer-events:none;padding:6px 10px;"

@@ -1,5 +1,5 @@
 """Saved runs side by side in meshcat, as the paper's Fig. 5: the reference gait (a
-translucent blue ghost), then each run (red, green, ...: biped_adrc.palette), on the
+translucent blue ghost), then each run (red, green, ...: biped_adrc.report.palette), on the
 ground, with the contact forces as arrows.
 
 The first run's clock is the timeline; another run is shown at its own row for the same
@@ -19,8 +19,8 @@ import numpy as np
 
 from . import animation
 from .arrows import ForceArrow
-from .camera import (FOLLOW_WINDOW, follow_robots, frame_robots, light_background, reach_margin, shift_scene,
-                     smooth, walks_away, within_reach)
+from .camera import (FOLLOW_WINDOW, follow_robots, frame_robots, light_background, reach_margin, shift_scene, smooth,
+                     walks_away, within_reach)
 from .display_model import DisplayModel
 from .footprints import FootprintMarks, place, touchdowns
 from .scene import REFERENCE_RGBA, Ghost, run_color

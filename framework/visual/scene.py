@@ -1,6 +1,6 @@
 """One robot drawn in one colour: Pinocchio's MeshcatVisualizer under ``runs/<name>``.
 
-The colours are the palette's (biped_adrc.palette, the same as the report's figures): the
+The colours are the palette's (biped_adrc.report.palette, the same as the report's figures): the
 reference a translucent blue ghost, the runs red, green, ... Each robot sits in its own
 lane, shifted along world y (the planar biped moves in the x-z plane), so the reference and
 the compared runs stand side by side instead of on top of each other.
@@ -16,7 +16,7 @@ import numpy as np
 import pinocchio as pin
 from pinocchio.visualize import MeshcatVisualizer
 
-from biped_adrc import palette
+from biped_adrc.report import palette
 
 from .display_model import DisplayModel
 

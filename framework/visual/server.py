@@ -19,7 +19,7 @@ import subprocess
 import sys
 import time
 
-from biped_adrc.errors import UserError
+from biped_adrc.core.errors import UserError
 
 PROBE_TIMEOUT_S = 2.0      # a meshcat server answers its "url" request in milliseconds
 START_TIMEOUT_S = 30.0

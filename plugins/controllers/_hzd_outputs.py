@@ -8,9 +8,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from biped_adrc.controller import Controller
-from biped_adrc.errors import ConfigError
-from biped_adrc.gains import bandwidth_poles, check_hurwitz, controller_gains
+from biped_adrc.core.controller import Controller
+from biped_adrc.core.errors import ConfigError
+from biped_adrc.core.gains import bandwidth_poles, check_hurwitz, controller_gains
 from biped_adrc.hzd import HZDReference
 
 

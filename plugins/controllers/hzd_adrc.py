@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from biped_adrc.gains import bandwidth_poles, observer_gains
+from biped_adrc.core.gains import bandwidth_poles, observer_gains
 from biped_adrc.plugins.observers.gpi import sampled_design
 
 from ._hzd_outputs import OutputController, OutputGains

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from biped_adrc.controller import Controller
+from biped_adrc.core.controller import Controller
 from biped_adrc.plugins.controllers.adrc import feedforward
 
 

@@ -12,8 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from biped_adrc.errors import ConfigError
-from biped_adrc.robot import Robot
+from biped_adrc.core.errors import ConfigError
+from biped_adrc.model.robot import Robot
 
 SIGNALS = ("hip_L", "hip_R", "knee_L", "knee_R", "ankle_L", "ankle_R")
 JOINT_KINDS = ("hip", "knee", "ankle")

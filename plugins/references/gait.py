@@ -27,13 +27,13 @@ from typing import Literal
 
 import numpy as np
 
-from biped_adrc.context import Context
-from biped_adrc.reference import Reference
-from biped_adrc.types import ReferenceSample
+from biped_adrc.core.context import Context
+from biped_adrc.core.reference import Reference
+from biped_adrc.core.types import ReferenceSample
 
+from ._floating_legs import FloatingLegs
 from ._joint_mapping import resolve
 from ._periodic_cubic import INTERPOLATIONS, PeriodicCubic
-from ._floating_legs import FloatingLegs
 from ._planar_legs import PlanarLegs, max_share, smooth_max
 
 DATA_FILE = "schwartz2008_gait.csv"

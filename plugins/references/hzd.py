@@ -20,12 +20,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from biped_adrc.context import Context
-from biped_adrc.errors import ConfigError
+from biped_adrc.core.context import Context
+from biped_adrc.core.errors import ConfigError
+from biped_adrc.core.types import ReferenceSample
 from biped_adrc.hzd import Gait, HZDReference, PinnedStance, VirtualConstraints
 from biped_adrc.hzd.gait import resolve_gait
 from biped_adrc.hzd.orbit import OrbitInTime, periodic_orbit
-from biped_adrc.types import ReferenceSample
 
 
 @dataclass(frozen=True)

@@ -18,9 +18,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from biped_adrc.clock import Clock
-from biped_adrc.transport import State, Transport, TransportError
-from biped_adrc.types import Measurement
+from biped_adrc.core.clock import Clock
+from biped_adrc.core.transport import State, Transport, TransportError
+from biped_adrc.core.types import Measurement
 
 
 @dataclass(frozen=True)
@@ -53,7 +53,7 @@ class SimParams:
 
 
 class SimTransport(Transport):
-    """The scenario's plant (a :class:`biped_adrc.plant.Plant`, already reset)."""
+    """The scenario's plant (a :class:`biped_adrc.model.plant.Plant`, already reset)."""
 
     Params = SimParams
 

@@ -32,9 +32,10 @@ import time
 import numpy as np
 import scipy.optimize
 
-from biped_adrc.errors import DesignError
+from biped_adrc.core.errors import DesignError
 
 from ._error_system import SDP_OK, ErrorSystem, balancing, solve_at_multiplier
+
 
 class ControllerSynthesisSDP:
     """The LMI above for one coordinate's error system, alpha a cvxpy Parameter."""

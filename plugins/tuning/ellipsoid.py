@@ -29,9 +29,9 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.linalg
 
-from biped_adrc.errors import DesignError
-from biped_adrc.gains import check_hurwitz
-from biped_adrc.tuner import Design, Tuner
+from biped_adrc.core.errors import DesignError
+from biped_adrc.core.gains import check_hurwitz
+from biped_adrc.core.tuner import Design, Tuner
 
 from ._error_system import (SDP_OK, BoundParams, ErrorSystem, balancing, certify_each, error_systems, golden_section,
                             solve_at_multiplier, state_major)

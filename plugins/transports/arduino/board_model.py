@@ -6,8 +6,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from biped_adrc.motor import DCMotor
-from biped_adrc.plant import Plant
+from biped_adrc.model.actuators.dc_motor import DCMotor
+from biped_adrc.model.plant import Plant
 
 from .calibration import Calibration
 

@@ -23,7 +23,7 @@ waits on its stand while the AVR runs. The AVR's cycles, and so the firmware's b
 depend on nothing but the bytes and the plant.
 
 The firmware and the harness are built with make on first use, into
-``$XDG_CACHE_HOME/biped-adrc/firmware/`` (``~/.cache/...``, framework/build_cache.py), one
+``$XDG_CACHE_HOME/biped-adrc/firmware/`` (``~/.cache/...``, framework/core/build_cache.py), one
 folder per version of their sources. Debian/Ubuntu packages: gcc-avr avr-libc binutils-avr (firmware), simavr
 libsimavr-dev libelf-dev pkg-config gcc make (harness).
 """
@@ -40,9 +40,9 @@ from pathlib import Path
 
 import numpy as np
 
-from biped_adrc.build_cache import build_dir, build_lock
-from biped_adrc.errors import UserError
-from biped_adrc.motor import DCMotor, DCMotorParams
+from biped_adrc.core.build_cache import build_dir, build_lock
+from biped_adrc.core.errors import UserError
+from biped_adrc.model.actuators.dc_motor import DCMotor, DCMotorParams
 
 from .board_model import BoardPlant
 from .calibration import Calibration

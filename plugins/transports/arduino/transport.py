@@ -3,7 +3,7 @@
 docs/protocol.md.
 
 Every period ``write(u)`` sends one COMMAND: the controller's torques (eq. 13) become
-duties ``u / tau_full`` (the stall torque at the supply voltage, framework/motor.py),
+duties ``u / tau_full`` (the stall torque at the supply voltage, framework/model/actuators/dc_motor.py),
 saturated at +-1 -- the paper's controller output "normalized to 5.0 V" plus the
 direction pin. Two ways of sampling the potentiometers (``sample``, as the CAN backend's):
 
@@ -26,7 +26,7 @@ vanishing (an error on read or write) is a lost link at once. A read that gets n
 returns NaN positions, which the loop predicts from the estimate.
 
 Clock: a real board runs on the wall clock (``realtime``). An emulated one runs in
-``lockstep`` by default (framework/clock.py): it advances one control period per COMMAND,
+``lockstep`` by default (framework/core/clock.py): it advances one control period per COMMAND,
 and each read waits for its STATE -- or until the board has served every byte sent and
 every byte it answered has arrived, when no STATE is coming (a corrupt frame, a muted
 board: a missing sample at once) -- with no deadline but the liveness timeout. The bytes
@@ -62,11 +62,11 @@ from typing import Literal
 import numpy as np
 import serial
 
-from biped_adrc import params as params_mod
-from biped_adrc.clock import LIVENESS_TIMEOUT_S, Clock
-from biped_adrc.motor import DCMotor, DCMotorParams
-from biped_adrc.transport import LinkLost, State, Transport, TransportError, check_max_missed, missed_limit
-from biped_adrc.types import Measurement
+from biped_adrc.core import params as params_mod
+from biped_adrc.core.clock import LIVENESS_TIMEOUT_S, Clock
+from biped_adrc.core.transport import LinkLost, State, Transport, TransportError, check_max_missed, missed_limit
+from biped_adrc.core.types import Measurement
+from biped_adrc.model.actuators.dc_motor import DCMotor, DCMotorParams
 
 from . import protocol
 from .board_process import BoardProcess
@@ -91,7 +91,7 @@ class SerialParams:
         "help": "potentiometer calibration TOML (docs/protocol.md), relative to the scenario; "
                 "empty = the shipped Brat calibration"})
     motor: dict = field(default_factory=dict, metadata={
-        "help": "DC-motor parameters (keys of framework/motor.py's DCMotorParams): "
+        "help": "DC-motor parameters (keys of framework/model/actuators/dc_motor.py's DCMotorParams): "
                 "duty = u / stall torque; also the emulated board's motors"})
     hello_timeout: float = field(default=2.0, metadata={
         "help": "how long the handshake may take (opening the port resets an UNO)", "unit": "s"})

@@ -27,7 +27,7 @@ one leg a bus), as a real robot spreads its motors over buses to fit its rate.
 ``emulate = true`` runs an :class:`ActuatorEmulator` coupled to (a copy of) the scenario's
 plant in a process of its own (actuator_process.py); the host reaches it over one socket
 pair per channel (pipe_bus.py) instead of a real interface (hardware-in-the-loop without
-hardware). Emulated motors run in ``lockstep`` by default (framework/clock.py): the host
+hardware). Emulated motors run in ``lockstep`` by default (framework/core/clock.py): the host
 stamps every frame with its tick's time k T instead of the wall clock, the emulator moves
 its plant to each frame's arrival on that clock, and a read waits for its replies -- or
 until the motors have served every frame sent and every reply they sent is in, when no
@@ -48,9 +48,9 @@ from typing import Literal
 import can
 import numpy as np
 
-from biped_adrc.clock import LIVENESS_TIMEOUT_S, Clock
-from biped_adrc.transport import LinkLost, State, Transport, TransportError, check_max_missed, missed_limit
-from biped_adrc.types import Measurement
+from biped_adrc.core.clock import LIVENESS_TIMEOUT_S, Clock
+from biped_adrc.core.transport import LinkLost, State, Transport, TransportError, check_max_missed, missed_limit
+from biped_adrc.core.types import Measurement
 
 from . import mit
 from .actuator_process import ActuatorProcess

@@ -1,0 +1,115 @@
+"""One control tick, the only one: what the loop runs every period, what ``bench`` times and
+what ``replay`` feeds other observers with.
+
+    meas = read(deadline)                            # positions only (output feedback)
+    y    = meas.q, a NaN coordinate predicted from the estimate (predicted)
+    est  = observer.update(t, y, g(y_prev) u_prev)   # eq. (12), fed the *applied* input
+    ref  = schedule.at_tick(k)                       # eq. (14) on the loop's t_k = k T
+           (a PhaseReference: schedule.at_state(k, est), from the estimate)
+    u    = saturation(controller.compute(t, est, ref, g_aa(y)^-1))   # eq. (13); always saturated
+           (with a known command delay of L = observer.lead_ticks periods, from est.ahead and
+           schedule.at_tick(k + L): the state and reference of the time the command acts)
+    write(u); record(t, meas.q, est, ref, u_cmd, u, meas, flags)
+
+A coordinate the transport could not read (NaN) is replaced by the position the estimate
+predicts, so the observer carries on by its own model; the transports' ``max_missed``
+watchdogs turn a silence of several periods into a lost link. The first measurement has no
+estimate to predict from: a NaN there is a lost link.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Callable
+
+import numpy as np
+
+from ..logs.runlog import FLAG_NAN_MEASUREMENT
+from .outcomes import LinkLost
+from .types import Estimate, Measurement
+
+
+def predicted(est: Estimate, gu: np.ndarray, dt: float) -> np.ndarray:
+    """The position the estimate predicts ``dt`` later: q^ + dt v^ + dt^2/2 (rho^ + g u), the
+    model of eq. (10) (without rho^, to first order).
+
+    It stands in for a missing measurement: the observer's innovation is then nearly zero, so
+    it carries on by its own model instead of correcting towards a stale sample. A held sample
+    reads as the robot having stopped; through a high-gain observer one such period costs
+    ~10 times the tracking error of a run without it (tests/test_loop.py).
+    """
+    q = est.q + dt * est.v
+    return q if est.rho is None else q + (0.5 * dt * dt) * (est.rho + gu)
+
+
+class Tick:
+    """``run(k, deadline=None) -> Measurement`` runs tick k (module docstring).
+
+    ``read(deadline)`` gives the measurement, ``write(u)`` applies the saturated command
+    (None: nothing to apply, as in a replay), ``record(t, y, est, ref, u_cmd, u, meas, flags)``
+    keeps the tick (RunLog.append; None: nothing kept), ``event(t, kind, detail)`` notes a NaN
+    measurement (RunLog.event). With ``keep``, after a tick ``est``, ``ref``, ``u_cmd`` and
+    ``u`` hold its values (for per-tick hooks).
+    """
+
+    def __init__(self, context, observer, controller, schedule, saturation, read: Callable,
+                 write: Callable | None = None, record: Callable | None = None, event: Callable | None = None,
+                 keep: bool = False):
+        self.context = context
+        self.est = self.ref = self.u_cmd = None
+        self.u = np.zeros(context.m)
+        self.run = self._compile(observer, controller, schedule, saturation, read, write, record,
+                                 event or (lambda t, kind, detail: None), keep)
+
+    def _compile(self, observer, controller, schedule, saturation, read, write, record, event, keep):
+        """The tick as one closure over bound methods: the body runs every period, and a
+        closure's cells cost less than an object's attributes."""
+        gain_at = self.context.input_gain.at
+        update, reset = observer.update, observer.reset
+        if getattr(schedule, "needs_state", False):            # a PhaseReference: from the estimate
+            at_state = schedule.at_state
+            at_tick = None
+        else:
+            at_tick = schedule.at_tick
+        compute, saturate, saturated = controller.compute, saturation.apply, controller.saturated
+        lead = observer.lead_ticks
+        gu = np.zeros(self.context.n)
+        est, t_prev = None, 0.0
+        tick = self
+
+        def run(k: int, deadline: float | None = None) -> Measurement:
+            nonlocal gu, est, t_prev
+            meas = read(deadline)
+            t, y = meas.t, meas.q
+            flags = 0
+            # The sum is finite when every entry is (a rare overflow only costs the full check).
+            if not math.isfinite(sum(y.tolist())):
+                bad = ~np.isfinite(y)
+                if bad.any():
+                    if est is None:
+                        raise LinkLost(f"first measurement at t={t:.3f}s is not finite")
+                    y = np.where(bad, predicted(est, gu, t - t_prev), y)
+                    flags = FLAG_NAN_MEASUREMENT
+                    event(t, "nan_measurement", f"coordinates {np.flatnonzero(bad).tolist()} predicted from the estimate")
+            t_prev = t
+            est = reset(t, y) if est is None else update(t, y, gu)
+            est.y = y
+            g, g_inv = gain_at(y)
+            if at_tick is None:
+                ref = at_state(k, est)
+                u_cmd = compute(t, est.ahead, at_state(k + lead, est.ahead), g_inv) if lead else compute(t, est, ref, g_inv)
+            else:
+                ref = at_tick(k)
+                u_cmd = compute(t, est.ahead, at_tick(k + lead), g_inv) if lead else compute(t, est, ref, g_inv)
+            u = saturate(u_cmd)
+            saturated(u)
+            if write is not None:
+                write(u)
+            gu = g.dot(u)
+            if record is not None:
+                record(t, meas.q, est, ref, u_cmd, u, meas, flags)
+            if keep:
+                tick.est, tick.ref, tick.u_cmd, tick.u = est, ref, u_cmd, u
+            return meas
+
+        return run

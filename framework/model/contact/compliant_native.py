@@ -1,0 +1,166 @@
+"""``[contact] step = "native"``: the compliant ground's RK4 step as one compiled call.
+
+compliant_native.cpp is CompliantContact (compliant.py) and Plant.step's RK4 (plant.py) written
+against Pinocchio's C++ API: the same force law, touchdown/lift-off/slip events, watched tips
+and stage arithmetic, so that a physics step costs one call instead of ~40 Python calls into
+Pinocchio (tests/test_contact.py checks that the two agree step by step). The model crosses
+over by Pinocchio's own serialisation, so both sides integrate the same model.
+
+Built on first use with the C++ compiler against the headers and libraries of the installed
+``pin`` wheel (and Eigen's headers: the ``cmeel-eigen`` wheel, or Debian's libeigen3-dev),
+into ``$XDG_CACHE_HOME/biped-adrc/native/`` (``~/.cache/...``, build_cache.py), one folder per
+version of the source and of Pinocchio. The Python implementation stays the reference; the
+default, ``step = "auto"``, is this one where it can be built and the Python one elsewhere.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from ...core.build_cache import build_dir, build_lock
+from ...core.errors import UserError
+
+SOURCE = Path(__file__).with_name("compliant_native.cpp")
+# The compile definitions Pinocchio's CMake package exports to its users (pinocchioTargets.cmake).
+DEFINES = ["BOOST_MPL_LIMIT_LIST_SIZE=30", "BOOST_MPL_LIMIT_VECTOR_SIZE=30", "BOOST_MPL_CFG_NO_PREPROCESSED_HEADERS",
+           "BOOST_FUSION_INVOKE_MAX_ARITY=12", "PINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION"]
+PACKAGES = "g++ (Debian/Ubuntu), and Eigen's headers: pip install cmeel-eigen (or Debian libeigen3-dev)"
+
+_D = ctypes.POINTER(ctypes.c_double)
+_I = ctypes.POINTER(ctypes.c_int)
+_library: ctypes.CDLL | None = None
+
+
+class NativeBuildFailed(UserError):
+    """The native step cannot be built here; ``reason`` says why in a few words."""
+
+    def __init__(self, reason: str):
+        super().__init__(f"[contact] step = 'native': {reason}")
+        self.reason = reason
+
+
+class NativeToolchainMissing(NativeBuildFailed):
+    """No C++ compiler, or no Eigen or Pinocchio headers, for the native step."""
+
+
+def _prefix() -> Path:
+    """The install prefix of the pin wheel: .../cmeel.prefix (include/, lib/)."""
+    return Path(pin.__file__).resolve().parents[4]
+
+
+def _eigen_include(prefix: Path) -> Path:
+    for candidate in (prefix / "include" / "eigen3", Path("/usr/include/eigen3")):
+        if (candidate / "Eigen" / "Core").is_file():
+            return candidate
+    raise NativeToolchainMissing(f"Eigen's headers not found; install {PACKAGES}")
+
+
+def build(out: Path | None = None) -> Path:
+    """The shared library, compiled if missing or stale (~1 min, once per version)."""
+    compiler = shutil.which("g++") or shutil.which("c++")
+    if compiler is None:
+        raise NativeToolchainMissing(f"no C++ compiler found; install {PACKAGES}")
+    prefix = _prefix()
+    if not (prefix / "include" / "pinocchio" / "multibody.hpp").is_file():
+        raise NativeToolchainMissing(f"Pinocchio's headers not found under {prefix}")
+    eigen = _eigen_include(prefix)
+    out = out or build_dir("native", "compliant", (SOURCE.read_bytes(), pin.__version__.encode(), str(prefix).encode()))
+    lib = out / "compliant_native.so"
+    if lib.is_file():
+        return lib
+    with build_lock(out):
+        if lib.is_file():
+            return lib
+        print("building the native contact step (once, about a minute) ...", file=sys.stderr, flush=True)
+        tmp = out / f"compliant_native.{os.getpid()}.so"
+        cmd = [compiler, "-O3", "-DNDEBUG", "-std=c++17", "-shared", "-fPIC", *(f"-D{d}" for d in DEFINES),
+               f"-I{prefix / 'include'}", f"-I{eigen}", str(SOURCE), "-o", str(tmp), f"-L{prefix / 'lib'}",
+               "-lpinocchio_default", "-lboost_serialization", f"-Wl,-rpath,{prefix / 'lib'}"]
+        proc = subprocess.run(cmd, capture_output=True, text=True)
+        if proc.returncode != 0:
+            tail = " | ".join(proc.stderr.strip().splitlines()[-3:])
+            raise NativeBuildFailed(f"building {SOURCE.name} failed: {tail}")
+        tmp.rename(lib)
+    return lib
+
+
+def library() -> ctypes.CDLL:
+    global _library
+    if _library is None:
+        lib = ctypes.CDLL(str(build()))
+        lib.ground_new.restype = ctypes.c_void_p
+        lib.ground_new.argtypes = [ctypes.c_char_p, _I, ctypes.c_int, _D]
+        lib.ground_free.argtypes = [ctypes.c_void_p]
+        lib.ground_reset.argtypes = [ctypes.c_void_p, _D, _D]
+        lib.ground_step.restype = ctypes.c_int
+        lib.ground_step.argtypes = [ctypes.c_void_p, _D, _D, _D, ctypes.c_double, ctypes.c_int]
+        lib.ground_forces.argtypes = [ctypes.c_void_p, _D]
+        lib.ground_anchors.argtypes = [ctypes.c_void_p, _D]
+        _library = lib
+    return _library
+
+
+class NativeCompliantStep:
+    """One compliant ground in C++: ``bind`` the plant's q, v and tau buffers (Pinocchio order,
+    float64, contiguous); ``step`` then integrates them in place."""
+
+    def __init__(self, model: pin.Model, frames: list[int], law: tuple[float, ...]):
+        self._lib = library()
+        self._args = (model, list(frames), tuple(law))
+        k = len(frames)
+        self.k = k
+        self._handle = self._lib.ground_new(model.saveToString().encode(), (ctypes.c_int * k)(*frames), k,
+                                            (ctypes.c_double * 6)(*law))
+        if not self._handle:
+            raise UserError("the native contact step could not load the robot model")
+        self._out = np.zeros(3 * k)
+        self._out_ptr = self._out.ctypes.data_as(_D)        # made once: data_as costs as much as the call
+
+    def bind(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> None:
+        for a in (q, v, tau):
+            if a.dtype != np.float64 or not a.flags.c_contiguous:
+                raise ValueError("the native step needs contiguous float64 buffers")
+        self._keep = (q, v, tau)                       # the pointers below point into these
+        self._q, self._v, self._tau = (a.ctypes.data_as(_D) for a in (q, v, tau))
+
+    def reset(self, q: np.ndarray, v: np.ndarray) -> None:
+        """Forget every event and classify the state (q, v) (CompliantContact.reset)."""
+        q, v = (np.ascontiguousarray(a, dtype=float) for a in (q, v))
+        self._lib.ground_reset(self._handle, q.ctypes.data_as(_D), v.ctypes.data_as(_D))
+
+    def step(self, h: float, nsub: int) -> bool:
+        """``nsub`` RK4 sub-steps of ``h`` with the bound tau held; False if v is not finite."""
+        return bool(self._lib.ground_step(self._handle, self._q, self._v, self._tau, h, nsub))
+
+    def forces(self) -> list[float]:
+        """(fx, fy, fn) per tip at the end of the last step, flat."""
+        self._lib.ground_forces(self._handle, self._out_ptr)
+        return self._out.tolist()
+
+    def force_array(self) -> np.ndarray:
+        """The same as a (k, 3) array (a new one)."""
+        self._lib.ground_forces(self._handle, self._out_ptr)
+        return self._out.reshape(self.k, 3).copy()
+
+    def anchors(self) -> list[tuple[float, float] | None]:
+        self._lib.ground_anchors(self._handle, self._out_ptr)
+        a = self._out.reshape(self.k, 3)
+        return [(float(x), float(y)) if has else None for has, x, y in a]
+
+    def __reduce__(self):
+        """Pickled as what builds it (an emulator's process rebuilds its plant, then resets it)."""
+        return type(self), self._args
+
+    def __del__(self):
+        handle = getattr(self, "_handle", None)
+        if handle:
+            self._lib.ground_free(handle)
+            self._handle = None
