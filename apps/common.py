@@ -15,7 +15,7 @@ from tqdm import tqdm
 from biped_adrc.analysis.metrics import cell
 from biped_adrc.core import toml
 from biped_adrc.core.errors import ConfigError, UserError
-from biped_adrc.logs.formats import format_for_writing
+from biped_adrc.core.logs.formats import format_for_writing
 from biped_adrc.run.scenario import Scenario, parse_value
 
 # No tqdm monitor thread: a process with a thread of its own cannot fork safely, and a

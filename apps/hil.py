@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from biped_adrc.analysis.metrics import COLUMNS
-from biped_adrc.logs.runlog import ENDINGS
+from biped_adrc.core.logs.runlog import ENDINGS
 from biped_adrc.run.runner import run_scenario
 
 from .common import (Progress, add_realtime_arg, add_scenario_args, check_outputs, format_table, hil_scenario,

@@ -1,4 +1,4 @@
-"""Run logs on disk (biped_adrc.logs): MCAP and NPZ round trips, a killed run, bad files."""
+"""Run logs on disk (biped_adrc.core.logs): MCAP and NPZ round trips, a killed run, bad files."""
 
 import json
 import os
@@ -18,8 +18,8 @@ import biped_adrc
 from biped_adrc.core import loop
 from biped_adrc.core.errors import ConfigError
 from biped_adrc.core.transport import LinkLost
-from biped_adrc.logs import FLUSH_TICKS, FLUSH_TICKS_PACED, open_log, open_writer, schemas
-from biped_adrc.logs.runlog import RunLog
+from biped_adrc.core.logs import FLUSH_TICKS, FLUSH_TICKS_PACED, open_log, open_writer, schemas
+from biped_adrc.core.logs.runlog import RunLog
 from biped_adrc.run.scenario import Scenario, build
 
 FORMATS = ("mcap", "npz")

@@ -12,7 +12,7 @@ import pytest
 from biped_adrc.analysis import metrics
 from biped_adrc.apps import cli
 from biped_adrc.core import loop
-from biped_adrc.logs.runlog import RunLog
+from biped_adrc.core.logs.runlog import RunLog
 from biped_adrc.report import figures, palette, stick_figure
 from biped_adrc.report import runs as report
 from biped_adrc.run.scenario import Scenario, build

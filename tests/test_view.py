@@ -24,8 +24,8 @@ import pytest
 from biped_adrc.apps import cli
 from biped_adrc.apps.view import load_runs
 from biped_adrc.core import loop
-from biped_adrc.logs import open_log
-from biped_adrc.logs.runlog import RunLog
+from biped_adrc.core.logs import open_log
+from biped_adrc.core.logs.runlog import RunLog
 from biped_adrc.report import figures, palette
 from biped_adrc.report import runs as report
 from biped_adrc.run.scenario import Scenario, build

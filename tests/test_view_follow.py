@@ -19,7 +19,7 @@ import pytest
 
 from biped_adrc.apps import cli
 from biped_adrc.apps.view import load_runs
-from biped_adrc.logs import open_log
+from biped_adrc.core.logs import open_log
 from biped_adrc.run.runner import run_scenario
 from biped_adrc.run.scenario import Scenario
 from biped_adrc.visual import footprints, live, server

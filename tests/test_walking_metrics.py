@@ -12,7 +12,7 @@ import pytest
 from biped_adrc.analysis import metrics
 from biped_adrc.core.errors import ConfigError
 from biped_adrc.core.outcomes import PlantFell
-from biped_adrc.logs.runlog import RunLog
+from biped_adrc.core.logs.runlog import RunLog
 from biped_adrc.model.fall import FallWatch
 from biped_adrc.model.plant import FALL_CHECK_S
 from biped_adrc.model.robot import Robot

@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..logs.runlog import RunLog
+from ..core.logs.runlog import RunLog
 from .slip import stance_slip
 from .touchdowns import touchdowns
 

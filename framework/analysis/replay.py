@@ -13,7 +13,7 @@ import numpy as np
 
 from ..core.tick import Tick
 from ..core.types import Measurement, ReferenceSample
-from ..logs.runlog import RunLog
+from ..core.logs.runlog import RunLog
 from .metrics import WINDOW_S, ultimate_bound
 
 

@@ -12,17 +12,38 @@ import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from typing import Protocol
+
 import numpy as np
 
-from ..model.input_gain import InputGain
-from ..model.robot import Robot
+
+class NominalModel(Protocol):
+    """The controller's model of the robot, as every plugin may use it (model.robot.Robot is
+    one): coordinates in their declared order, and the terms of eq. (3)."""
+
+    n: int
+    names: tuple[str, ...]
+    tip_names: tuple[str, ...]
+
+    def mass_matrix(self, q: np.ndarray) -> np.ndarray: ...          # M(q), CRBA
+    def bias(self, q: np.ndarray, v: np.ndarray) -> np.ndarray: ...   # C(q, q') q' + G(q), RNEA at a = 0
+    def gravity_forces(self, q: np.ndarray) -> np.ndarray: ...        # G(q)
+
+
+class InputGainModel(Protocol):
+    """g(q) of eq. (5) on the driven coordinates (model.input_gain.InputGain is one)."""
+
+    kind: str                      # "mass_matrix" (g = M^-1 S) or "constant" (g = b0 S)
+    b0: float
+
+    def at(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]: ...  # (g (n x m), g_aa^-1)
 
 
 @dataclass(frozen=True)
 class Context:
-    nominal: Robot                 # the controller's model
+    nominal: NominalModel          # the controller's model
     actuated: np.ndarray           # indices (declared order) of the driven coordinates
-    input_gain: InputGain
+    input_gain: InputGainModel
     period: float                  # control period, s
     seed: int = 0
     base_dir: Path | None = None   # folder of the scenario file, for relative paths

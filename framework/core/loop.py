@@ -17,9 +17,9 @@ import inspect
 from contextlib import nullcontext
 from typing import Callable, Iterable, Protocol
 
-from ..logs import FLUSH_TICKS, FLUSH_TICKS_PACED, open_writer
-from ..logs.meta import run_meta
-from ..logs.runlog import RunLog
+from .logs import FLUSH_TICKS, FLUSH_TICKS_PACED, open_writer
+from .logs.meta import run_meta
+from .logs.runlog import RunLog
 from .clock import Clock
 from .outcomes import RunEnded
 from .realtime import Pacer, collector_paused

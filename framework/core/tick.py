@@ -24,7 +24,7 @@ from typing import Callable
 
 import numpy as np
 
-from ..logs.runlog import FLAG_NAN_MEASUREMENT
+from .logs.runlog import FLAG_NAN_MEASUREMENT
 from .outcomes import LinkLost
 from .types import Estimate, Measurement
 

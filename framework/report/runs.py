@@ -17,6 +17,7 @@ from pathlib import Path
 
 from ..analysis import metrics
 from ..core.errors import ConfigError
+from ..core.logs import open_log
 from ..run import runner
 from . import figures, palette
 from .stick_figure import tips_of_run
@@ -70,7 +71,6 @@ def labelled(logs, fallbacks=None) -> dict:
 def open_runs(paths) -> tuple[dict, dict]:
     """The run logs at ``paths``, labelled (``labelled``, the file names as fallbacks), and
     each label's file. A log without samples is a one-line error naming its file."""
-    from ..logs import open_log
     paths = [str(p) for p in paths]
     logs = []
     for path in paths:

@@ -15,7 +15,8 @@ import numpy as np
 import pinocchio as pin
 
 from ..core.errors import ConfigError
-from ..model.robot import DEFAULT_URDF, Robot, scenario_robot
+from ..model.robot import DEFAULT_URDF, Robot, resolve_urdf, scenario_robot
+from ..run.scenario import Scenario, initial_state
 
 
 class StickFigure:
@@ -76,9 +77,6 @@ def figure_of_run(meta: dict) -> tuple[StickFigure, np.ndarray, list[int]]:
     """The stick figure of the robot in a run's scenario, the full configuration to fill
     (the locked base of a supported torso at its initial state) and, for each logged
     coordinate, its index in that configuration."""
-    from ..model.robot import resolve_urdf
-    from ..run.scenario import Scenario, initial_state
-
     config = meta.get("scenario")
     if not isinstance(config, dict):
         raise ConfigError("the run carries no scenario; the posture figure needs its robot", "meta.scenario")

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 from typing import Callable
 
 from ..analysis import replay
-from ..logs.runlog import RunLog
+from ..core.logs.runlog import RunLog
 from .runner import Run, run_label, run_note, run_scenario
 from .scenario import Scenario, build
 

@@ -16,7 +16,7 @@ from ..analysis import metrics
 from ..core import loop
 from ..core.clock import Clock
 from ..core.realtime import EMULATOR_PRIORITY, LOOP_PRIORITY, Pacer, realtime_priority, steal_ms_since, steal_seconds
-from ..logs.runlog import RunLog
+from ..core.logs.runlog import RunLog
 from .scenario import Experiment, Scenario, build
 
 

@@ -15,8 +15,9 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from biped_adrc.core.errors import ModelError
+from biped_adrc.core.errors import ModelError, UserError
 from biped_adrc.model.robot import DEFAULT_URDF, Robot, resolve_urdf, scenario_robot
+from biped_adrc.run.scenario import Scenario, initial_state
 
 from .geometry import DEFAULT_RGBA, visual_geometry
 
@@ -105,8 +106,6 @@ def _scenario_dir(source) -> Path | None:
 
 
 def _initial_state(config: dict, meta: dict, robot: Robot, base_dir) -> np.ndarray:
-    from biped_adrc.core.errors import UserError
-    from biped_adrc.run.scenario import Scenario, initial_state
     try:
         q0, _ = initial_state(Scenario(config, str(meta.get("scenario_source", "run")), base_dir), robot)
         return np.asarray(q0, dtype=float)

@@ -5,7 +5,7 @@ u_cmd, u (N, m: asked for and applied after saturation), tip_forces (N, k, 3),
 flags (N,) with bit 1 = NaN measurement held. ``meta`` carries coordinate names,
 actuated indices, plugin names, gains, version and the scenario (logs/meta.py).
 
-A log can stream to a file as it fills (``stream_to``; biped_adrc.logs): ``flush`` hands the
+A log can stream to a file as it fills (``stream_to``; files.py): ``flush`` hands the
 writer the rows, events and a transport-counters sample since the last flush, ``close``
 flushes and finishes the file. The loop flushes every logs.FLUSH_TICKS ticks, so a tick
 costs nothing more than ``append``.
@@ -14,6 +14,8 @@ costs nothing more than ``append``.
 from __future__ import annotations
 
 import numpy as np
+
+from .files import open_writer, read_log
 
 FLAG_NAN_MEASUREMENT = 1
 ENDINGS = ("safe_stop", "diverged", "fell", "aborted", "incomplete")   # event kinds that end a run
@@ -45,7 +47,7 @@ class RunLog:
 
     @classmethod
     def from_arrays(cls, arrays: dict, meta: dict, events: list, counters: list = ()) -> "RunLog":
-        """A full log from stored arrays (biped_adrc.logs.open_log)."""
+        """A full log from stored arrays (biped_adrc.core.logs.open_log)."""
         log = cls.__new__(cls)
         log.meta, log.events, log.arrays = meta, list(events), dict(arrays)
         log.size = len(arrays["t"])
@@ -89,7 +91,7 @@ class RunLog:
 
     # --- streaming to a file -----------------------------------------------------------
     def stream_to(self, writer, counters=None) -> None:
-        """Send everything from now on to ``writer`` (biped_adrc.logs.open_writer); ``counters``:
+        """Send everything from now on to ``writer`` (biped_adrc.core.logs.open_writer); ``counters``:
         a callable returning the transport's counters as a dict, sampled at each flush."""
         self.sink, self._sample_counters = writer, counters
         self._rows_sent = self._events_sent = 0
@@ -129,6 +131,10 @@ class RunLog:
 
     def save(self, path) -> None:
         """Write the whole log to ``path`` (.mcap or .npz) at once."""
-        from biped_adrc.logs import open_writer
         self.stream_to(open_writer(path, self.meta, self.columns))
         self.close()
+
+
+def open_log(path) -> RunLog:
+    """The RunLog stored in ``path`` (MCAP or NPZ, finished or cut at a flush)."""
+    return RunLog.from_arrays(*read_log(path))

@@ -14,6 +14,7 @@ import dataclasses
 
 import numpy as np
 
+from ... import __version__
 from .encoding import normalized
 
 GAIN_ATTRIBUTES = ("gains_per_coordinate", "error_poles", "kp", "ki", "kd", "k1", "k2")
@@ -38,7 +39,6 @@ def plugin_gains(plugin) -> dict:
 
 def run_meta(exp) -> dict:
     """The meta of a RunLog for the experiment ``exp`` (a scenario.Experiment), JSON-normal."""
-    from biped_adrc import __version__
     ctx = exp.context
     return normalized({
         "coordinates": list(ctx.nominal.names), "actuated": ctx.actuated.tolist(),
