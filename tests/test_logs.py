@@ -17,9 +17,9 @@ from mcap.writer import Writer
 import biped_adrc
 from biped_adrc.core import loop
 from biped_adrc.core.errors import ConfigError
-from biped_adrc.core.transport import LinkLost
 from biped_adrc.core.logs import FLUSH_TICKS, FLUSH_TICKS_PACED, open_log, open_writer, schemas
 from biped_adrc.core.logs.runlog import RunLog
+from biped_adrc.core.transport import LinkLost
 from biped_adrc.run.scenario import Scenario, build
 
 FORMATS = ("mcap", "npz")

@@ -3,8 +3,8 @@ import pytest
 
 from biped_adrc.analysis import metrics
 from biped_adrc.core import loop
-from biped_adrc.core.types import Estimate
 from biped_adrc.core.logs.runlog import FLAG_NAN_MEASUREMENT
+from biped_adrc.core.types import Estimate
 from biped_adrc.run.scenario import Scenario, build
 
 

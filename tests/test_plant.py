@@ -285,3 +285,18 @@ def test_sim_physics_dt(biped, paper_state):
     with pytest.raises(TransportError, match="stable RK4 step"):
         _sim(biped, paper_state, contact={"stiffness": 1e6}).configure()
     _sim(biped, paper_state, contact={"stiffness": 1e6}, physics_dt=0.001).configure()
+
+
+@pytest.mark.parametrize("contact", [{"model": "compliant", "step": "python"}, {"model": "compliant", "step": "native"},
+                                     {"model": "rigid"}, {"model": "none"}])
+def test_the_tips_positions_are_the_plants_forward_kinematics(biped, paper_state, contact):
+    """What a run logs of its tips (the truth its slip and footprints are of) is the plant's own
+    forward kinematics at the end of each step, bit for bit, on every ground."""
+    q0, v0 = paper_state
+    plant = Plant(biped, make_contact(contact, biped), np.arange(biped.n))
+    plant.reset(q0, v0)
+    assert np.array_equal(plant.tip_positions, biped.tip_positions(plant.q))
+    rng = np.random.default_rng(3)
+    for _ in range(40):
+        plant.step(rng.normal(0.0, 20.0, biped.n), 0.005, 0.0025)
+        assert np.array_equal(plant.tip_positions, biped.tip_positions(plant.q))

@@ -12,6 +12,7 @@ import pytest
 from biped_adrc.analysis import metrics
 from biped_adrc.apps import cli
 from biped_adrc.core import loop
+from biped_adrc.core.logs import open_log
 from biped_adrc.core.logs.runlog import RunLog
 from biped_adrc.report import figures, palette, stick_figure
 from biped_adrc.report import runs as report
@@ -227,3 +228,25 @@ def test_the_report_folder_is_checked_before_any_run_is_read(tmp_path, capsys):
     (tmp_path / "a-file").write_text("")
     assert cli.main(["report", str(tmp_path / "missing.mcap"), "--out", str(tmp_path / "a-file")]) == 2
     assert "--out" in capsys.readouterr().err
+
+
+def test_a_saved_run_reports_the_figures_its_run_had(tmp_path, capsys):
+    """A log carries what its summary needs (the plant's mass, the tips' true positions): the
+    report of a saved walk on a plant of shorter legs and heavier links gives the cost of
+    transport, the steps and the stance slip `simulate` gave, not those of the nominal robot."""
+    log = tmp_path / "walk.mcap"
+    perturbed = ["--set", "plant_perturbation.length_scale=0.995", "--set", "plant_perturbation.mass_scale=1.2"]
+    assert cli.main(["simulate", "planar-walk", "--duration", "3", "--log", str(log), "--json",
+                     str(tmp_path / "sim.json"), "--quiet", *perturbed]) == 0
+    assert cli.main(["report", str(log), "--out", str(tmp_path / "rep"), "--json", str(tmp_path / "rep.json"),
+                     "--quiet"]) == 0
+    ran = json.loads((tmp_path / "sim.json").read_text())["run"]
+    reported = next(iter(json.loads((tmp_path / "rep.json").read_text())["runs"].values()))
+    for key in metrics.METRIC_KEYS:
+        assert reported[key] == ran[key], key
+    assert ran["cost_of_transport"] is not None and ran["stance_slip_m"] is not None and ran["steps"] > 0
+    # What the report would say from the scenario's nominal robot instead: another slip.
+    read = open_log(log)
+    read.arrays["tip_positions"][:] = np.nan
+    nominal = metrics.summarize(read, tips=stick_figure.tips_of_run(read.meta))
+    assert nominal["stance_slip_m"] != ran["stance_slip_m"]

@@ -16,11 +16,11 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
+from biped_adrc.analysis.metrics import METRIC_KEYS
 from biped_adrc.core.errors import ConfigError
 from biped_adrc.sweep import results as results_mod
 from biped_adrc.sweep import spec as spec_mod
 from biped_adrc.sweep.drive import run_sweep
-from biped_adrc.sweep.run import METRICS
 from biped_adrc.sweep.summary import summarize
 
 IN_CI = os.environ.get("CI", "").lower() == "true"
@@ -184,7 +184,7 @@ duration = 1.0
     assert wild["status"] == "diverged" and "blew up" in wild["error"] and math.isinf(wild["tracking_bound"])
     broken = rows[2]                                    # a sample that cannot be built
     assert broken["status"] == "error" and "dropout" in broken["error"] and "[0, 1)" in broken["error"]
-    assert all(broken[m] is None for m in METRICS)            # null: no metric exists
+    assert all(broken[m] is None for m in METRIC_KEYS)            # null: no metric exists
 
 
 def test_results_table_has_the_issue_columns_typed_by_the_sweep(tmp_path):
@@ -193,7 +193,7 @@ def test_results_table_has_the_issue_columns_typed_by_the_sweep(tmp_path):
     run_sweep(spec, tmp_path / "o", workers=2)
     table = pq.read_table(tmp_path / "o" / "results.parquet")
     assert table.column_names == ["sample", "seed", "plant_perturbation.mass_scale", "contact.stiffness",
-                                  "transport.delay_ticks", "contact.model", "run", "status", "error", *METRICS,
+                                  "transport.delay_ticks", "contact.model", "run", "status", "error", *METRIC_KEYS,
                                   "wall_s"]
     types = {f.name: str(f.type) for f in table.schema}
     assert types["transport.delay_ticks"] == "int64" and types["contact.model"] == "string"
@@ -221,7 +221,7 @@ def test_the_summary_tells_falls_as_a_fraction_of_the_samples():
     # always 0, so the summary gives the fraction of the samples that fell instead
     statuses = ("completed", "fell", "fell", "diverged")
     rows = [{"sample": i, "run": "gpi+hzd-adrc", "status": status,
-             **{m: float(status == "fell") if m == "fell" else 1.0 for m in METRICS}} for i, status in enumerate(statuses)]
+             **{m: float(status == "fell") if m == "fell" else 1.0 for m in METRIC_KEYS}} for i, status in enumerate(statuses)]
     g = summarize(rows, [])["runs"]["gpi+hzd-adrc"]
     assert g["fell"] == 0.5 and g["completed"] == 0.25 and g["tracking_bound"]["n"] == 1
 

@@ -10,15 +10,16 @@ import pinocchio as pin
 import pytest
 
 from biped_adrc.analysis import metrics
+from biped_adrc.analysis.metrics import METRIC_KEYS
 from biped_adrc.core.errors import ConfigError
-from biped_adrc.core.outcomes import PlantFell
 from biped_adrc.core.logs.runlog import RunLog
+from biped_adrc.core.outcomes import PlantFell
 from biped_adrc.model.fall import FallWatch
 from biped_adrc.model.plant import FALL_CHECK_S
 from biped_adrc.model.robot import Robot
 from biped_adrc.run.runner import run_scenario
 from biped_adrc.run.scenario import Scenario
-from biped_adrc.sweep.run import METRICS, _number
+from biped_adrc.sweep.run import _number
 
 WALKING = ("distance_m", "steps", "fell", "speed_mps", "cost_of_transport")
 MASS = 11.0                 # kg: the planar biped's links, 5 + 2 x (2 + 1)
@@ -98,8 +99,11 @@ def test_touchdowns_count_with_hysteresis_and_not_a_tip_standing_from_the_start(
     assert metrics.steps(_forces_log(np.full((5, 2), np.nan)), MASS) is None      # no forces: a real robot
 
 
-def test_without_a_mass_there_is_no_cost_of_transport():
+def test_the_log_carries_its_mass_and_a_log_without_one_has_no_cost_of_transport():
     run = _run({"duration": 1.0})
+    assert run.log.meta["mass_kg"] == run.exp.plant_robot.total_mass()
+    assert metrics.summarize(run.log) == run.metrics
+    del run.log.meta["mass_kg"]                       # a log from before 0.2
     m = metrics.summarize(run.log)
     assert m["cost_of_transport"] is None and m["distance_m"] == run.metrics["distance_m"]
     assert isinstance(m["steps"], int)
@@ -112,7 +116,7 @@ def test_a_held_torso_travels_nowhere():
 
 
 def test_the_sweep_rows_carry_the_walking_metrics():
-    assert set(WALKING) <= set(METRICS)
+    assert set(WALKING) <= set(METRIC_KEYS)
     assert _number(True) == 1.0 and _number(False) == 0.0 and _number(3) == 3.0 and _number(None) is None
 
 

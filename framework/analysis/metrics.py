@@ -10,7 +10,7 @@ error never came down from anything, or it is still outside at the end) and the 
 Effort: peak |u|, the time the command spent saturated (any coordinate clipped to its
 limit) and its total variation (chattering). Stance slip: the loaded tips'
 horizontal travel over the reference's last cycle (slip.py; the last second for a reference
-with no cycle), where the log has contact forces and ``tips`` gives the tips' positions.
+with no cycle), where the log has contact forces and the tips' positions.
 
 Walking, from the true state (the measured positions and the estimated velocities on a real
 robot): the torso's forward travel ``distance_m`` (its x0 -- the virtual base's base_x --
@@ -18,9 +18,16 @@ from the first tick to the last), the mean speed over the run, the touchdowns (a
 normal force rises above TOUCHDOWN_ON of the robot's weight after having fallen below
 TOUCHDOWN_OFF of it) and the mechanical cost of transport sum_j int |u_j q'_j| dt / (m g
 distance) over the driven coordinates -- the paper's virtual base included, when it is driven.
+
+A log is self-contained: it carries the plant's mass (meta "mass_kg") and the tips' true
+positions (the column "tip_positions"), so ``summarize(log)`` gives the same figures in the
+run, in ``report`` of its file and in a sweep's row. ``METRICS`` is the one list of what a
+run is judged by: the command line's tables and the sweep's columns are taken from it.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -34,16 +41,34 @@ TOUCHDOWN_ON, TOUCHDOWN_OFF = 0.05, 0.01    # of the weight: a tip loaded, and u
 SETTLING_S = 0.05           # a tip loaded this soon after the start stood there: no step
 FORWARD = ("x0", "base_x")  # the torso's forward coordinate: the planar biped's, the virtual base's
 
-# The comparison table of `simulate`, `compare` and `report`: (key of summarize, header, format).
-COLUMNS = [("estimation_bound", "est.bound", ".4f"), ("tracking_bound", "trk.bound", ".4f"),
-           ("convergence_time_s", "conv.t[s]", ".3f"), ("rms_tracking", "rms.trk", ".4f"),
-           ("max_abs_u", "max|u|", ".1f"), ("saturation_s", "sat[s]", ".3f"),
-           ("u_total_variation", "TV(u)", ".1f"), ("stance_slip_m", "slip[m]", ".5f")]
 
 
-# What a run on the joints alone is judged by besides (a walk: simulate and compare print them).
-WALK_COLUMNS = [("distance_m", "dist[m]", ".2f"), ("steps", "steps", "d"), ("speed_mps", "speed[m/s]", ".3f"),
-                ("cost_of_transport", "CoT", ".3f"), ("fell", "fell", "")]
+@dataclass(frozen=True)
+class Metric:
+    """One figure of a run: its key in ``summarize``, its column header and format, and the
+    table it is printed in ('run': every run; 'walk': a run on the joints alone as well)."""
+
+    key: str
+    header: str
+    fmt: str
+    table: str = "run"
+
+
+METRICS = (
+    Metric("estimation_bound", "est.bound", ".4f"), Metric("tracking_bound", "trk.bound", ".4f"),
+    Metric("convergence_time_s", "conv.t[s]", ".3f"), Metric("rms_tracking", "rms.trk", ".4f"),
+    Metric("max_abs_u", "max|u|", ".1f"), Metric("saturation_s", "sat[s]", ".3f"),
+    Metric("u_total_variation", "TV(u)", ".1f"), Metric("stance_slip_m", "slip[m]", ".5f"),
+    Metric("distance_m", "dist[m]", ".2f", "walk"), Metric("steps", "steps", "d", "walk"),
+    Metric("speed_mps", "speed[m/s]", ".3f", "walk"), Metric("cost_of_transport", "CoT", ".3f", "walk"),
+    Metric("fell", "fell", "", "walk"),
+)
+METRIC_KEYS = tuple(m.key for m in METRICS)
+
+# The comparison table of `simulate`, `compare` and `report`: (key of summarize, header, format);
+# and what a run on the joints alone is judged by besides (a walk: simulate and compare print them).
+COLUMNS = [(m.key, m.header, m.fmt) for m in METRICS if m.table == "run"]
+WALK_COLUMNS = [(m.key, m.header, m.fmt) for m in METRICS if m.table == "walk"]
 
 
 def cell(value, fmt: str) -> str:
@@ -57,14 +82,28 @@ def has_truth(log: RunLog) -> bool:
     return not np.isnan(log["q_true"]).all()
 
 
+def _truth(log: RunLog) -> tuple[np.ndarray, np.ndarray]:
+    """(q, v) the errors are against: the true state, else (hardware) the measured positions."""
+    if not has_truth(log):
+        return log["y"], np.full_like(log["y"], np.nan)
+    return log["q_true"], log["v_true"]
+
+
+def estimation_norm(log: RunLog, q_hat: np.ndarray | None = None, v_hat: np.ndarray | None = None) -> np.ndarray:
+    """||x - x-hat|| per tick over all coordinates, of the run's own estimate or of another
+    (an observer replayed on the run, replay.py)."""
+    qt, vt = _truth(log)
+    q_hat = log["q_hat"] if q_hat is None else q_hat
+    v_hat = log["v_hat"] if v_hat is None else v_hat
+    return _norm(np.hstack([qt - q_hat, vt - v_hat]))
+
+
 def error_norms(log: RunLog) -> tuple[np.ndarray, np.ndarray]:
+    """(||x - x-hat||, ||x - x*|| over the driven coordinates) per tick."""
     act = np.asarray(log.meta["actuated"])
-    qt, vt = log["q_true"], log["v_true"]
-    if not has_truth(log):          # hardware: no truth; track the measured positions
-        qt, vt = log["y"], np.full_like(log["y"], np.nan)
-    est = np.hstack([qt - log["q_hat"], vt - log["v_hat"]])
+    qt, vt = _truth(log)
     trk = np.hstack([(qt - log["q_ref"])[:, act], (vt - log["v_ref"])[:, act]])
-    return _norm(est), _norm(trk)
+    return estimation_norm(log), _norm(trk)
 
 
 def _norm(e: np.ndarray) -> np.ndarray:
@@ -85,20 +124,24 @@ def convergence_time(t: np.ndarray, norm: np.ndarray, bound: float) -> float | N
     return float(t[outside[-1] + 1])
 
 
-def cycle_slip(log: RunLog, tips) -> float | None:
-    """Stance slip over the last cycle of the reference (meta "reference_cycle_s"), or None
-    without truth, without a tip that ever carried load, or without ``tips`` (q in the log's
-    coordinates -> (k, 3) positions)."""
+def cycle_slip(log: RunLog, tips=None) -> float | None:
+    """Stance slip over the last cycle of the reference (meta "reference_cycle_s"), from the
+    logged tip positions; ``tips`` (q in the log's coordinates -> (k, 3) positions) stands in
+    for a log that has none (before 0.2). None without truth or without a tip that ever carried
+    load."""
     forces = log["tip_forces"]
-    if tips is None or not has_truth(log) or forces.shape[1] == 0 or not np.any(np.nan_to_num(forces[:, :, 2]) > 0):
+    if not has_truth(log) or forces.shape[1] == 0 or not np.any(np.nan_to_num(forces[:, :, 2]) > 0):
         return None                                     # no truth, or no tip ever carried load
     t = log["t"]
     window = log.meta.get("reference_cycle_s") or WINDOW_S
     last = np.flatnonzero(t >= t[-1] - window + 1e-12)
-    q = log["q_true"][last]
-    if not np.isfinite(q).all():
-        return None
-    return stance_slip(np.array([tips(row) for row in q]), np.nan_to_num(forces[last]))
+    positions = log["tip_positions"][last]
+    if not np.isfinite(positions).all():
+        q = log["q_true"][last]
+        if tips is None or not np.isfinite(q).all():
+            return None
+        positions = np.array([tips(row) for row in q])
+    return stance_slip(positions, np.nan_to_num(forces[last]))
 
 
 def saturation_time(log: RunLog) -> float:
@@ -173,10 +216,11 @@ def cost_of_transport(log: RunLog, mass: float | None, travelled: float | None) 
 
 
 def summarize(log: RunLog, tips=None, mass: float | None = None) -> dict:
-    """The metrics of a run; ``tips``: the robot's tip positions of a configuration (for the
-    stance slip), e.g. Robot.tip_positions of the plant; ``mass``: the robot's total mass in
-    kg (Robot.total_mass of the plant), for the touchdowns' weight and the cost of transport
-    (None: the touchdowns weigh by the tip forces, and there is no cost of transport)."""
+    """The metrics of a run, from its log alone: the mass is the log's (meta "mass_kg": the
+    touchdowns' weight and the cost of transport; none, as in a log before 0.2: the touchdowns
+    weigh by the tip forces, and there is no cost of transport) and the slip is of its logged
+    tip positions. ``tips`` and ``mass`` stand in for what an older log lacks."""
+    mass = log.meta.get("mass_kg") if mass is None else mass
     t = log["t"]
     u = log["u"]
     ended = log.status()

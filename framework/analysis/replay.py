@@ -11,10 +11,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..core.logs.runlog import RunLog
 from ..core.tick import Tick
 from ..core.types import Measurement, ReferenceSample
-from ..core.logs.runlog import RunLog
-from .metrics import WINDOW_S, ultimate_bound
+from .metrics import WINDOW_S, estimation_norm, ultimate_bound
 
 
 class Recorded:
@@ -60,5 +60,4 @@ def replay(observer, log: RunLog, context) -> tuple[np.ndarray, np.ndarray]:
 
 
 def estimation_bound(log: RunLog, q_hat: np.ndarray, v_hat: np.ndarray, window: float = WINDOW_S) -> float:
-    err = np.hstack([log["q_true"] - q_hat, log["v_true"] - v_hat])
-    return ultimate_bound(log["t"], np.sqrt(np.sum(err ** 2, axis=1)), window)
+    return ultimate_bound(log["t"], estimation_norm(log, q_hat, v_hat), window)

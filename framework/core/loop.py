@@ -17,10 +17,10 @@ import inspect
 from contextlib import nullcontext
 from typing import Callable, Iterable, Protocol
 
+from .clock import Clock
 from .logs import FLUSH_TICKS, FLUSH_TICKS_PACED, open_writer
 from .logs.meta import run_meta
 from .logs.runlog import RunLog
-from .clock import Clock
 from .outcomes import RunEnded
 from .realtime import Pacer, collector_paused
 from .reference_schedule import BLOCK_TICKS, BLOCK_TICKS_PACED, schedule_of

@@ -17,6 +17,7 @@ class Measurement:
     true_q: np.ndarray | None = None
     true_v: np.ndarray | None = None
     tip_forces: np.ndarray | None = None   # (k, 3) world-frame contact forces, if known
+    tip_positions: np.ndarray | None = None   # (k, 3) world positions of the tips, if known
 
 
 @dataclass(slots=True)

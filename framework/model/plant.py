@@ -100,6 +100,11 @@ class Plant:
         return self.contact.tip_forces
 
     @property
+    def tip_positions(self) -> np.ndarray:
+        """(k, 3) world positions of the tips at the end of the last step (a new array)."""
+        return self.contact.tip_positions
+
+    @property
     def in_contact(self) -> np.ndarray:
         return self.contact.in_contact
 

@@ -15,6 +15,8 @@ import tempfile
 from contextlib import contextmanager
 from pathlib import Path
 
+import numpy as np
+
 from ..analysis import metrics
 from ..core.errors import ConfigError
 from ..core.logs import open_log
@@ -91,8 +93,10 @@ def markdown_table(results: dict[str, dict]) -> str:
 
 
 def summaries(logs: dict) -> dict[str, dict]:
-    """label -> metrics.summarize of each logged run, its stance slip by the run's robot."""
-    return {label: metrics.summarize(log, tips=tips_of_run(log.meta)) for label, log in logs.items()}
+    """label -> metrics.summarize of each logged run (a log from before 0.2, which has no tip
+    positions, has its stance slip by the robot of its scenario)."""
+    return {label: metrics.summarize(log, tips=None if np.isfinite(log["tip_positions"]).any() else
+                                     tips_of_run(log.meta)) for label, log in logs.items()}
 
 
 def write_report(logs: dict, out_dir, sources: dict | None = None, progress=None,

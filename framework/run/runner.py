@@ -15,8 +15,8 @@ from dataclasses import dataclass
 from ..analysis import metrics
 from ..core import loop
 from ..core.clock import Clock
-from ..core.realtime import EMULATOR_PRIORITY, LOOP_PRIORITY, Pacer, realtime_priority, steal_ms_since, steal_seconds
 from ..core.logs.runlog import RunLog
+from ..core.realtime import EMULATOR_PRIORITY, LOOP_PRIORITY, Pacer, realtime_priority, steal_ms_since, steal_seconds
 from .scenario import Experiment, Scenario, build
 
 
@@ -59,7 +59,7 @@ def run_scenario(scenario: Scenario, observer: str | None = None, controller: st
     pacer = Pacer(exp.context.period, priority=priority) if paced else None
     stolen = steal_seconds() if paced else None
     log = loop.run(exp, progress=progress, log_path=log_path, hooks=hooks, pacer=pacer)
-    summary = metrics.summarize(log, tips=exp.plant_robot.tip_positions, mass=exp.plant_robot.total_mass())
+    summary = metrics.summarize(log)
     result = dict(summary)
     result["clock"] = str(exp.transport.clock)
     result["rate_hz"] = 1.0 / exp.context.period

@@ -22,9 +22,10 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from .. import __version__
+from ..analysis.metrics import METRIC_KEYS
 from ..core import toml
 from ..core.errors import ConfigError
-from .run import METRICS, certified_column
+from .run import certified_column
 from .spec import SweepSpec
 
 RESULTS, SWEEP, JOURNAL = "results.parquet", "sweep.toml", "journal"
@@ -37,7 +38,7 @@ def schema(spec: SweepSpec) -> pa.Schema:
     return pa.schema([("sample", pa.int64()), ("seed", pa.int64()),
                       *[(a.key, _axis_type(a)) for a in spec.axes],
                       ("run", pa.string()), ("status", pa.string()), ("error", pa.string()),
-                      *[(m, pa.float64()) for m in METRICS], ("wall_s", pa.float64()),
+                      *[(m, pa.float64()) for m in METRIC_KEYS], ("wall_s", pa.float64()),
                       *[(certified_column(m), pa.float64()) for m in spec.certify]])
 
 

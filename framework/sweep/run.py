@@ -14,14 +14,11 @@ import time
 import traceback
 
 from ..analysis import certificate_check
+from ..analysis.metrics import METRIC_KEYS
 from ..core.errors import UserError
 from ..core.tuner import make_tuner
 from ..run.runner import run_label, run_scenario
 from .spec import SweepSpec
-
-METRICS = ("estimation_bound", "tracking_bound", "convergence_time_s", "rms_tracking", "max_abs_u",
-           "saturation_s", "u_total_variation", "stance_slip_m", "distance_m", "steps", "fell", "speed_mps",
-           "cost_of_transport")
 
 
 def cell(value):
@@ -57,7 +54,7 @@ def run_sample(spec: SweepSpec, index: int) -> list[dict]:
         ending = [e["detail"] for e in run.log.events if e["kind"] == m["status"]]
         rows.append({**head, "run": run_label(observer, controller), "status": m["status"],
                      "error": ending[-1] if ending and m["status"] != "completed" else "",
-                     **{key: _number(m[key]) for key in METRICS}, "wall_s": time.perf_counter() - start,
+                     **{key: _number(m[key]) for key in METRIC_KEYS}, "wall_s": time.perf_counter() - start,
                      **_certified(spec, scenario, run)})
     return rows
 
@@ -101,4 +98,4 @@ def _number(value) -> float | None:
 
 def _failed(head: dict, observer: str, controller: str, message: str, wall: float) -> dict:
     return {**head, "run": run_label(observer, controller), "status": "error", "error": message,
-            **{key: None for key in METRICS}, "wall_s": wall}
+            **{key: None for key in METRIC_KEYS}, "wall_s": wall}

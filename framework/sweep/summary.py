@@ -9,10 +9,11 @@ import math
 
 import numpy as np
 
-from .run import CERTIFIED_PREFIX, METRICS
+from ..analysis.metrics import METRIC_KEYS
+from .run import CERTIFIED_PREFIX
 
 FRACTIONS = ("completed", "fell")                     # statuses told as fractions of the samples
-SPREAD = tuple(m for m in METRICS if m not in FRACTIONS)   # the metrics told by their spread
+SPREAD = tuple(m for m in METRIC_KEYS if m not in FRACTIONS)   # the metrics told by their spread
 
 
 def fraction(rows: list[dict], status: str) -> float | None:

@@ -118,7 +118,7 @@ class SimTransport(Transport):
         self.counters.frames_received += 1
         t = self._k * self.period
         self._k += 1
-        return Measurement(t, y if y is not q else q.copy(), q, plant.v, plant.tip_forces)
+        return Measurement(t, y if y is not q else q.copy(), q, plant.v, plant.tip_forces, plant.tip_positions)
 
     def write(self, u: np.ndarray) -> None:
         if self.state is not State.ACTIVE:

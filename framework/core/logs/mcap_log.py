@@ -218,6 +218,8 @@ def read_mcap(path) -> tuple[dict, dict, list, list]:
     try:
         for topic, (_, topic_fields) in schemas.TICK_TOPICS.items():
             for name, key in (("t", "t"), *topic_fields.items()):
+                if key not in columns:
+                    continue                       # a column of a later version than the log's
                 values = fields.get(f"{topic}:{name}", [])
                 if key == "t" and "t" in arrays:
                     if not np.array_equal(to_array(values, "<f8", []), arrays["t"]):

@@ -45,6 +45,6 @@ def run_meta(exp) -> dict:
         "tips": list(ctx.nominal.tip_names),
         "plugins": exp.names, "actuation_mode": exp.actuation_mode, "period": ctx.period,
         "seed": ctx.seed, "version": __version__,
-        "reference_cycle_s": exp.reference.cycle,
+        "reference_cycle_s": exp.reference.cycle, "mass_kg": exp.plant_robot.total_mass(),
         "gains": {"observer": plugin_gains(exp.observer), "controller": plugin_gains(exp.controller)},
         "scenario_source": exp.scenario.source, "scenario": exp.scenario.config})

@@ -1,7 +1,8 @@
 """The record of one run, filled tick by tick (preallocated; ``trimmed`` drops the unused tail).
 
 Keys: t (N,), y, q_true, v_true, q_hat, v_hat, rho_hat, q_ref, v_ref, a_ref (N, n),
-u_cmd, u (N, m: asked for and applied after saturation), tip_forces (N, k, 3),
+u_cmd, u (N, m: asked for and applied after saturation), tip_forces and tip_positions (N, k, 3:
+the simulated truth of the tips, in meta "tips" order),
 flags (N,) with bit 1 = NaN measurement held. ``meta`` carries coordinate names,
 actuated indices, plugin names, gains, version and the scenario (logs/meta.py).
 
@@ -31,6 +32,7 @@ class RunLog:
             "q_hat": z(capacity, n), "v_hat": z(capacity, n), "rho_hat": z(capacity, n),
             "q_ref": z(capacity, n), "v_ref": z(capacity, n), "a_ref": z(capacity, n),
             "u_cmd": z(capacity, m), "u": z(capacity, m), "tip_forces": z(capacity, k, 3),
+            "tip_positions": z(capacity, k, 3),
             "flags": np.zeros(capacity, dtype=np.int64),
         }
         self.events: list[dict] = []
@@ -40,17 +42,20 @@ class RunLog:
         a = self.arrays
         self._columns = tuple(a[key] for key in (
             "t", "y", "q_hat", "v_hat", "rho_hat", "q_ref", "v_ref", "a_ref", "u_cmd", "u",
-            "q_true", "v_true", "tip_forces", "flags"))
+            "q_true", "v_true", "tip_forces", "tip_positions", "flags"))
         self._tip_shape = a["tip_forces"].shape[1:]
         self.counters: list[dict] = []      # transport counters, sampled at each flush
         self.sink = None
 
     @classmethod
     def from_arrays(cls, arrays: dict, meta: dict, events: list, counters: list = ()) -> "RunLog":
-        """A full log from stored arrays (biped_adrc.core.logs.open_log)."""
+        """A full log from stored arrays (open_log); a column the log's version did not record
+        (tip_positions before 0.2) reads as NaN."""
         log = cls.__new__(cls)
         log.meta, log.events, log.arrays = meta, list(events), dict(arrays)
         log.size = len(arrays["t"])
+        if "tip_positions" not in log.arrays:
+            log.arrays["tip_positions"] = np.full(log.arrays["tip_forces"].shape, np.nan)
         log._bind()
         log.counters = list(counters)
         return log
@@ -62,7 +67,8 @@ class RunLog:
 
     def append(self, t, y, est, ref, u_cmd, u, meas, flags: int = 0) -> None:
         i = self.size
-        t_, y_, q_hat, v_hat, rho_hat, q_ref, v_ref, a_ref, u_cmd_, u_, q_true, v_true, forces, flags_ = self._columns
+        (t_, y_, q_hat, v_hat, rho_hat, q_ref, v_ref, a_ref, u_cmd_, u_, q_true, v_true, forces, positions,
+         flags_) = self._columns
         t_[i] = t
         y_[i] = y
         q_hat[i] = est.q
@@ -80,6 +86,9 @@ class RunLog:
         tip = meas.tip_forces
         if tip is not None and tip.shape == self._tip_shape:
             forces[i] = tip
+        tip = meas.tip_positions
+        if tip is not None and tip.shape == self._tip_shape:
+            positions[i] = tip
         flags_[i] = flags
         self.size = i + 1
 

@@ -13,7 +13,8 @@ import json
 # topic -> (schema name, {field: RunLog array}); "t" is in every per-tick message.
 TICK_TOPICS = {
     "/measurement": ("biped_adrc.Measurement", {
-        "q": "y", "flags": "flags", "true_q": "q_true", "true_v": "v_true", "tip_forces": "tip_forces"}),
+        "q": "y", "flags": "flags", "true_q": "q_true", "true_v": "v_true", "tip_forces": "tip_forces",
+        "tip_positions": "tip_positions"}),
     "/estimate": ("biped_adrc.Estimate", {"q": "q_hat", "v": "v_hat", "rho": "rho_hat"}),
     "/reference": ("biped_adrc.Reference", {"q": "q_ref", "v": "v_ref", "a": "a_ref"}),
     "/command": ("biped_adrc.Command", {"u_cmd": "u_cmd", "u": "u"}),
@@ -29,6 +30,7 @@ _DESCRIPTIONS = {
     "q_true": "true positions (simulation only; null on hardware)",
     "v_true": "true velocities (simulation only; null on hardware)",
     "tip_forces": "world-frame contact force of each tip, N (rows: meta tip order); null if unknown",
+    "tip_positions": "world position of each tip, m (rows: meta tip order; simulation only, null on hardware)",
     "flags": "bit 1: the measurement had NaN and the last finite one was held",
     "q_ref": "q*, the reference positions (eq. 14)",
     "v_ref": "v*, the reference velocities",

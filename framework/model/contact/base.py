@@ -61,6 +61,7 @@ class ContactModel(ABC):
         self.k = len(self.frames)
         self._tip_forces = np.zeros((self.k, 3))
         self._in_contact = np.zeros(self.k, dtype=bool)
+        self._tip_positions = np.full((self.k, 3), np.nan)
 
     @property
     def tip_forces(self) -> np.ndarray:
@@ -73,10 +74,17 @@ class ContactModel(ABC):
         """(k,) True for the tips the ground is holding at the end of the last step (a new array)."""
         return self._in_contact.copy()
 
+    @property
+    def tip_positions(self) -> np.ndarray:
+        """(k, 3) world positions of the tips at the end of the last step (or at the reset): the
+        truth a run logs, so that its slip and footprints need no model (a new array)."""
+        return self._tip_positions.copy()
+
     def reset(self, q: np.ndarray, v: np.ndarray) -> None:
         """Start from the state (q, v): forget anchors and stance sets, then classify."""
         self._tip_forces = np.zeros((self.k, 3))
         self._in_contact = np.zeros(self.k, dtype=bool)
+        self.place_tips(q)
 
     def begin_step(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, dt: float) -> np.ndarray:
         """Events at the start of a step of size ``dt`` (impacts); returns the velocity to
@@ -105,6 +113,12 @@ class ContactModel(ABC):
         return dt <= self.max_stable_step(q)
 
     # --- helpers ----------------------------------------------------------------------
+    def place_tips(self, q: np.ndarray) -> None:
+        """``tip_positions`` at configuration q (Pinocchio order), for a model whose step does
+        not compute them anyway."""
+        pin.framesForwardKinematics(self.model, self.data, q)
+        for i, f in enumerate(self.frames):
+            self._tip_positions[i] = self.data.oMf[f].translation
     def check_start(self, q: np.ndarray, ground_height: float, tolerance: float = 0.01) -> None:
         """Refuse an initial state with a tip deep in the ground (a wrong ground height or
         initial state would otherwise launch the robot)."""

@@ -242,6 +242,7 @@ class CompliantContact(ContactModel):
         m, d, F6 = self.model, self.data, self._F6
         h, kn, cn, kt, ct, mu = self._law
         anchors, z, dz = self._anchor, self._z, self._dz
+        positions = self._tip_positions
         forces = [0.0] * (3 * self.k)
         watch = []                                      # _update_watch(), done in this pass
         reach = self._reach()
@@ -250,6 +251,7 @@ class CompliantContact(ContactModel):
         for tip in self._tips:
             i, f = tip
             p = _frame_placement(m, d, f).translation.tolist()
+            positions[i] = p
             zi = p[2]
             dz[i] = dzi = 0.0 if z[i] == math.inf else zi - z[i]
             z[i] = zi
@@ -307,6 +309,12 @@ class CompliantContact(ContactModel):
     @property
     def in_contact(self) -> np.ndarray:
         return np.array(self._current_forces()[2::3]) != 0.0     # a loaded tip has fn > 0
+
+    @property
+    def tip_positions(self) -> np.ndarray:
+        if self.native_step is not None:
+            return self.native_step.position_array()
+        return self._tip_positions.copy()
 
     @property
     def anchors(self) -> list[tuple[float, float] | None]:

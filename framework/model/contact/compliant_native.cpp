@@ -28,7 +28,7 @@ struct Ground {
     std::vector<pin::FrameIndex> frames;
     double h, kn, cn, kt, ct, mu;
     std::vector<int> has_anchor, watch;
-    std::vector<double> ax, ay, z, dz, forces;
+    std::vector<double> ax, ay, z, dz, forces, positions;
     double dt = std::numeric_limits<double>::infinity();
     bool has_tc0 = false;
     Vec tc0, tc, tau_c, q2, v2, a1, a2, a3, a4;
@@ -53,6 +53,7 @@ struct Ground {
         z.assign(k, std::numeric_limits<double>::infinity());
         dz.assign(k, 0.0);
         forces.assign(3 * k, 0.0);
+        positions.assign(3 * k, std::numeric_limits<double>::quiet_NaN());
         watch.clear();
         for (size_t i = 0; i < k; i++)
             watch.push_back((int)i);
@@ -144,6 +145,9 @@ struct Ground {
         pin::computeJointJacobians(model, data, q);
         for (size_t i = 0; i < frames.size(); i++) {
             const Eigen::Vector3d p = pin::updateFramePlacement(model, data, frames[i]).translation();
+            positions[3 * i] = p[0];
+            positions[3 * i + 1] = p[1];
+            positions[3 * i + 2] = p[2];
             double zi = p[2];
             double dzi = std::isinf(z[i]) ? 0.0 : zi - z[i];
             dz[i] = dzi;
@@ -260,6 +264,13 @@ void ground_forces(void *g, double *out)
 {
     Ground &G = *static_cast<Ground *>(g);
     std::copy(G.forces.begin(), G.forces.end(), out);
+}
+
+/* World positions (x, y, z) per tip at the end of the last step. */
+void ground_positions(void *g, double *out)
+{
+    Ground &G = *static_cast<Ground *>(g);
+    std::copy(G.positions.begin(), G.positions.end(), out);
 }
 
 void ground_anchors(void *g, double *out)

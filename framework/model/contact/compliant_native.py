@@ -104,6 +104,7 @@ def library() -> ctypes.CDLL:
         lib.ground_step.argtypes = [ctypes.c_void_p, _D, _D, _D, ctypes.c_double, ctypes.c_int]
         lib.ground_forces.argtypes = [ctypes.c_void_p, _D]
         lib.ground_anchors.argtypes = [ctypes.c_void_p, _D]
+        lib.ground_positions.argtypes = [ctypes.c_void_p, _D]
         _library = lib
     return _library
 
@@ -148,6 +149,11 @@ class NativeCompliantStep:
     def force_array(self) -> np.ndarray:
         """The same as a (k, 3) array (a new one)."""
         self._lib.ground_forces(self._handle, self._out_ptr)
+        return self._out.reshape(self.k, 3).copy()
+
+    def position_array(self) -> np.ndarray:
+        """(k, 3) world positions of the tips at the end of the last step (a new array)."""
+        self._lib.ground_positions(self._handle, self._out_ptr)
         return self._out.reshape(self.k, 3).copy()
 
     def anchors(self) -> list[tuple[float, float] | None]:

@@ -23,3 +23,6 @@ class NoContact(ContactModel):
 
     def acceleration(self, q, v, tau):
         return pin.aba(self.model, self.data, q, v, tau, WORLD)
+
+    def end_step(self, q, v, tau):
+        self.place_tips(q)

@@ -162,6 +162,7 @@ class RigidContact(ContactModel):
         self._tip_forces = self._forces()
         self._in_contact = np.zeros(self.k, dtype=bool)
         self._in_contact[self._stance] = True
+        self.place_tips(q)
 
     @property
     def stance(self) -> list[int]:
