@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 
 from biped_adrc.analysis import certificate_check, metrics
-from biped_adrc.core import loop
+from biped_adrc.core import loop, toml
 from biped_adrc.core.errors import ConfigError
-from biped_adrc.core.tuner import make_tuner
 from biped_adrc.run.scenario import build
+from biped_adrc.run.tuning import make_tuner
 
 from .common import Progress, add_scenario_args, check_outputs, load_scenario, make_parent, write_json
 
@@ -47,7 +47,7 @@ def main(args) -> int:
     check_outputs({"--json": args.json, "--gains-out": args.gains_out})
     scenario = load_scenario(args)
     exp = build(scenario)
-    tuner, method = make_tuner(scenario, exp.context, args.method)
+    tuner, method = make_tuner(scenario, exp, args.method)
     bar = tuner.progress = Progress(method, not args.quiet)
     try:
         design = tuner.design()
@@ -67,9 +67,9 @@ def main(args) -> int:
         "certificate": cert,
     }
     if args.check:
-        result["check"] = _check(args, tuner, design, method)
+        result["check"] = _check(args, exp, tuner, design, method)
     if args.gains_out:
-        _write_gains(args.gains_out, design)
+        _write_gains(args.gains_out, exp, design)
         if not args.quiet:
             print(f"wrote the gains to {args.gains_out} (simulate or compare --gains {args.gains_out})")
     if not args.quiet:
@@ -98,21 +98,28 @@ def main(args) -> int:
     return 0
 
 
-def _gains_table(design, where: str | None = None) -> dict:
-    """The designed gains as scenario overrides: the keys --gains-out writes."""
+def _gains_tables(exp, design, where: str = "--gains-out") -> dict:
+    """The designed gains as the [observer] and [controller] tables of the scenario's own
+    plugins (each plugin's gains_table): what --gains-out writes and --check runs."""
     H, L, K = (np.asarray(x, dtype=float) for x in (design.H, design.L, design.K))
-    if not np.allclose(K, K[0]):
-        raise ConfigError("the controller gains differ between coordinates; the adrc plugin takes one [k_p, k_d]", where)
-    return {"observer.name": "gpi", "observer.order": L.shape[1] - 1,
-            "observer.gains": [np.r_[h, l].tolist() for h, l in zip(H, L)],
-            "controller.name": "adrc", "controller.gains": K[0].tolist()}
+    out = {}
+    for kind, gains in (("observer", {"H": H, "L": L}), ("controller", {"K": K})):
+        plugin = getattr(exp, kind)
+        try:
+            table = type(plugin).gains_table(gains)
+        except ConfigError as exc:
+            raise ConfigError(f"{kind} '{exp.names[kind]}': {exc.message}", where) from None
+        out[kind] = {"name": exp.names[kind], **table}
+    return out
 
 
-def _check(args, tuner, design, method: str) -> dict:
+def _check(args, exp, tuner, design, method: str) -> dict:
     """The certificate against the nonlinear closed loop: simulate with the designed gains,
     measure f0 of Assumption 1 on the second half of the run, certify the gains for it and
     compare the ultimate bounds over the driven coordinates (biped_adrc.analysis.certificate_check)."""
-    scenario = load_scenario(args, _gains_table(design))
+    tables = _gains_tables(exp, design, "--check")
+    scenario = load_scenario(args, {f"{kind}.{key}": value for kind, table in tables.items()
+                                    for key, value in table.items()})
     exp = build(scenario)
     log = loop.run(exp, progress=Progress("check", not args.quiet))
     run = metrics.summarize(log)
@@ -139,13 +146,9 @@ def _status(cert: dict, method: str) -> str:
     return "not applicable (pole placement)"
 
 
-def _write_gains(path: str, design) -> None:
-    g = _gains_table(design, path)
-    numbers = lambda row: "[" + ", ".join(f"{v:.17g}" for v in row) + "]"
-    rows = ",\n    ".join(numbers(row) for row in g["observer.gains"])
-    text = (f"# Gains designed by `biped-adrc tune --method {design.method}`; use with --gains {path}\n"
-            f"[observer]\nname = \"gpi\"\norder = {g['observer.order']}\ngains = [\n    {rows},\n]\n\n"
-            f"[controller]\nname = \"adrc\"\ngains = {numbers(g['controller.gains'])}\n")
+def _write_gains(path: str, exp, design) -> None:
+    text = toml.dumps(_gains_tables(exp, design, path),
+                      f"Gains designed by `biped-adrc tune --method {design.method}`; use with --gains {path}")
     make_parent(path)
     try:
         with open(path, "w") as f:

@@ -58,8 +58,9 @@ def test_cli_simulate_log_round_trips_arrays_meta_and_events(cli_cmd, tmp_path, 
     assert {k: v for k, v in read.meta.items() if k not in ("complete", "status")} == log.meta
     meta = read.meta
     assert meta["seed"] == 7 and meta["version"] == biped_adrc.__version__
-    assert meta["gains"]["observer"]["gains_per_coordinate"] == log.meta["gains"]["observer"]["gains_per_coordinate"]
-    assert meta["gains"]["controller"]["kp"] == [400.0] * 7 and meta["gains"]["controller"]["kd"] == [40.0] * 7
+    assert meta["gains"]["observer"]["H"] == log.meta["gains"]["observer"]["H"]          # the gains it declares
+    assert np.shape(meta["gains"]["observer"]["L"]) == (7, 3) and meta["gains"]["observer"]["poles"][0] == [-150.0] * 5
+    assert meta["gains"]["controller"]["K"] == [[400.0, 40.0]] * 7
     assert meta["scenario"]["controller"]["name"] == "adrc"
     assert read.events == log.events == []
     assert read.counters[-1]["frames_sent"] == 61

@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 import biped_adrc.api as api
+from biped_adrc.core import toml
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = ROOT / "docs" / "examples" / "biped-adrc-leso"
@@ -164,7 +165,7 @@ def test_zoh_leso_is_the_gpi_observer_of_order_zero(leso_installed):
     ctx = build(Scenario.load(None, {"duration": 0.1})).context
     w = np.array([60.0, 80.0, 100.0, 120.0, 140.0, 160.0, 180.0])[: ctx.n]
     leso = LinearESO(LinearESOParams(bandwidth=tuple(w)), ctx)
-    np.testing.assert_allclose(leso.gains, [3 * w, 3 * w ** 2, w ** 3])
+    np.testing.assert_allclose(leso.injection_gains, [3 * w, 3 * w ** 2, w ** 3])
     gpi = GPIObserver(GPIParams(order=0, bandwidth=tuple(w)), ctx)
     rng = np.random.default_rng(3)
     y = np.cumsum(rng.normal(0.0, 0.01, (200, ctx.n)), axis=0)
@@ -175,3 +176,24 @@ def test_zoh_leso_is_the_gpi_observer_of_order_zero(leso_installed):
         for x, z in ((a.q, b.q), (a.v, b.v), (a.rho, b.rho)):
             np.testing.assert_allclose(x, z, rtol=1e-7, atol=1e-9)
     assert np.max(np.abs(a.rho)) > 1.0          # the comparison saw a disturbance estimate, not zeros
+
+
+def test_tune_designs_and_writes_gains_for_the_example_observer(cli, leso_installed, tmp_path):
+    """The gains contract (API 1.3): the LESO declares H, L and its poles, so Ackermann's tuner
+    designs for its order (p = 0) and bandwidth, and --gains-out writes the LESO's own key;
+    simulate --gains then runs exactly what the scenario with that key runs."""
+    gains, tuned = tmp_path / "leso.toml", tmp_path / "tune.json"
+    res = cli("tune", "--method", "ackermann", "--set", "observer.name=leso", "--set", "observer.bandwidth=120.0",
+              "--gains-out", gains, "--json", tuned, "--quiet")
+    assert res.returncode == 0, res.stderr
+    design = json.loads(tuned.read_text())["gains"]
+    assert np.shape(design["H"]) == (7, 2) and np.shape(design["L"]) == (7, 1)          # order p = 0
+    np.testing.assert_allclose(design["H"][0] + design["L"][0], [360.0, 43200.0, 1728000.0])
+    table = toml.read(gains)
+    assert table["observer"] == {"name": "leso", "bandwidth": 120.0}
+    assert table["controller"] == {"name": "adrc", "gains": [400.0, 40.0]}
+    runs = [cli("simulate", *args, "--duration", "0.5", "--json", "-") for args in
+            (["--gains", gains], ["--set", "observer.name=leso", "--set", "observer.bandwidth=120.0"])]
+    assert all(r.returncode == 0 for r in runs), runs[0].stderr + runs[1].stderr
+    assert _json(runs[0])["run"] == _json(runs[1])["run"]
+    assert _json(runs[0])["plugins"]["observer"] == "leso"

@@ -13,18 +13,20 @@ from __future__ import annotations
 import numpy as np
 
 from ..core.errors import ConfigError
+from ..core.gains import declared_gains
 from .disturbance import assumption_bounds, lumped_disturbance
 
 
 def run_gains(exp) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(H, L, K) of the driven coordinates, as a tuner takes them, from a GPI observer and an
-    ADRC-type controller that expose ``gains_per_coordinate`` and ``kp``/``kd``."""
-    obs, ctl = exp.observer, exp.controller
-    if not hasattr(obs, "gains_per_coordinate") or not hasattr(ctl, "kp"):
-        raise ConfigError(f"a certificate is for GPI observer gains and eq. (13)'s K; this run is "
+    """(H, L, K) of the driven coordinates, as a tuner takes them, from the gains the run's
+    observer (H, L of eq. 12) and controller (K of eq. 13) declare."""
+    obs, ctl = declared_gains(exp.observer), declared_gains(exp.controller)
+    if not {"H", "L"} <= set(obs) or "K" not in ctl:
+        raise ConfigError(f"a certificate is for an observer that declares the gains H and L of eq. (12) and a "
+                          f"controller that declares K of eq. (13); this run is "
                           f"{exp.names['observer']}+{exp.names['controller']}", "certify")
-    G = obs.gains_per_coordinate[exp.context.actuated]
-    return G[:, :2], G[:, 2:], np.column_stack([ctl.kp, ctl.kd])
+    act = exp.context.actuated
+    return obs["H"][act], obs["L"][act], ctl["K"]
 
 
 def disturbance_bounds(exp, log) -> dict:

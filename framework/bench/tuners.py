@@ -13,8 +13,8 @@ import time
 
 import numpy as np
 
-from biped_adrc.core.tuner import make_tuner
 from biped_adrc.run.scenario import build
+from biped_adrc.run.tuning import make_tuner
 
 TARGETS = {"riccati_coupled_ms": 50.0, "ellipsoid_decoupled_s": 2.0, "ellipsoid_coupled_s": 20.0}
 
@@ -29,8 +29,9 @@ def _median_time(fn, repeat: int) -> tuple[float, object]:
 
 
 def measure(scenario, repeat: int) -> dict:
-    ctx = build(scenario).context
-    tuner = lambda method, **extra: make_tuner(scenario, ctx, method, extra)[0]
+    exp = build(scenario)
+    ctx = exp.context
+    tuner = lambda method, **extra: make_tuner(scenario, exp, method, extra)[0]
 
     riccati_one = tuner("riccati", form="coupled", lambda_scale=1.0)
     riccati_search = tuner("riccati", form="coupled")

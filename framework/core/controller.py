@@ -7,6 +7,7 @@ from abc import ABC, abstractmethod
 import numpy as np
 
 from .context import Context
+from .gains import gains_not_settable
 from .types import Estimate, ReferenceSample
 
 
@@ -37,3 +38,17 @@ class Controller(ABC):
 
     def saturated(self, u_applied: np.ndarray) -> None:
         """Told the command that was really applied (for anti-windup); default: ignore."""
+
+    def gains(self) -> dict[str, np.ndarray]:
+        """The gains this law runs with, as named arrays with one row per driven coordinate,
+        recorded in the run's log (API 1.3). Tuners and certificates read ``"K"`` (m, 2)
+        [k_p, k_d] of eq. (13) and ``"poles"`` (m, 2), the poles K was designed for; other
+        names are the plugin's own. Default: none declared."""
+        return {}
+
+    @classmethod
+    def gains_table(cls, gains: dict[str, np.ndarray]) -> dict:
+        """The keys of this plugin's scenario table that make it run with ``gains`` (a tuner's
+        "K"): what ``tune --gains-out`` writes (API 1.3). Raise ConfigError for gains it
+        cannot take; default: it takes none."""
+        raise gains_not_settable(cls, "controller")

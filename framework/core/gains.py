@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .errors import DesignError
+from .errors import ConfigError, DesignError
 
 
 def poly_from_poles(poles) -> np.ndarray:
@@ -85,3 +85,34 @@ def check_hurwitz(M: np.ndarray, what: str) -> np.ndarray:
         shown = ", ".join(f"{e.real:.4g}{e.imag:+.4g}j" for e in sorted(eig, key=lambda e: -e.real)[:4])
         raise DesignError(f"{what} is not Hurwitz: eigenvalues with the largest real part are {shown}")
     return eig
+
+
+# --- the gains a plugin declares (Observer.gains, Controller.gains) -------------------------
+
+def declared_gains(plugin) -> dict[str, np.ndarray]:
+    """The named gains ``plugin`` declares, as arrays; {} for a plugin that declares none (or
+    one written for API 1.2 that keeps an attribute of that name instead)."""
+    gains = getattr(plugin, "gains", None)
+    if not callable(gains):
+        return {}
+    return {name: np.asarray(value) for name, value in (gains() or {}).items()}
+
+
+def common_bandwidth(poles) -> float | None:
+    """The bandwidth of the poles when they are all one real pole -w (the bandwidth
+    parametrisation of Gao: (s + w)^k), else None."""
+    if poles is None or np.size(poles) == 0:
+        return None
+    p = np.asarray(poles).ravel()
+    first = p[0]
+    if np.iscomplexobj(p) and np.any(p.imag != 0.0):
+        return None
+    if not np.all(p == first) or not first.real < 0:
+        return None
+    return float(-first.real)
+
+
+def gains_not_settable(cls, kind: str) -> ConfigError:
+    """The error of a plugin that takes no designed gains (its gains_table is not given)."""
+    return ConfigError(f"{kind} {cls.__qualname__} takes no designed gains (it defines no gains_table); "
+                       "use one that does, e.g. gpi and adrc", "--gains-out")

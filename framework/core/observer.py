@@ -7,6 +7,7 @@ from abc import ABC, abstractmethod
 import numpy as np
 
 from .context import Context
+from .gains import gains_not_settable
 from .types import Estimate
 
 
@@ -40,3 +41,18 @@ class Observer(ABC):
         the period that just ended: the acceleration the input produced according to the
         nominal model. Feeding anything else makes a false disturbance estimate.
         """
+
+    def gains(self) -> dict[str, np.ndarray]:
+        """The gains this observer runs with, as named arrays with one row per coordinate
+        (declared order), recorded in the run's log (API 1.3). Tuners and certificates read
+        ``"H"`` (n, 2) [h1, h2] and ``"L"`` (n, p+1) [l0..lp], the injection gains of eq.
+        (12), and ``"poles"`` (n, p+3), the error poles they were designed for; other names
+        are the plugin's own. Default: none declared."""
+        return {}
+
+    @classmethod
+    def gains_table(cls, gains: dict[str, np.ndarray]) -> dict:
+        """The keys of this plugin's scenario table that make it run with ``gains`` (a tuner's
+        "H" and "L"): what ``tune --gains-out`` writes (API 1.3). Raise ConfigError for gains
+        it cannot take; default: it takes none."""
+        raise gains_not_settable(cls, "observer")

@@ -16,8 +16,8 @@ import traceback
 from ..analysis import certificate_check
 from ..analysis.metrics import METRIC_KEYS
 from ..core.errors import UserError
-from ..core.tuner import make_tuner
 from ..run.runner import run_label, run_scenario
+from ..run.tuning import make_tuner
 from .spec import SweepSpec
 
 
@@ -84,7 +84,7 @@ def _certified(spec: SweepSpec, scenario, run) -> dict:
         return out
     bounds = certificate_check.disturbance_bounds(run.exp, run.log)        # once, for every tuner
     for method in spec.certify:
-        tuner, _ = make_tuner(scenario, run.exp.context, method)
+        tuner, _ = make_tuner(scenario, run.exp, method)
         check = certificate_check.check(run.exp, run.log, tuner, method, run.metrics["tracking_bound"], gains, bounds)
         out[certified_column(method)] = check["certified_tracking_bound"]
     return out

@@ -54,6 +54,10 @@ class OutputController(Controller):
     def reset(self) -> None:
         self.u_prev = np.zeros(self.context.m)
 
+    def gains(self) -> dict[str, np.ndarray]:
+        """[k_p, k_d] of the outputs' law, one row per output (per driven joint)."""
+        return {"K_outputs": np.tile([self.kp, self.kd], (self.context.m, 1))}
+
     def saturated(self, u_applied: np.ndarray) -> None:
         self.u_prev = np.array(u_applied, dtype=float)
 

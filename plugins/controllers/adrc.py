@@ -63,6 +63,15 @@ def feedforward(ref, kind: str) -> np.ndarray:
     return ref.a_hold if kind == "hold" and ref.a_hold is not None else ref.a
 
 
+def designed_poles(params: ADRCParams, K: np.ndarray) -> np.ndarray:
+    """(n, 2) the closed-loop poles each coordinate's [k_p, k_d] were designed for: -bandwidth
+    or the explicit poles exactly as given; for the preset or explicit gains, the roots of
+    s^2 + k_d s + k_p."""
+    if params.preset or params.gains:
+        return np.array([np.roots([1.0, kd, kp]) for kp, kd in K])
+    return np.tile(np.array(params.poles or bandwidth_poles(params.bandwidth, 2), dtype=float), (len(K), 1))
+
+
 def controller_gain_matrix(params: ADRCParams, n: int) -> np.ndarray:
     """(n, 2) array of [k_p, k_d] per coordinate (declared order)."""
     if params.preset == "paper":
@@ -86,6 +95,7 @@ class ADRCController(Controller):
         super().__init__(params, context)
         K = controller_gain_matrix(params, context.n)[context.actuated]
         self.kp, self.kd = K[:, 0].copy(), K[:, 1].copy()
+        self.poles = designed_poles(params, K)
         self.act = context.actuated
         # All coordinates actuated (the paper's g in R^{n x n}): no selection needed.
         self._all = bool(len(self.act) == context.n and np.all(self.act == np.arange(context.n)))
@@ -104,6 +114,17 @@ class ADRCController(Controller):
 
     def reset(self) -> None:
         self._rho_prev = None
+
+    def gains(self) -> dict[str, np.ndarray]:
+        return {"K": np.column_stack([self.kp, self.kd]), "poles": self.poles}
+
+    @classmethod
+    def gains_table(cls, gains: dict[str, np.ndarray]) -> dict:
+        """``gains`` [k_p, k_d], from a tuner's K: one pair for every coordinate."""
+        K = np.asarray(gains["K"], dtype=float)
+        if not np.allclose(K, K[0]):
+            raise ConfigError("the controller gains differ between coordinates; the adrc plugin takes one [k_p, k_d]")
+        return {"gains": K[0].tolist()}
 
     def _limited(self, rho: np.ndarray) -> np.ndarray:
         """rho0-hat within +-rho_limit and moving at most rho_rate_limit T a period."""

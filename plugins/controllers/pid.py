@@ -70,6 +70,10 @@ class PIDController(Controller):
         self._e, self._u = e, u
         return u
 
+    def gains(self) -> dict[str, np.ndarray]:
+        m = len(self.act)
+        return {name: np.full(m, float(k)) for name, k in (("kp", self.kp), ("ki", self.ki), ("kd", self.kd))}
+
     def saturated(self, u_applied):
         # Freeze where saturation clipped the command and the error would wind it further.
         clipped = np.abs(u_applied - self._u) > 1e-12

@@ -176,6 +176,19 @@ def gain_matrix(params: GPIParams, n: int) -> np.ndarray:
     return np.array([observer_gains(bandwidth_poles(wi, states)) for wi in w])
 
 
+def designed_poles(params: GPIParams, n: int, gains: np.ndarray) -> np.ndarray:
+    """(n, p+3) the error poles each coordinate's gains were designed for: the preset's, the
+    explicit poles or -bandwidth (exactly as given); for explicit gains, their eigenvalues."""
+    states = params.order + 3
+    if params.preset == "paper":
+        return np.array([paper_observer_poles(i) for i in range(n)], dtype=float)
+    if params.gains:
+        return np.array([np.linalg.eigvals(error_matrix(l)) for l in gains])
+    if params.poles:
+        return np.tile(np.array([_pole(p) for p in params.poles]), (n, 1))
+    return np.array([bandwidth_poles(wi, states) for wi in per_coordinate(params.bandwidth, n, "bandwidth")])
+
+
 def _augmented_expm(A: np.ndarray, B: np.ndarray, T: float) -> tuple[np.ndarray, np.ndarray]:
     """Exact ZOH discretisation of x' = A x + B w, w held: (exp(A T), int_0^T exp(A s) ds B)."""
     k, m = A.shape[0], B.shape[1]
@@ -246,7 +259,8 @@ class GPIObserver(Observer):
 
     Attributes: ``gains_per_coordinate`` (n, p+3) continuous gains [h1, h2, l0..lp];
     ``error_poles`` (n, p+3) eigenvalues of A_o - l c; ``error_transition`` (n, p+3, p+3)
-    the discrete error map of each coordinate over one period.
+    the discrete error map of each coordinate over one period. ``gains()`` declares them as
+    H, L and the designed poles; ``gains_table`` takes a tuner's H and L.
     """
 
     Params = GPIParams
@@ -293,6 +307,16 @@ class GPIObserver(Observer):
         self._Phi = chain_exponential(N - 1, T)
         self._Gam = np.zeros(N)
         self._Gam[:2] = 0.5 * T * T, T
+
+    def gains(self) -> dict[str, np.ndarray]:
+        G = self.gains_per_coordinate
+        return {"H": G[:, :2], "L": G[:, 2:], "poles": designed_poles(self.params, self.n, G)}
+
+    @classmethod
+    def gains_table(cls, gains: dict[str, np.ndarray]) -> dict:
+        """``order`` and ``gains`` [h1, h2, l0..lp] per coordinate, from a tuner's H and L."""
+        H, L = (np.asarray(gains[k], dtype=float) for k in ("H", "L"))
+        return {"order": L.shape[1] - 1, "gains": [np.r_[h, l].tolist() for h, l in zip(H, L)]}
 
     def _stacked_map(self, gains: np.ndarray, T: float) -> tuple[np.ndarray, np.ndarray]:
         """The one-product update x_k = M [x_{k-1}; y_{k-1}; y_k; gu] of every coordinate for

@@ -123,6 +123,10 @@ class LevantObserver(Observer):
         # Taylor terms of a held input on z0, z1 over one sub-step: tau^2/2 and tau.
         self._input = np.array([tau * tau / 2.0, tau]) if params.known_input else None
 
+    def gains(self) -> dict[str, np.ndarray]:
+        """``lambda_L`` (n, k+1): lambda_{k-i} L^(1/(k-i+1)) of each coordinate's term i."""
+        return {"lambda_L": self._coef.T}
+
     @property
     def Z(self) -> np.ndarray:
         """The differentiator state z_0..z_k (one row each), one sub-step ahead of the sample."""

@@ -131,6 +131,10 @@ class SuperTwistingObserver(Observer):
         self._half_T = 0.5 * T if params.discretisation == "implicit" else 0.0
         self._y_prev = np.zeros(self.n)
 
+    def gains(self) -> dict[str, np.ndarray]:
+        """``k1`` = lambda1 L^(1/2) and ``k2`` = lambda0 L of each coordinate."""
+        return {"k1": self.k1, "k2": self.k2}
+
     def reset(self, t0: float, y0: np.ndarray) -> Estimate:
         self.z0 = np.array(y0, dtype=float)
         self.z1 = np.zeros(self.n)

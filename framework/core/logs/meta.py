@@ -2,10 +2,10 @@
 the observer and controller gains as the plugins actually hold them.
 
 The gains are read from the plugin objects, not recomputed: a plugin's ``params`` (the
-dataclass the scenario filled) and whichever of the attributes below it has, e.g.
-GPIObserver.gains_per_coordinate ([h1, h2, l0..lp] of eq. 12 per coordinate) and
-error_poles, ADRCController.kp/kd (eq. 13), PIDController.kp/ki/kd, the super-twisting
-k1/k2. A new plugin's gains are recorded by giving them one of these names.
+dataclass the scenario filled) and the named gains it declares (``gains()``, API 1.3: GPI's
+H, L and poles of eq. 12, ADRC's K and poles of eq. 13, ...). A plugin written for API 1.2,
+which declares none, has whichever of the attributes of GAIN_ATTRIBUTES it holds recorded
+instead (until API 2.0).
 """
 
 from __future__ import annotations
@@ -15,20 +15,20 @@ import dataclasses
 import numpy as np
 
 from ... import __version__
+from ..gains import declared_gains
 from .encoding import normalized
 
 GAIN_ATTRIBUTES = ("gains_per_coordinate", "error_poles", "kp", "ki", "kd", "k1", "k2")
 
 
 def plugin_gains(plugin) -> dict:
-    """``{"class", "params", <gain attribute>: list}``; complex values as {"real", "imag"}."""
+    """``{"class", "params", <gain name>: list}``; complex values as {"real", "imag"}."""
     params = getattr(plugin, "params", None)
     out = {"class": f"{type(plugin).__module__}.{type(plugin).__qualname__}",
            "params": dataclasses.asdict(params) if dataclasses.is_dataclass(params) else None}
-    for name in GAIN_ATTRIBUTES:
-        value = getattr(plugin, name, None)
-        if value is None:
-            continue
+    gains = declared_gains(plugin) or {name: getattr(plugin, name) for name in GAIN_ATTRIBUTES
+                                       if getattr(plugin, name, None) is not None}
+    for name, value in gains.items():
         a = np.asarray(value)
         if a.dtype.kind == "c":
             out[name] = {"real": a.real.tolist(), "imag": a.imag.tolist()}

@@ -71,8 +71,10 @@ class LinearESO(Observer):
     """Gao's linear extended state observer: q-hat, v-hat and the lumped disturbance f-hat
     (``Estimate.rho``) of every coordinate, from positions and the applied g(q)u.
 
-    Attributes: ``gains`` (3, n) continuous gains l of each coordinate (columns);
-    ``corrector_gains`` (3, n) the discrete gains actually used.
+    Attributes: ``injection_gains`` (3, n) continuous gains l of each coordinate (columns);
+    ``corrector_gains`` (3, n) the discrete gains actually used. ``gains()`` declares them as
+    eq. (12)'s H = [l1, l2] and L = [l3] with the poles, so that ``biped-adrc tune`` designs for
+    this observer (order p = 0) and ``--gains-out`` writes its bandwidth (``gains_table``).
     """
 
     Params = LinearESOParams
@@ -95,10 +97,28 @@ class LinearESO(Observer):
                               f"(w_o = {np.max(w):g} rad/s, T = {T:g} s); lower the bandwidth or use "
                               "discretisation 'zoh'")
         self.T = T
-        self.gains = continuous_gains(w)
-        self.corrector_gains = current_gains(w, T) if params.discretisation == "zoh" else self.gains
+        self.bandwidths = w
+        self.injection_gains = continuous_gains(w)
+        self.corrector_gains = current_gains(w, T) if params.discretisation == "zoh" else self.injection_gains
         self._z = np.zeros((3, n))        # rows q-hat, v-hat, f-hat
         self._y_prev = np.zeros(n)
+
+    def gains(self) -> dict[str, np.ndarray]:
+        l = self.injection_gains.T
+        return {"H": l[:, :2], "L": l[:, 2:], "poles": -np.repeat(self.bandwidths[:, None], 3, axis=1)}
+
+    @classmethod
+    def gains_table(cls, gains: dict[str, np.ndarray]) -> dict:
+        """``bandwidth`` from gains of the form [3 w, 3 w^2, w^3] (all poles at -w): the only
+        gains this observer takes."""
+        l = np.hstack([np.asarray(gains["H"], dtype=float), np.asarray(gains["L"], dtype=float)])
+        if l.shape[1] != 3:
+            raise ConfigError(f"the LESO has order p = 0 (three gains a coordinate), got {l.shape[1]}")
+        w = l[:, 0] / 3.0
+        if not np.allclose(l, continuous_gains(w).T, rtol=1e-9, atol=0.0):
+            raise ConfigError("the LESO takes bandwidth-parameterised gains [3 w, 3 w^2, w^3] only "
+                              "(all error poles at one -w)")
+        return {"bandwidth": float(w[0]) if np.all(w == w[0]) else w.tolist()}
 
     def _estimate(self) -> Estimate:
         q, v, f = self._z.copy()
@@ -124,7 +144,7 @@ class LinearESO(Observer):
             self._z[2] = f + k3 * e
         else:
             e = self._y_prev - q                        # forward Euler from the previous sample
-            l1, l2, l3 = self.gains
+            l1, l2, l3 = self.injection_gains
             self._z[0] = q + T * (v + l1 * e)
             self._z[1] = v + T * (f + gu + l2 * e)
             self._z[2] = f + T * (l3 * e)
