@@ -13,10 +13,17 @@ deprecation first; a minor version only adds):
   calls:
     * ``Observer``: ``__init__(params, context)``, ``reset(t0, y0) -> Estimate``,
       ``update(t, y, gu) -> Estimate`` (eq. 12's inputs: the measured positions and g(q)u
-      of the command applied over the period that just ended);
+      of the command applied over the period that just ended); optionally (1.3)
+      ``gains() -> dict`` (its gains as named arrays, one row per coordinate: ``"H"``,
+      ``"L"`` of eq. 12 and the ``"poles"`` they were placed at are what tuners and
+      certificates read; the log records them all) and the classmethod
+      ``gains_table(gains) -> dict`` (the keys of its scenario table that run designed
+      gains: what ``tune --gains-out`` writes);
     * ``Controller``: ``__init__(params, context)``, ``reset()``,
       ``compute(t, estimate, ref, g_inv) -> u`` (eq. 13's inputs), ``saturated(u_applied)``,
       ``attach(reference)`` (told the run's reference once, before the first tick; 1.2);
+      optionally ``gains()`` (``"K"`` = [k_p, k_d] of eq. 13 and its ``"poles"``, one row
+      per driven coordinate) and ``gains_table(gains)``, as the observer's (1.3);
     * ``Reference``: ``__init__(params, context)``, ``at(t) -> ReferenceSample`` (eq. 14),
       optionally ``sample(times)`` (many times at once); ``PhaseReference`` (1.2), a
       reference of the state: ``at_state(t, q, v) -> ReferenceSample``, asked every tick
@@ -55,6 +62,10 @@ deprecation first; a minor version only adds):
   truth: the simulated robot reaches only a transport whose ``needs_plant`` is true.
 - The errors ``UserError``, ``ConfigError(message, where)``, ``ModelError``,
   ``DesignError``: raising one from a plugin gives the user one line and exit status 2.
+- Pole placement (1.3), the tools of eq. (15) every built-in design uses: ``chain(order)``
+  (the integrator chain (A, b, c)), ``bandwidth_poles(w, count)``, ``observer_gains(poles)``
+  ([h1, h2, l0..lp] of eq. 12 by Ackermann on the dual pair), ``controller_gains(poles)``
+  ([k_p, k_d]) and ``check_hurwitz(M, what)`` (a DesignError naming ``what`` when not).
 - ``ENTRY_POINT_GROUPS``: kind -> entry-point group (``biped_adrc.observers``,
   ``biped_adrc.controllers``, ``biped_adrc.references``, ``biped_adrc.transports``,
   ``biped_adrc.tuners``); a plugin is found by its entry-point name in its kind's group.
@@ -74,6 +85,7 @@ from .core.clock import LIVENESS_TIMEOUT_S, Clock
 from .core.context import Context
 from .core.controller import Controller
 from .core.errors import ConfigError, DesignError, ModelError, UserError
+from .core.gains import bandwidth_poles, chain, check_hurwitz, controller_gains, observer_gains
 from .core.observer import Observer
 from .core.outcomes import PlantDiverged, PlantFell, RunEnded
 from .core.params import build as build_params
@@ -104,6 +116,8 @@ __all__ = [
     "build_params", "describe_params",
     # user-facing errors
     "UserError", "ConfigError", "ModelError", "DesignError",
+    # gains by pole placement: Ackermann's formula (eq. 15) on the integrator chains (1.3)
+    "chain", "bandwidth_poles", "observer_gains", "controller_gains", "check_hurwitz",
     # where plugins are registered
     "ENTRY_POINT_GROUPS",
 ]

@@ -85,3 +85,25 @@ def test_the_import_checker_sees_what_it_must_refuse(tmp_path):
     f.write_text("def f():\n    from ..plugins.observers import gpi\nfrom . import common\n")
     got = {m for _, m in imports_of(f, "biped_adrc.apps")}
     assert {"biped_adrc.plugins.observers.gpi", "biped_adrc.apps.common"} <= got
+
+
+BEYOND = "# beyond the API:"
+
+
+def test_built_in_plugins_import_the_api_or_say_why_not():
+    """A built-in plugin imports biped_adrc.api like a third-party one (and its own package's
+    modules); any other biped_adrc import carries, on its line, a comment saying what it needs
+    beyond the API."""
+    bad = []
+    for path, pkg in modules("plugins", "biped_adrc.plugins"):
+        lines = path.read_text().splitlines()
+        for node in ast.walk(ast.parse(path.read_text())):
+            if not isinstance(node, (ast.Import, ast.ImportFrom)) or getattr(node, "level", 0):
+                continue
+            names = [node.module] if isinstance(node, ast.ImportFrom) else [a.name for a in node.names]
+            inner = [m for m in names if m and m.startswith("biped_adrc")
+                     and m != "biped_adrc.api" and not m.startswith("biped_adrc.plugins")]
+            text = "\n".join(lines[node.lineno - 1:node.end_lineno])
+            if inner and BEYOND not in text:
+                bad.append(f"{path.relative_to(ROOT)}:{node.lineno} imports {inner[0]} without '{BEYOND} <why>'")
+    assert not bad, "\n".join(bad)

@@ -8,10 +8,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from biped_adrc.core.controller import Controller
-from biped_adrc.core.errors import ConfigError
-from biped_adrc.core.gains import bandwidth_poles, check_hurwitz, controller_gains
-from biped_adrc.hzd import HZDReference
+from biped_adrc.api import ConfigError, Controller, bandwidth_poles, check_hurwitz, controller_gains
+from biped_adrc.hzd import HZDReference  # beyond the API: the virtual constraints this law runs on (framework/hzd)
 
 
 @dataclass(frozen=True)

@@ -18,9 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from biped_adrc.core.controller import Controller
-from biped_adrc.core.errors import ConfigError
-from biped_adrc.core.gains import bandwidth_poles, check_hurwitz, controller_gains
+from biped_adrc.api import ConfigError, Controller, bandwidth_poles, check_hurwitz, controller_gains
 
 # Section 8 prints K = 6 x [15 15 15 25 25 25 25]. Read as the proportional gain of each
 # coordinate with a critically damped derivative gain (k_d = 2 sqrt(k_p)): closed-loop poles

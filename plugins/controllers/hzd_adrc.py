@@ -26,9 +26,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from biped_adrc.core.gains import bandwidth_poles, observer_gains
-from biped_adrc.plugins.observers.gpi import sampled_design
+from biped_adrc.api import bandwidth_poles, observer_gains
 
+from ..observers.gpi import sampled_design
 from ._hzd_outputs import OutputController, OutputGains
 
 

@@ -17,8 +17,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from biped_adrc.core.controller import Controller
-from biped_adrc.plugins.controllers.adrc import feedforward
+from biped_adrc.api import Controller
+
+from .adrc import feedforward
 
 
 @dataclass(frozen=True)

@@ -7,7 +7,7 @@ from math import factorial
 
 import numpy as np
 
-from biped_adrc.core.errors import ConfigError
+from biped_adrc.api import ConfigError
 
 
 def validated(params):

@@ -44,10 +44,16 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.linalg
 
-from biped_adrc.core.errors import ConfigError, DesignError
-from biped_adrc.core.gains import bandwidth_poles, chain, check_hurwitz, observer_gains
-from biped_adrc.core.observer import Observer
-from biped_adrc.core.types import Estimate
+from biped_adrc.api import (
+    ConfigError,
+    DesignError,
+    Estimate,
+    Observer,
+    bandwidth_poles,
+    chain,
+    check_hurwitz,
+    observer_gains,
+)
 
 from ._discrete import chain_exponential, per_coordinate, validated
 

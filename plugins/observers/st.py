@@ -58,8 +58,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from biped_adrc.core.observer import Observer
-from biped_adrc.core.types import Estimate
+from biped_adrc.api import Estimate, Observer
 
 from ._discrete import per_coordinate, validated
 

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from biped_adrc.model.robot import VIRTUAL_BASE, Robot
+from biped_adrc.model.robot import VIRTUAL_BASE, Robot  # beyond the API: the virtual base and its tips' kinematics
 
 NAMES = tuple(name for name, _ in VIRTUAL_BASE)
 

@@ -12,8 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from biped_adrc.core.errors import ConfigError
-from biped_adrc.model.robot import Robot
+from biped_adrc.api import ConfigError
+from biped_adrc.model.robot import Robot  # beyond the API: the nominal model's base coordinates and source
 
 SIGNALS = ("hip_L", "hip_R", "knee_L", "knee_R", "ankle_L", "ankle_R")
 JOINT_KINDS = ("hip", "knee", "ankle")

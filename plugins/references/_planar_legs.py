@@ -20,8 +20,8 @@ import math
 import numpy as np
 import pinocchio as pin
 
-from biped_adrc.core.errors import ModelError
-from biped_adrc.model.robot import Robot
+from biped_adrc.api import ModelError
+from biped_adrc.model.robot import Robot  # beyond the API: the nominal model's Pinocchio frames, for the legs' lengths
 
 BASE = ("x0", "y0", "alpha")
 LEG_JOINTS = (("beta_L", "gamma_L"), ("beta_R", "gamma_R"))

@@ -27,9 +27,7 @@ from typing import Literal
 
 import numpy as np
 
-from biped_adrc.core.context import Context
-from biped_adrc.core.reference import Reference
-from biped_adrc.core.types import ReferenceSample
+from biped_adrc.api import Context, Reference, ReferenceSample
 
 from ._floating_legs import FloatingLegs
 from ._joint_mapping import resolve

@@ -20,12 +20,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from biped_adrc.core.context import Context
-from biped_adrc.core.errors import ConfigError
-from biped_adrc.core.types import ReferenceSample
-from biped_adrc.hzd import Gait, HZDReference, PinnedStance, VirtualConstraints
-from biped_adrc.hzd.gait import resolve_gait
-from biped_adrc.hzd.orbit import OrbitInTime, periodic_orbit
+from biped_adrc.api import ConfigError, Context, ReferenceSample
+from biped_adrc.hzd import Gait, HZDReference, PinnedStance, VirtualConstraints  # beyond the API: framework/hzd's gaits
+from biped_adrc.hzd.gait import resolve_gait  # beyond the API: a gait file by name or path
+from biped_adrc.hzd.orbit import OrbitInTime, periodic_orbit  # beyond the API: the gait's orbit in time
 
 
 @dataclass(frozen=True)

@@ -15,9 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from biped_adrc.core.context import Context
-from biped_adrc.core.reference import Reference
-from biped_adrc.core.types import ReferenceSample
+from biped_adrc.api import Context, Reference, ReferenceSample
 
 from ._joint_mapping import resolve
 from ._planar_legs import PlanarLegs, chain_extent

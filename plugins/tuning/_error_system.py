@@ -27,7 +27,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 import scipy.linalg
 
-from biped_adrc.core.errors import DesignError
+from biped_adrc.api import DesignError
 
 FORMS = ("decoupled", "coupled")
 

@@ -32,7 +32,7 @@ import time
 import numpy as np
 import scipy.optimize
 
-from biped_adrc.core.errors import DesignError
+from biped_adrc.api import DesignError
 
 from ._error_system import SDP_OK, ErrorSystem, balancing, solve_at_multiplier
 

@@ -7,8 +7,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from biped_adrc.core.gains import bandwidth_poles, check_hurwitz, controller_gains, observer_gains
-from biped_adrc.core.tuner import Design, Tuner
+from biped_adrc.api import Design, Tuner, bandwidth_poles, check_hurwitz, controller_gains, observer_gains
 
 
 @dataclass(frozen=True)

@@ -29,12 +29,19 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.linalg
 
-from biped_adrc.core.errors import DesignError
-from biped_adrc.core.gains import check_hurwitz
-from biped_adrc.core.tuner import Design, Tuner
+from biped_adrc.api import Design, DesignError, Tuner, check_hurwitz
 
-from ._error_system import (SDP_OK, BoundParams, ErrorSystem, balancing, certify_each, error_systems, golden_section,
-                            solve_at_multiplier, state_major)
+from ._error_system import (
+    SDP_OK,
+    BoundParams,
+    ErrorSystem,
+    balancing,
+    certify_each,
+    error_systems,
+    golden_section,
+    solve_at_multiplier,
+    state_major,
+)
 from ._synthesis import refine_controller, synthesize_controller
 from .riccati import ackermann_gains
 

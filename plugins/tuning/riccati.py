@@ -24,9 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.linalg
 
-from biped_adrc.core.errors import DesignError
-from biped_adrc.core.gains import bandwidth_poles, check_hurwitz, controller_gains, observer_gains
-from biped_adrc.core.tuner import Design, Tuner
+from biped_adrc.api import Design, DesignError, Tuner, bandwidth_poles, check_hurwitz, controller_gains, observer_gains
 
 from ._error_system import BoundParams, ErrorSystem, balancing, certify_each, error_systems, golden_section
 
