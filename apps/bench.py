@@ -16,6 +16,7 @@ import pinocchio as pin
 
 from biped_adrc.bench import pacing, physics, sweeps, ticks, tuners
 from biped_adrc.core.errors import ConfigError
+from biped_adrc.core.extras import MissingExtra, require
 from biped_adrc.model.contact.compliant_native import NativeToolchainMissing
 from biped_adrc.model.mjcf import NoTwin
 from biped_adrc.run.runner import physics_note, run_scenario, take_realtime_priority
@@ -160,11 +161,11 @@ SWEEP_RUNS = {"one run a sample": ["gpi+adrc"], "four runs a sample": ["gpi+adrc
 
 def sweep_costs(args, say) -> dict:
     try:
-        __import__("dask.distributed")
+        require("dask.distributed", "bench --sweep's Dask figure")
         dask = True
-    except ImportError:
+    except MissingExtra as exc:
         dask = False
-        say("(no Dask figure: install the 'dask' extra, pip install 'biped-adrc[dask]')")
+        say(f"(no Dask figure: {exc})")
     rows = {}
     for label, runs in SWEEP_RUNS.items():        # every local figure before Dask starts a thread here
         bar = Progress(f"sweep bench, {label}, local", not args.quiet)
@@ -228,8 +229,8 @@ def speed(args, say) -> dict:
             result["scenario_vs_mujoco_physics_ratio"] = wall / result["mujoco_scenario_physics_s"]
             if result["physics_native_step_us"] is not None:
                 result["physics_native_vs_mujoco_ratio"] = result["physics_native_step_us"] / result["mujoco_step_us"]
-        except ImportError:
-            say("(no MuJoCo figure: install the 'bench' extra, pip install 'biped-adrc[bench]')")
+        except MissingExtra as exc:
+            say(f"(no MuJoCo figure: {exc})")
         except NoTwin as exc:
             say(f"(no MuJoCo figure for this robot: {exc})")
     say(f"control tick ({exp.names['observer']}+{exp.names['controller']}, n={exp.context.n}): "

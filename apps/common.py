@@ -10,17 +10,21 @@ import sys
 import time
 from pathlib import Path
 
-from tqdm import tqdm
-
 from biped_adrc.analysis.metrics import cell
 from biped_adrc.core import toml
 from biped_adrc.core.errors import ConfigError, UserError
+from biped_adrc.core.extras import optional_module, require
 from biped_adrc.core.logs.formats import format_for_writing
 from biped_adrc.run.scenario import Scenario, parse_value
 
-# No tqdm monitor thread: a process with a thread of its own cannot fork safely, and a
-# sweep's local pool forks its workers (biped_adrc.sweep.executors).
-tqdm.monitor_interval = 0
+try:
+    from tqdm import tqdm
+except ModuleNotFoundError:              # the [sweep] extra: without it, long work draws no bar
+    tqdm = None
+else:
+    # No tqdm monitor thread: a process with a thread of its own cannot fork safely, and a
+    # sweep's local pool forks its workers (biped_adrc.sweep.executors).
+    tqdm.monitor_interval = 0
 
 HIL_SCENARIO = "brat-hil"
 #: The exit status of a run by how it ended (apps/cli.py's EXIT_STATUSES).
@@ -129,7 +133,7 @@ class Progress:
 
     def __init__(self, label: str, enabled: bool):
         self.bar = None
-        if enabled and sys.stderr.isatty():
+        if enabled and tqdm is not None and sys.stderr.isatty():
             self.bar = tqdm(total=100, desc=f"{label:<12}", file=sys.stderr, leave=True,
                             bar_format="{desc} {bar} {percentage:5.1f}% [{elapsed}<{remaining}]")
 
@@ -148,20 +152,23 @@ def check_outputs(files: dict | None = None, folders: dict | None = None) -> Non
     """Before any work: every output file (option -> path) and folder can be written where it
     is asked for. A path that is a folder where a file is wanted (or the reverse), under a
     file, or where nothing may be written, is a one-line error naming the option; so is a run
-    log (``--log``) whose extension is not a log format. Nothing is made here: each output
+    log (``--log``) whose extension is not a log format, and an output whose extra is not
+    installed (an MCAP log's, the figures' of --plots). Nothing is made here: each output
     makes its missing folders when it is written, the same way for every option."""
     for option, path in (files or {}).items():
         if not path or path == "-":
             continue
         p = Path(path)
-        if option == "--log":
-            format_for_writing(p)
+        if option == "--log" and format_for_writing(p) == "mcap":
+            require("mcap", f"an MCAP log ({option})")
         if p.is_dir() or str(path).endswith(("/", os.sep)):
             raise ConfigError(f"{option} {path}: is a folder; give a file name")
         _writable(p.parent if not p.exists() else p, option, path)
     for option, path in (folders or {}).items():
         if not path:
             continue
+        if option == "--plots":
+            require("matplotlib", f"figures ({option})")
         p = Path(path)
         if p.exists() and not p.is_dir():
             raise ConfigError(f"{option} {path}: is a file; give a folder")
@@ -278,8 +285,7 @@ def add_live_args(p) -> None:
 def live_session(args, label: str):
     """The meshcat session of `simulate --meshcat` and the LiveView hook that draws into it;
     with a server started here, once a browser has opened its page."""
-    from biped_adrc.visual import server
-    from biped_adrc.visual.live import LiveView
+    server = visual("server", "simulate --meshcat")
     session = server.connect(args.zmq_url, args.port)
     quiet = getattr(args, "quiet", False)
     if not quiet:
@@ -295,4 +301,9 @@ def live_session(args, label: str):
         except BaseException:
             session.__exit__(*sys.exc_info())
             raise
-    return session, (LiveView(session.viewer, label),)
+    return session, (visual("live", "simulate --meshcat").LiveView(session.viewer, label),)
+
+
+def visual(module: str, what: str):
+    """biped_adrc.visual.``module`` (meshcat's, the [view] extra), for the command ``what``."""
+    return optional_module(f"biped_adrc.visual.{module}", what)

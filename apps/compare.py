@@ -5,6 +5,7 @@ from __future__ import annotations
 from biped_adrc.analysis.metrics import COLUMNS, WALK_COLUMNS
 from biped_adrc.core import registry
 from biped_adrc.core.errors import ConfigError
+from biped_adrc.report import runs as report
 from biped_adrc.run.comparison import RUNS, compare
 
 from .common import Progress, add_scenario_args, check_outputs, format_table, load_scenario, write_json
@@ -45,7 +46,6 @@ def main(args) -> int:
     result = compare(scenario, runs, progress=lambda label: Progress(label, not args.quiet), log_path=log_path)
     results = result.results
     if args.plots:
-        from biped_adrc.report import runs as report
         sources = {label: log_path(label) for label in result.logs} if log_path else None
         bar = Progress("figures", not args.quiet)
         try:

@@ -7,7 +7,8 @@ from pathlib import Path
 
 from biped_adrc.analysis import metrics
 from biped_adrc.core.errors import ConfigError
-from biped_adrc.sweep import results as sweep_results
+from biped_adrc.core.extras import optional_module, require
+from biped_adrc.report import runs as report
 
 from .common import Progress, check_outputs, format_table, write_json
 
@@ -35,7 +36,7 @@ def main(args) -> int:
         return study(args)
     if not args.out:
         raise ConfigError("--out DIR is required for recorded runs (the report's folder)")
-    from biped_adrc.report import runs as report  # matplotlib: only when a report is drawn
+    require("matplotlib", "report's figures")
     check_outputs({"--json": args.json}, {"--out": args.out})
     logs, sources = report.open_runs(args.runs)
     results = report.summaries(logs)
@@ -54,11 +55,12 @@ def main(args) -> int:
 
 def study(args) -> int:
     """A sweep's folder: the robustness figures."""
-    from biped_adrc.sweep.report import write_study_report  # matplotlib: only when a report is drawn
+    results = optional_module("biped_adrc.sweep.results", "a sweep's report")
+    write_study_report = optional_module("biped_adrc.sweep.report", "a sweep's report").write_study_report
     folder = Path(args.runs[0])
     out = args.out or str(folder / "report")
     check_outputs({"--json": args.json}, {"--out": out})
-    rows, record = sweep_results.read(folder)
+    rows, record = results.read(folder)
     if not rows:
         raise ConfigError("has no results yet (results.parquet is empty or missing)", str(folder))
     bar = Progress("report", not args.quiet)

@@ -6,10 +6,11 @@ import sys
 
 from biped_adrc.analysis import metrics
 from biped_adrc.core.errors import ConfigError
+from biped_adrc.report import runs as report
 from biped_adrc.run.runner import run_label, run_note, run_scenario
 
 from .common import (Progress, add_live_args, add_scenario_args, check_outputs, format_table, live_session,
-                     load_scenario, print_events, run_exit, serve, write_json)
+                     load_scenario, print_events, run_exit, serve, visual, write_json)
 
 
 def add_parser(sub) -> None:
@@ -53,15 +54,13 @@ def main(args) -> int:
     try:
         run = run_scenario(scenario, args.observer, args.controller, progress=progress, log_path=args.log, hooks=hooks)
         if session is not None:
-            from biped_adrc.visual.live import review  # meshcat's viewer takes ~0.6 s to import: only when used
-            review(session, run, hooks[0])
+            visual("live", "simulate --meshcat").review(session, run, hooks[0])
     except BaseException:
         if session is not None:
             session.__exit__(*sys.exc_info())     # stops our server; a silent server becomes a UserError
         raise
     exp, log, result = run.exp, run.log, run.metrics
     if args.plots:
-        from biped_adrc.report import runs as report
         bar = Progress("figures", not args.quiet)
         try:
             report.write_report({label: log}, args.plots, {label: args.log} if args.log else None, progress=bar,

@@ -5,18 +5,16 @@ from __future__ import annotations
 import sys
 import time
 
-from tqdm import tqdm
-
 from biped_adrc.analysis.metrics import COLUMNS
 from biped_adrc.core.errors import ConfigError
+from biped_adrc.core.extras import optional_module
 from biped_adrc.run.runner import physics_note
 from biped_adrc.run.scenario import build
 from biped_adrc.sweep import spec as sweep_spec
-from biped_adrc.sweep.drive import run_sweep
 from biped_adrc.sweep.executors import EXECUTORS
 from biped_adrc.sweep.summary import FRACTIONS, SPREAD, summarize
 
-from .common import check_outputs, format_table, write_json
+from .common import check_outputs, format_table, tqdm, write_json
 
 
 def add_parser(sub) -> None:
@@ -57,7 +55,7 @@ def main(args) -> int:
     spec = sweep_spec.load(args.sweep)
     bar = SweepProgress(spec, not args.quiet)
     try:
-        results = run_sweep(spec, args.out, args.executor, args.workers, args.address, args.resume, progress=bar)
+        results = optional_module("biped_adrc.sweep.drive", "sweep").run_sweep(spec, args.out, args.executor, args.workers, args.address, args.resume, progress=bar)
     finally:
         bar.close()
     summary = summarize(results.rows, [a.key for a in spec.axes])
@@ -81,7 +79,7 @@ class SweepProgress:
 
     def __init__(self, spec, enabled: bool):
         self.bar = None
-        if enabled and sys.stderr.isatty():
+        if enabled and tqdm is not None and sys.stderr.isatty():
             self.bar = tqdm(total=spec.size, desc="sweep", unit="sample", file=sys.stderr, leave=True)
         self.start = time.perf_counter()
 

@@ -6,8 +6,12 @@ import math
 from pathlib import Path
 
 from biped_adrc.core.errors import ConfigError, UserError
+from biped_adrc.report import palette
+from biped_adrc.report.runs import open_runs
+from biped_adrc.visual.display_model import DisplayModel
+from biped_adrc.visual.page import page_title, static_page
 
-from .common import Progress, check_outputs, make_parent, serve
+from .common import Progress, check_outputs, make_parent, serve, visual
 
 
 def add_parser(sub) -> None:
@@ -61,7 +65,6 @@ def _check(args) -> None:
 def load_runs(paths: list[str]) -> dict:
     """label -> RunLog, labelled as `report` labels them ('gpi+adrc', 'gpi+adrc (2)'; the
     file name for a run whose meta names no plugins)."""
-    from biped_adrc.report.runs import open_runs
     for path in paths:
         if not Path(path).is_file():
             raise ConfigError("run log not found (write one with 'biped-adrc simulate --log RUN.npz')", path)
@@ -71,11 +74,7 @@ def load_runs(paths: list[str]) -> dict:
 def main(args) -> int:
     _check(args)
     runs = load_runs(args.runs)
-    from biped_adrc.report import palette
-    from biped_adrc.visual import server
-    from biped_adrc.visual.display_model import DisplayModel
-    from biped_adrc.visual.page import page_title, static_page
-    from biped_adrc.visual.review import Review
+    server, Review = visual("server", "view"), visual("review", "view").Review
     models = []
     for path, log in zip(args.runs, runs.values()):
         try:

@@ -7,8 +7,9 @@
 #     fails and does not count);
 #   * absent: one line, `python 3.X: not on this machine, skipped`, and no failure;
 #   * present: its own virtual environment in ${XDG_CACHE_HOME:-$HOME/.cache}/biped-adrc/venv-3.X
-#     (kept between runs; outside the repository), `pip install -e ".[test,bench]"` into it (done
-#     again only when the interpreter, the checkout's path or pyproject.toml changed), then
+#     (kept between runs; outside the repository), `pip install -e ".[$EXTRAS]"` into it (every
+#     extra but Dask and Ray; done again only when the interpreter, the checkout's path or
+#     pyproject.toml changed), then
 #     pytest on the FAST files below. The venv's own editable install lives in the venv's
 #     site-packages, so the main interpreter's editable install is untouched (checked at the end).
 # Exit status: non-zero when a present version's tests fail; a present version that cannot be
@@ -38,7 +39,7 @@ ROOT=$(pwd -P)
 
 FAST="observers controllers references gains tuning config_reference metrics perturbation plant
       disturbance serial_protocol loop paper_preset scenarios"
-EXTRAS="test,bench"
+EXTRAS="tune,view,can,serial,logs,sweep,bench,test"
 SUPPORTED="3.10 3.11 3.12 3.13"
 VERSIONS=${BIPED_ADRC_OTHER_PYTHONS-$SUPPORTED}
 CACHE="${XDG_CACHE_HOME:-$HOME/.cache}/biped-adrc"

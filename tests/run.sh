@@ -4,8 +4,8 @@
 #   Debian packages: the AVR toolchain and simavr (the real firmware on an emulated ATmega328P),
 #   g++ (the compiled contact step, [contact] step = "native"), and Chromium (the meshcat page
 #   looked at in a headless browser).
-#   Python packages: the project with its test, bench, native, dask and ray extras (the sweep
-#   executors), and the example plugin package.
+#   Python packages: the project with every extra (all: tune, view, can, serial, logs, sweep,
+#   dask, ray, bench) and the test tools (test), and the example plugin package.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 DEBS="gcc-avr avr-libc binutils-avr simavr libsimavr-dev libelf-dev pkg-config make gcc g++ chromium"
@@ -16,7 +16,7 @@ if [ -n "$missing" ]; then
     $SUDO apt-get update -qq
     DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq $missing >/dev/null
 fi
-python3 -m pip install --quiet --disable-pip-version-check -e ".[test,bench,native,dask,ray]"
+python3 -m pip install --quiet --disable-pip-version-check -e ".[all,test]"
 # The out-of-tree plugin example, installed on its own as a third party would (tests/test_plugin_package.py).
 python3 -m pip install --quiet --disable-pip-version-check ./docs/examples/biped-adrc-leso
 # The full suite on the main python3, then the fast part on every other supported CPython the

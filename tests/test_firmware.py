@@ -27,14 +27,8 @@ from biped_adrc.model.actuators.dc_motor import DCMotor, DCMotorParams
 from biped_adrc.plugins.transports.arduino import protocol as P
 from biped_adrc.plugins.transports.arduino.board_model import BoardPlant
 from biped_adrc.plugins.transports.arduino.calibration import Calibration
-from biped_adrc.plugins.transports.arduino.simavr_board import (
-    FIRMWARE_DIR,
-    STEP_US,
-    SimavrBoard,
-    ToolchainMissing,
-    build_firmware,
-    build_harness,
-)
+from biped_adrc.plugins.transports.arduino.simavr_board import (FIRMWARE_DIR, STEP_US, SimavrBoard, ToolchainMissing,
+                                                                build_firmware, build_harness)
 from biped_adrc.run.scenario import Scenario, build
 
 BAUDS = (115_200, 1_000_000)

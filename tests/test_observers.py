@@ -13,14 +13,8 @@ from biped_adrc.core.gains import chain
 from biped_adrc.core.params import build
 from biped_adrc.model.input_gain import InputGain
 from biped_adrc.model.robot import Robot
-from biped_adrc.plugins.observers.gpi import (
-    PAPER_H,
-    PAPER_L,
-    GPIObserver,
-    GPIParams,
-    error_matrix,
-    paper_observer_poles,
-)
+from biped_adrc.plugins.observers.gpi import (PAPER_H, PAPER_L, GPIObserver, GPIParams, error_matrix,
+                                              paper_observer_poles)
 from biped_adrc.plugins.observers.hosm import LevantObserver, LevantParams
 from biped_adrc.plugins.observers.st import SuperTwistingObserver, SuperTwistingParams
 from biped_adrc.run.runner import run_scenario

@@ -41,18 +41,8 @@ def _json(res) -> dict:
 # --- the API module -------------------------------------------------------------------------
 
 def test_api_reexports_the_framework_objects_themselves():
-    from biped_adrc.core import (
-        context,
-        controller,
-        errors,
-        observer,
-        params,
-        reference,
-        registry,
-        transport,
-        tuner,
-        types,
-    )
+    from biped_adrc.core import (context, controller, errors, observer, params, reference, registry, transport, tuner,
+                                 types)
     assert api.Observer is observer.Observer and api.Controller is controller.Controller
     assert api.Reference is reference.Reference and api.Tuner is tuner.Tuner and api.Design is tuner.Design
     assert api.Transport is transport.Transport and api.TransportState is transport.State

@@ -147,11 +147,11 @@ def test_certify_sets_each_runs_certificate_beside_its_measured_bound(cli, tmp_p
 def test_a_missing_executor_names_its_extra(tmp_path, monkeypatch, capsys):
     from biped_adrc.apps import cli as cli_module
     path = write(tmp_path, 'runs = ["gpi+adrc"]\n[scenario]\nduration = 0.1\n')
-    for module, extra in (("dask.distributed", "dask"), ("ray", "ray")):
+    for module, extra, package in (("dask.distributed", "dask", "dask[distributed]"), ("ray", "ray", "ray")):
         monkeypatch.setitem(sys.modules, module, None)           # as if not installed: import fails
         assert cli_module.main(["sweep", str(path), "--out", str(tmp_path / "o"), "--executor", extra]) == 2
         err = capsys.readouterr().err
-        assert f"needs the '{extra}' extra: pip install 'biped-adrc[{extra}]'" in err, err
+        assert f"--executor {extra} needs the '{package}' package: pip install 'biped-adrc[{extra}]'" in err, err
         assert not (tmp_path / "o").exists()
 
 

@@ -6,13 +6,8 @@ import scipy.linalg
 
 from biped_adrc.core.errors import DesignError
 from biped_adrc.plugins.tuning._error_system import error_systems, state_major
-from biped_adrc.plugins.tuning.ellipsoid import (
-    EllipsoidParams,
-    coupled_invariant_ellipsoid,
-    disturbance_bound,
-    invariant_ellipsoid,
-    synthesized_gains,
-)
+from biped_adrc.plugins.tuning.ellipsoid import (EllipsoidParams, coupled_invariant_ellipsoid, disturbance_bound,
+                                                 invariant_ellipsoid, synthesized_gains)
 from biped_adrc.plugins.tuning.ellipsoid import certify as ellipsoid_certify
 from biped_adrc.plugins.tuning.riccati import RiccatiParams, ackermann_gains, certify, solve_riccati
 

@@ -7,6 +7,7 @@ import time
 
 import numpy as np
 
+from biped_adrc.core.extras import require
 from biped_adrc.model.contact import make_contact
 from biped_adrc.model.plant import Plant
 from biped_adrc.model.robot import Robot
@@ -62,8 +63,7 @@ def time_mujoco_step(dt: float = 0.005, steps: int = 2000, repeat: int = 1, robo
     """Median wall time (us) of one ``mujoco.mj_step`` of the twin of ``robot`` (default the
     planar biped), standing as in :func:`time_plant_step` with the same joint PD (only
     mj_step is timed). A robot without a twin raises mujoco_twin.NoTwin."""
-    import mujoco
-
+    mujoco = require("mujoco", "bench's MuJoCo figures")
     robot = robot or Robot.from_urdf("planar_biped.urdf")
     model, data = mujoco_twin.load(robot, dt)
     q0, v0, actuated, law = benchmark_start(robot)

@@ -21,9 +21,9 @@ import tempfile
 import time
 from pathlib import Path
 
+from biped_adrc.core.extras import optional_module
 from biped_adrc.run.runner import run_scenario
 from biped_adrc.sweep import spec as sweep_spec
-from biped_adrc.sweep.drive import run_sweep
 from biped_adrc.sweep.executors import dask_local_cluster, default_workers
 
 SAMPLES = 16
@@ -66,7 +66,8 @@ def _sweep(spec, executor: str, workers: int, address: str | None = None) -> tup
     folder = Path(tempfile.mkdtemp(prefix="biped-adrc-bench-"))
     try:
         start = time.perf_counter()
-        rows = run_sweep(spec, folder / "study", executor, workers, address).rows
+        drive = optional_module("biped_adrc.sweep.drive", "bench --sweep")       # results.parquet: [sweep]
+        rows = drive.run_sweep(spec, folder / "study", executor, workers, address).rows
         return time.perf_counter() - start, sum(r["wall_s"] for r in rows)
     finally:
         shutil.rmtree(folder, ignore_errors=True)

@@ -10,6 +10,7 @@ from functools import lru_cache
 from importlib.metadata import entry_points
 
 from .errors import ConfigError
+from .extras import missing
 
 KINDS = {
     "observer": "biped_adrc.observers",
@@ -37,6 +38,11 @@ def load(kind: str, name: str, where: str | None = None):
                           where or f"[{kind}] name")
     try:
         return group[name].load()
+    except ModuleNotFoundError as exc:
+        extra = missing(exc, f"the {kind} '{name}'")
+        if extra is not None:
+            raise extra from None
+        raise ConfigError(f"{kind} plugin '{name}' ({group[name].value}) failed to load: {exc}") from None
     except Exception as exc:
         raise ConfigError(f"{kind} plugin '{name}' ({group[name].value}) failed to load: {exc}") from None
 

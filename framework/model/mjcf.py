@@ -19,6 +19,7 @@ import numpy as np
 import pinocchio as pin
 
 from biped_adrc.core.errors import UserError
+from biped_adrc.core.extras import require
 from biped_adrc.model.robot import Robot
 
 TIP_RADIUS = 0.005   # m; the plane sits one radius low so contact starts at tip height 0
@@ -103,7 +104,6 @@ def mjcf(robot: Robot | None = None, dt: float = 0.005, friction: float = 0.8,
 
 def load(robot: Robot | None = None, dt: float = 0.005):
     """(mujoco.MjModel, mujoco.MjData) of the twin."""
-    import mujoco
-
+    mujoco = require("mujoco", "the MuJoCo twin")
     model = mujoco.MjModel.from_xml_string(mjcf(robot, dt))
     return model, mujoco.MjData(model)

@@ -23,6 +23,7 @@ import numpy as np
 
 from ..analysis.metrics import error_norms, ultimate_bound
 from ..core.errors import ConfigError
+from ..core.extras import require
 from . import palette, stick_figure
 
 REFERENCE_COLOR = palette.REFERENCE
@@ -97,10 +98,10 @@ def save_png(fig, path: Path) -> None:
 
 
 def pyplot():
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    return plt
+    """matplotlib's pyplot on the Agg backend (no screen), or the one-line error of the
+    [view] extra."""
+    require("matplotlib", "figures (--plots, report)").use("Agg")
+    return require("matplotlib.pyplot", "figures (--plots, report)")
 
 
 def run_colors(labels: list[str]) -> dict[str, tuple[float, float, float]]:

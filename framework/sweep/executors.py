@@ -19,7 +19,6 @@ process reuses what it parsed once (robot.py's URDF cache).
 from __future__ import annotations
 
 import concurrent.futures as cf
-import importlib
 import multiprocessing
 import os
 import socket
@@ -27,6 +26,7 @@ import threading
 from collections.abc import Iterator
 
 from ..core.errors import UserError
+from ..core.extras import require
 from ..core.stderr_capture import stderr_captured
 from ..run.scenario import Scenario, build
 from .run import run_samples
@@ -35,19 +35,8 @@ from .spec import SweepSpec
 CONNECT_TIMEOUT_S = 10.0
 
 
-class ExecutorMissing(UserError):
-    """An executor whose package is not installed."""
-
-
 def default_workers() -> int:
     return max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1)
-
-
-def _require(module: str, extra: str):
-    try:
-        return importlib.import_module(module)
-    except ImportError:
-        raise ExecutorMissing(f"--executor {extra} needs the '{extra}' extra: pip install 'biped-adrc[{extra}]'") from None
 
 
 class Executor:
@@ -130,7 +119,7 @@ QUIET_CLUSTER = {"distributed.worker.profile.enabled": False,
 def dask_local_cluster(workers: int):
     """A LocalCluster of ``workers`` single-threaded processes, preloaded, no dashboard, its
     monitors quiet (QUIET_CLUSTER)."""
-    distributed, dask = _require("dask.distributed", "dask"), _require("dask", "dask")
+    distributed, dask = require("dask.distributed", "--executor dask"), require("dask", "--executor dask")
     with dask.config.set(QUIET_CLUSTER):
         return distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                                         dashboard_address=None, preload=[DASK_PRELOAD])
@@ -138,7 +127,7 @@ def dask_local_cluster(workers: int):
 
 class DaskExecutor(Executor):
     def __enter__(self):
-        distributed = _require("dask.distributed", "dask")
+        distributed = require("dask.distributed", "--executor dask")
         self.cluster = None
         try:
             if self.address:
@@ -185,7 +174,7 @@ def batches(indices: list[int], workers: int) -> list[list[int]]:
 
 class RayExecutor(Executor):
     def __enter__(self):
-        ray = self.ray = _require("ray", "ray")
+        ray = self.ray = require("ray", "--executor ray")
         quiet = dict(include_dashboard=False, log_to_driver=False, logging_level="ERROR", configure_logging=True)
         if self.address and self.address != "auto":
             reachable(self.address, "Ray")       # ray.init itself retries an unreachable head for ever

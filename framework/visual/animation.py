@@ -10,6 +10,7 @@ from __future__ import annotations
 from typing import Callable
 
 import numpy as np
+from meshcat.animation import Animation
 
 LOOPS = 1_000_000      # "repeat for ever", as a count three.js accepts
 
@@ -30,7 +31,6 @@ def frame_ticks(t: np.ndarray, fps: float) -> np.ndarray:
 def build(viewer, frames: int, fps: float, draw: Callable[[object, int], None]):
     """An Animation of ``frames`` frames at ``fps``; ``draw(target, frame)`` poses the scene
     into ``target`` (an animation frame, used like the viewer)."""
-    from meshcat.animation import Animation
     animation = Animation(default_framerate=fps)
     for f in range(frames):
         with animation.at_frame(viewer, f) as target:

@@ -10,6 +10,7 @@ per node replays the forces.
 
 from __future__ import annotations
 
+import meshcat.geometry as mg
 import numpy as np
 import pinocchio as pin
 
@@ -23,7 +24,6 @@ Y_AXIS = np.array([0.0, 1.0, 0.0])
 
 class ForceArrow:
     def __init__(self, viewer, path: str, rgba=ARROW_RGBA):
-        import meshcat.geometry as mg
         self.path = path
         material = mg.MeshLambertMaterial(color=_hex(rgba), opacity=float(rgba[3]), transparent=rgba[3] < 1)
         shaft = np.eye(4)

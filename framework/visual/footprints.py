@@ -18,6 +18,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import meshcat.geometry as mg
 import numpy as np
 
 from ..analysis.touchdowns import touchdowns as touch
@@ -66,7 +67,6 @@ class FootprintMarks:
     """The footprints of one run under ``footprints/<name>``, ``colors`` (rgb) per tip."""
 
     def __init__(self, viewer, name: str, prints: list[Footprint], colors, tip_names, frames: int):
-        import meshcat.geometry as mg
         self.prints = prints
         self.frames = frames
         self.paths = []

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import meshcat.geometry as mg
 import numpy as np
 
 GROUND_RGB = 0xB8B2A6
@@ -11,7 +12,6 @@ BELOW = 1e-3            # m: its top sits just under h, so meshcat's grid at z =
 
 def add_ground(viewer, height: float, center_xy, size_xy) -> None:
     """A slab under the robots, ``size_xy`` (m) wide around ``center_xy``."""
-    import meshcat.geometry as mg
     viewer["ground"].set_object(mg.Box([float(size_xy[0]), float(size_xy[1]), THICKNESS]),
                                 mg.MeshLambertMaterial(color=GROUND_RGB))
     pose = np.eye(4)

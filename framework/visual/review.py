@@ -19,17 +19,8 @@ import numpy as np
 
 from . import animation
 from .arrows import ForceArrow
-from .camera import (
-    FOLLOW_WINDOW,
-    follow_robots,
-    frame_robots,
-    light_background,
-    reach_margin,
-    shift_scene,
-    smooth,
-    walks_away,
-    within_reach,
-)
+from .camera import (FOLLOW_WINDOW, follow_robots, frame_robots, light_background, reach_margin, shift_scene, smooth,
+                     walks_away, within_reach)
 from .display_model import DisplayModel
 from .footprints import FootprintMarks, place, touchdowns
 from .scene import REFERENCE_RGBA, Ghost, run_color

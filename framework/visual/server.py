@@ -9,6 +9,7 @@ the page on port N when asked (meshcat's own launcher cannot choose that port).
 
 from __future__ import annotations
 
+import argparse
 import atexit
 import contextlib
 import errno
@@ -18,6 +19,10 @@ import select
 import subprocess
 import sys
 import time
+
+import meshcat
+import zmq
+from meshcat.servers.zmqserver import ZMQWebSocketBridge
 
 from biped_adrc.core.errors import UserError
 
@@ -111,8 +116,6 @@ def probe(zmq_url: str) -> str:
 
 
 def _visualizer(zmq_url: str):
-    import meshcat
-    import zmq
     with contextlib.redirect_stdout(io.StringIO()):      # it prints its URL; we print ours
         viewer = meshcat.Visualizer(zmq_url=zmq_url)
     viewer.window.zmq_socket.setsockopt(zmq.RCVTIMEO, int(REPLY_TIMEOUT_S * 1000))
@@ -183,10 +186,6 @@ def _read_urls(proc: subprocess.Popen) -> tuple[dict[str, str], bool]:
 
 def main(argv: list[str] | None = None) -> int:
     """The server process: meshcat's bridge, reporting its URLs on stdout as meshcat-server does."""
-    import argparse
-
-    from meshcat.servers.zmqserver import ZMQWebSocketBridge
-
     class Bridge(ZMQWebSocketBridge):
         def wait_for_websockets(self):
             # meshcat answers "wait" on the raw socket from a timer, outside the stream's

@@ -44,16 +44,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.linalg
 
-from biped_adrc.api import (
-    ConfigError,
-    DesignError,
-    Estimate,
-    Observer,
-    bandwidth_poles,
-    chain,
-    check_hurwitz,
-    observer_gains,
-)
+from biped_adrc.api import (ConfigError, DesignError, Estimate, Observer, bandwidth_poles, chain, check_hurwitz,
+                            observer_gains)
 
 from ._discrete import chain_exponential, per_coordinate, validated
 

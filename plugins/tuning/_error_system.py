@@ -28,6 +28,7 @@ import numpy as np
 import scipy.linalg
 
 from biped_adrc.api import DesignError
+from biped_adrc.core.extras import require  # beyond the API: the one-line error of an extra of biped-adrc's own
 
 FORMS = ("decoupled", "coupled")
 
@@ -178,7 +179,7 @@ def solve_at_multiplier(sdp, alpha: float) -> str:
     status, or 'solver error (...)'; a solution counts when the status is in SDP_OK."""
     import warnings
 
-    import cvxpy as cp
+    cp = require("cvxpy", "the invariant-ellipsoid LMIs (tune --method ellipsoid)")
     sdp.alpha.value = alpha
     sdp.alpha_c0.value = alpha / sdp.c0
     if sdp.c1 > 0:

@@ -33,6 +33,7 @@ import numpy as np
 import scipy.optimize
 
 from biped_adrc.api import DesignError
+from biped_adrc.core.extras import require  # beyond the API: the one-line error of an extra of biped-adrc's own
 
 from ._error_system import SDP_OK, ErrorSystem, balancing, solve_at_multiplier
 
@@ -41,8 +42,7 @@ class ControllerSynthesisSDP:
     """The LMI above for one coordinate's error system, alpha a cvxpy Parameter."""
 
     def __init__(self, system: ErrorSystem, c0: float, c1: float, radius: float, solver: str):
-        import cvxpy as cp
-
+        cp = require("cvxpy", "the invariant-ellipsoid LMIs (tune --method ellipsoid)")
         self.c0, self.c1, self.solver = c0, c1, solver
         Pi, D, E = system.Pi, system.D, system.E
         N = system.N

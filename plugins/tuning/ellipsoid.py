@@ -30,18 +30,10 @@ import numpy as np
 import scipy.linalg
 
 from biped_adrc.api import Design, DesignError, Tuner, check_hurwitz
+from biped_adrc.core.extras import require  # beyond the API: the one-line error of an extra of biped-adrc's own
 
-from ._error_system import (
-    SDP_OK,
-    BoundParams,
-    ErrorSystem,
-    balancing,
-    certify_each,
-    error_systems,
-    golden_section,
-    solve_at_multiplier,
-    state_major,
-)
+from ._error_system import (SDP_OK, BoundParams, ErrorSystem, balancing, certify_each, error_systems, golden_section,
+                            solve_at_multiplier, state_major)
 from ._synthesis import refine_controller, synthesize_controller
 from .riccati import ackermann_gains
 
@@ -52,8 +44,7 @@ class _EllipsoidSDP:
     """The LMI in X for one error system, with alpha as cvxpy Parameters (compiled once)."""
 
     def __init__(self, system: ErrorSystem, c0: float, c1: float, solver: str):
-        import cvxpy as cp
-
+        cp = require("cvxpy", "the invariant-ellipsoid LMIs (tune --method ellipsoid)")
         self.system, self.c0, self.c1, self.solver = system, c0, c1, solver
         N, m, Pi, D, E = system.N, system.D.shape[1], system.Pi, system.D, system.E
         # Work in balanced coordinates z = T z_b (states span orders of magnitude).

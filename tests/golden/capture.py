@@ -123,7 +123,7 @@ def flatten(obj, prefix: str, out: dict, key: str | None = None) -> None:
 
 
 def parquet_rows(path: Path) -> list[dict]:
-    import pyarrow.parquet as pq          # a dependency of biped-adrc: there wherever it is installed
+    import pyarrow.parquet as pq  # a dependency of biped-adrc: there wherever it is installed
     return pq.read_table(path).to_pylist()
 
 

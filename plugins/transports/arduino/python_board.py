@@ -63,23 +63,8 @@ from biped_adrc.model.actuators.dc_motor import DCMotor, DCMotorParams
 
 from .board_model import BoardPlant
 from .calibration import Calibration
-from .protocol import (
-    COMMAND,
-    COMMAND_QUIET,
-    DUTY_FULL,
-    FLAG_CRC_ERROR,
-    FLAG_IDLE,
-    FLAG_OVERFLOW,
-    FLAG_WATCHDOG,
-    HELLO,
-    HELLO_ACK,
-    JOINTS,
-    POLL,
-    STATE,
-    VERSION,
-    StreamDecoder,
-    encode,
-)
+from .protocol import (COMMAND, COMMAND_QUIET, DUTY_FULL, FLAG_CRC_ERROR, FLAG_IDLE, FLAG_OVERFLOW, FLAG_WATCHDOG,
+                       HELLO, HELLO_ACK, JOINTS, POLL, STATE, VERSION, StreamDecoder, encode)
 
 BITS_PER_BYTE = 10          # 8N1: start, 8 data, stop
 FW_MAJOR, FW_MINOR = 1, 2   # the firmware release this emulates

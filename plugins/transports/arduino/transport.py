@@ -71,20 +71,8 @@ from biped_adrc.model.actuators.dc_motor import DCMotor, DCMotorParams
 from . import protocol
 from .board_process import BoardProcess
 from .calibration import ADC_MAX, Calibration
-from .protocol import (
-    COMMAND,
-    COMMAND_QUIET,
-    FLAG_WATCHDOG,
-    HELLO,
-    HELLO_ACK,
-    JOINTS,
-    OLDEST_VERSION,
-    POLL,
-    STATE,
-    VERSION,
-    StreamDecoder,
-    encode,
-)
+from .protocol import (COMMAND, COMMAND_QUIET, FLAG_WATCHDOG, HELLO, HELLO_ACK, JOINTS, OLDEST_VERSION, POLL, STATE,
+                       VERSION, StreamDecoder, encode)
 
 BAUDS = (115_200, 1_000_000)
 HELLO_EVERY = 0.1           # s between HELLOs during the handshake (docs/protocol.md)
