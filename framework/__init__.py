@@ -40,7 +40,7 @@ MOVED = {
     "context": "core.context", "gains": "core.gains", "build_cache": "core.build_cache",
     "stderr_capture": "core.stderr_capture", "observer": "core.observer", "controller": "core.controller",
     "reference": "core.reference", "transport": "core.transport", "tuner": "core.tuner",
-    "runlog": "logs.runlog",
+    "logs": "core.logs", "runlog": "core.logs.runlog",
     "robot": "model.robot", "plant": "model.plant", "contact": "model.contact", "input_gain": "model.input_gain",
     "limits": "model.limits", "perturbation": "model.perturbation", "push": "model.push", "fall": "model.fall",
     "motor": "model.actuators.dc_motor", "bench.mujoco_twin": "model.mjcf",

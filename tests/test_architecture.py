@@ -6,11 +6,17 @@ never import each other."""
 from __future__ import annotations
 
 import ast
+import importlib
 import os
+import re
 import shutil
 import subprocess
 import sys
 from pathlib import Path
+
+import pytest
+
+import biped_adrc
 
 from conftest import missing
 
@@ -107,3 +113,29 @@ def test_built_in_plugins_import_the_api_or_say_why_not():
             if inner and BEYOND not in text:
                 bad.append(f"{path.relative_to(ROOT)}:{node.lineno} imports {inner[0]} without '{BEYOND} <why>'")
     assert not bad, "\n".join(bad)
+
+
+@pytest.mark.parametrize("old", sorted(biped_adrc.MOVED))
+def test_an_old_import_path_is_the_module_at_its_new_place_until_its_removal(old):
+    """What lived at the framework's top level before 0.2 still imports, as the very module at
+    its new place (one module object, so no class or state is duplicated), with a
+    DeprecationWarning that says where it went and when the old name goes."""
+    new = importlib.import_module(f"biped_adrc.{biped_adrc.MOVED[old]}")
+    sys.modules.pop(f"biped_adrc.{old}", None)
+    with pytest.warns(DeprecationWarning, match=rf"moved to biped_adrc\.{re.escape(biped_adrc.MOVED[old])} .* goes in "
+                                                rf"{re.escape(biped_adrc.REMOVED_IN)}"):
+        got = importlib.import_module(f"biped_adrc.{old}")
+    assert got is new
+
+
+def test_the_imports_the_docs_name_work():
+    """The old paths docs and user code name, a submodule of a moved package included."""
+    from biped_adrc.contact.compliant import CompliantContact
+    from biped_adrc.logs import open_log
+    from biped_adrc.model.contact.compliant import CompliantContact as moved
+    from biped_adrc.plant import paper_initial_state
+    from biped_adrc.report import open_runs, write_report
+    from biped_adrc.scenario import Scenario, build
+
+    assert CompliantContact is moved and callable(open_log) and callable(paper_initial_state)
+    assert callable(open_runs) and callable(write_report) and callable(build) and Scenario.load
