@@ -9,6 +9,7 @@ from __future__ import annotations
 from functools import lru_cache
 from importlib.metadata import entry_points
 
+from . import params
 from .errors import ConfigError
 
 KINDS = {
@@ -30,15 +31,18 @@ def names(kind: str) -> list[str]:
 
 
 def load(kind: str, name: str, where: str | None = None):
-    """The plugin class registered as ``name`` for ``kind``; unknown names list the installed ones."""
+    """The plugin class registered as ``name`` for ``kind``, with its ``Params`` dataclass
+    (core/params.py checks it); unknown names list the installed ones."""
     group = _group(kind)
+    where = where or f"[{kind}] name"
     if name not in group:
-        raise ConfigError(f"unknown {kind} '{name}'; installed: {', '.join(sorted(group)) or '(none)'}",
-                          where or f"[{kind}] name")
+        raise ConfigError(f"unknown {kind} '{name}'; installed: {', '.join(sorted(group)) or '(none)'}", where)
     try:
-        return group[name].load()
+        plugin = group[name].load()
     except Exception as exc:
         raise ConfigError(f"{kind} plugin '{name}' ({group[name].value}) failed to load: {exc}") from None
+    params.of(plugin, where)
+    return plugin
 
 
 def entry(kind: str, name: str):
