@@ -16,7 +16,8 @@ from biped_adrc.analysis.metrics import cell
 from biped_adrc.core import toml
 from biped_adrc.core.errors import ConfigError, UserError
 from biped_adrc.core.logs.formats import format_for_writing
-from biped_adrc.run.scenario import Scenario, parse_value
+from biped_adrc.run.layers import parse_value
+from biped_adrc.run.scenario import Scenario
 
 # No tqdm monitor thread: a process with a thread of its own cannot fork safely, and a
 # sweep's local pool forks its workers (biped_adrc.sweep.executors).

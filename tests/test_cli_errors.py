@@ -38,6 +38,12 @@ CASES = {
     "bad_mode": ('[actuation]\nmode = "all"\n', ["[actuation] mode", "'paper', 'joints'"]),
     "non_hurwitz_gains": ('[observer]\nname = "gpi"\ngains = [1.0, -1.0, 1.0, 1.0, 1.0]\n', ["Hurwitz", "eigenvalues"]),
     "negative_duration": ('duration = -1.0\n', ["duration", "positive"]),
+    "wrong_type_limit": ('[actuation]\nlimit = "high"\n', ["[actuation] limit", "'high' must be one of: float"]),
+    "wrong_type_urdf": ('[robot]\nurdf = 3\n', ["[robot] urdf", "must be a string, got 3"]),
+    "contact_not_a_table": ('contact = 3\n', ["s.toml: [contact]", "must be a table"]),
+    "perturbation_not_a_table": ('plant_perturbation = 3\n', ["s.toml: [plant_perturbation]", "must be a table"]),
+    "observer_not_a_table": ('observer = 3\n', ["s.toml: [observer]", "must be a table"]),
+    "other_observer_not_a_table": ('[observers]\nst = 3\n', ["s.toml: [observers.st]", "must be a table"]),
 }
 
 

@@ -3,11 +3,9 @@
 
 from pathlib import Path
 
-import pytest
-
 from biped_adrc.apps import plugins_cmd
 from biped_adrc.core import params, registry
-from biped_adrc.run import scenario
+from biped_adrc.run import schema
 
 ROOT = Path(__file__).resolve().parents[1]
 COMMITTED = ROOT / "docs" / "config-reference.md"
@@ -21,12 +19,24 @@ def test_committed_reference_is_the_generators_output(cli):
         "`biped-adrc plugins --reference --builtin > docs/config-reference.md`")
 
 
+def _section(text: str, heading: str) -> str:
+    return text.split(f"{heading}\n", 1)[1].split("\n### ", 1)[0].split("\n## ", 1)[0]
+
+
 def test_reference_has_every_scenario_key_and_every_builtin_parameter():
     text = plugins_cmd.reference(builtin=True)
-    for table, keys in scenario.TABLE_KEYS.items():
-        section = text.split(f"### [{table}]\n", 1)[1].split("\n### ", 1)[0]
-        for key in keys:
-            assert f"| `{key}` |" in section, f"[{table}] {key}"
+    for table in schema.TABLES:
+        section = _section(text, f"### [[{table.key}]]" if table.array else f"### [{table.key}]")
+        assert table.what[1:] in section, table.key
+        for row in params.describe(table.params) if table.params else []:
+            assert f"| `{row['name']}` |" in section, f"[{table.key}] {row['name']}"
+    for model, cls in schema.BY_KEY["contact"].models.items():
+        section = _section(text, f'#### model = "{model}"')
+        for row in params.describe(cls.Params):
+            assert f"| `{row['name']}` |" in section, f"[contact] model {model}: {row['name']}"
+    top = _section(text, "### Top level")
+    assert all(f"| `{key}` |" in top for key in ("duration", "seed"))
+    assert all(f"| `[{key}]` |" in top for key in schema.top_keys() if key in schema.BY_KEY)
     for kind in registry.KINDS:
         for name in registry.names(kind):
             if not plugins_cmd.is_builtin(kind, name):
@@ -37,11 +47,12 @@ def test_reference_has_every_scenario_key_and_every_builtin_parameter():
                 assert f"| `{row['name']}` |" in section, f"{kind} {name}: {row['name']}"
 
 
-def test_a_scenario_key_without_a_description_stops_the_generator(monkeypatch):
-    keys = {**scenario.TABLE_KEYS, "robot": scenario.TABLE_KEYS["robot"] | {"new_key"}}
-    monkeypatch.setattr(scenario, "TABLE_KEYS", keys)
-    with pytest.raises(RuntimeError, match="new_key"):
-        plugins_cmd.reference(builtin=True)
+def test_the_scenario_keys_are_declared_once():
+    """The reference and the loading read the same declaration: apps/plugins_cmd.py keeps no
+    list of the scenario's keys of its own."""
+    source = Path(plugins_cmd.__file__).read_text()
+    for key in ("q0_spread", "input_gain", "control_period", "torso_min_height", "force"):
+        assert f'"{key}"' not in source, key
 
 
 def test_defaults_are_written_as_in_a_scenario_file():

@@ -42,7 +42,7 @@ class PlantPerturbation:
     com_shift: Scale = _per_link("each link's centre of mass moved along the link, towards its children", 0.0, "m")
     length_scale: Scale = _per_link("each link's length (child joints, tips, centre of mass; inertia by the "
                                     "square): one factor or per link", 1.0)
-    friction_scale: float = field(default=1.0, metadata={"help": "the ground's friction coefficient, scaled"})
+    friction_scale: float = field(default=1.0, metadata={"help": "the ground's friction coefficient, scaled", "unit": ""})
 
     def validate(self) -> None:
         for key in ("mass_scale", "inertia_scale", "length_scale", "com_shift"):

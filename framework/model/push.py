@@ -15,57 +15,62 @@ observer learns of it only through the measurements, as the lumped disturbance.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
 
 from ..core.errors import ConfigError
+from ..core.params import build
 from .robot import Robot
 
 
 @dataclass(frozen=True)
 class Push:
-    link: str
-    t: float
-    duration: float
-    force: tuple[float, float, float]
+    """One ``[[push]]`` table."""
+
+    link: str = field(metadata={"help": "a link of the plant's URDF (a wrong name's error lists them)", "unit": ""})
+    t: float = field(metadata={"help": "when the push starts", "unit": "s"})
+    duration: float = field(metadata={"help": "how long it lasts", "unit": "s"})
+    force: tuple[float, ...] = field(metadata={
+        "help": "[fx, fy, fz] in the world frame, at the link's centre of mass", "unit": "N"})
+
+    def validate(self) -> None:
+        for key in ("t", "duration"):
+            value = getattr(self, key)
+            if not (math.isfinite(value) and value >= 0):
+                raise ValueError(f"key '{key}' must be a number of seconds >= 0, got {value!r}")
+        if len(self.force) != 3 or not all(map(math.isfinite, self.force)):
+            raise ValueError(f"key 'force' needs 3 numbers [fx, fy, fz] (N, world frame), got {list(self.force)!r}")
 
     @property
     def end(self) -> float:
         return self.t + self.duration
 
 
-def pushes_from(table, robot: Robot, where: str) -> list[Push]:
-    """The ``[[push]]`` array of a scenario, checked against the plant's links."""
+def pushes_from(table, where: str) -> tuple[Push, ...]:
+    """The ``[[push]]`` array of a scenario (one table alone counts as one push), each row
+    checked by :class:`Push`; :func:`on_links` checks the links against the plant."""
     if table is None:
-        return []
+        return ()
     if isinstance(table, dict):
         table = [table]
     if not isinstance(table, list):
         raise ConfigError("must be an array of tables ([[push]])", where)
-    bodies = {f.name for f in robot.model.frames if f.type == pin.FrameType.BODY and f.parentJoint > 0}
-    out = []
     for i, row in enumerate(table):
-        at = f"{where}[{i}]"
         if not isinstance(row, dict):
-            raise ConfigError("must be a table with link, t, duration, force", at)
-        unknown = sorted(set(row) - {"link", "t", "duration", "force"})
-        if unknown:
-            raise ConfigError("unknown key; allowed: duration, force, link, t", f"{at} {unknown[0]}")
-        link = row.get("link")
-        if link not in bodies:
-            raise ConfigError(f"{link!r} is not a link of the plant; links: {', '.join(sorted(bodies))}", f"{at} link")
-        t, duration = row.get("t"), row.get("duration")
-        for key, value in (("t", t), ("duration", duration)):
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
-                raise ConfigError(f"must be a number of seconds >= 0, got {value!r}", f"{at} {key}")
-        force = row.get("force")
-        if (not isinstance(force, list) or len(force) != 3
-                or not all(isinstance(f, (int, float)) and not isinstance(f, bool) and math.isfinite(f) for f in force)):
-            raise ConfigError(f"needs 3 numbers [fx, fy, fz] (N, world frame), got {force!r}", f"{at} force")
-        out.append(Push(link, float(t), float(duration), tuple(float(f) for f in force)))
-    return out
+            raise ConfigError("must be a table with link, t, duration, force", f"{where}[{i}]")
+    return tuple(build(Push, row, f"{where}[{i}]") for i, row in enumerate(table))
+
+
+def on_links(pushes: tuple[Push, ...], robot: Robot, where: str) -> list[Push]:
+    """``pushes``, each on a link of the plant ``robot``."""
+    bodies = {f.name for f in robot.model.frames if f.type == pin.FrameType.BODY and f.parentJoint > 0}
+    for i, p in enumerate(pushes):
+        if p.link not in bodies:
+            raise ConfigError(f"{p.link!r} is not a link of the plant; links: {', '.join(sorted(bodies))}",
+                              f"{where}[{i}] link")
+    return list(pushes)
 
 
 class PushForces:

@@ -24,8 +24,9 @@ MODELS: dict[str, type[ContactModel]] = {
 }
 
 
-def make_contact(table: dict | None, robot: Robot, where: str = "[contact]") -> ContactModel:
-    """The contact model named by ``table['model']`` (default "compliant") for ``robot``."""
+def contact_params(table: dict | None, where: str = "[contact]"):
+    """(the model class, its Params) of a ``[contact]`` table: ``model`` (default "compliant")
+    and that model's parameters."""
     table = dict(table or {})
     name = table.pop("model", "compliant")
     if name not in MODELS:
@@ -35,7 +36,13 @@ def make_contact(table: dict | None, robot: Robot, where: str = "[contact]") -> 
     unknown = sorted(set(table) - set(allowed))
     if unknown:   # checked here: build() would drop a 'name' silently and not list 'model'
         raise ConfigError(f"unknown key '{unknown[0]}' for model '{name}'; allowed: {', '.join(allowed)}", where)
-    return cls(build(cls.Params, table, where), robot)
+    return cls, build(cls.Params, table, where)
 
 
-__all__ = ["ContactModel", "CompliantContact", "RigidContact", "NoContact", "MODELS", "make_contact"]
+def make_contact(table: dict | None, robot: Robot, where: str = "[contact]") -> ContactModel:
+    """The contact model named by ``table['model']`` (default "compliant") for ``robot``."""
+    cls, params = contact_params(table, where)
+    return cls(params, robot)
+
+
+__all__ = ["ContactModel", "CompliantContact", "RigidContact", "NoContact", "MODELS", "contact_params", "make_contact"]
