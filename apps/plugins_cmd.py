@@ -187,6 +187,10 @@ def reference(builtin: bool = False) -> str:
            "naming another starts from that plugin's `[observers.NAME]` / `[controllers.NAME]` table if the "
            "scenario has one, else from its defaults below. An unknown key, or a value of the wrong type, is an "
            "error that names the file, the table and what is allowed.", "",
+           "A plugin's parameters have one place: the main observer's and controller's are in `[observer]` and "
+           "`[controller]`, and `[observers.NAME]` / `[controllers.NAME]` hold those of the others (`compare`'s "
+           "runs). A file or a `--set` that writes `[observers.NAME]` for the main observer NAME writes "
+           "`[observer]`; a file that gives one key in both places with two values is an error.", "",
            "Defaults of the scenario's own keys are the values a file gets when it leaves the key out "
            "(the built-in scenario's, else the code's). `biped-adrc plugins --describe NAME` shows the "
            "parameters of an installed plugin, third-party ones included.", "",

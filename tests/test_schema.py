@@ -1,9 +1,11 @@
 """The scenario file's one declaration (framework/run/schema.py): it checks a scenario and
-writes the reference, and build() is a few short steps."""
+writes the reference, a plugin's parameters have one place, and build() is a few short
+steps."""
 
 import ast
 import dataclasses
 import inspect
+import json
 from dataclasses import dataclass, field
 
 import pytest
@@ -49,6 +51,55 @@ def test_a_key_added_to_the_declaration_is_taken_and_documented(monkeypatch):
         Scenario.load(None, {"compare.repeats": "x"})
     section = plugins_cmd.reference(builtin=True).split("### [compare]\n", 1)[1]
     assert "| `repeats` | int | `1` |  | how many times |" in section
+
+
+# --- one place for a plugin's parameters --------------------------------------------------------
+
+def test_setting_the_main_controllers_other_table_sets_the_main_controller():
+    """planar-walk-rigid's [controller] is hzd-adrc at 20 rad/s: an override through
+    [controllers.hzd-adrc] reaches it instead of being dropped."""
+    s = Scenario.load("planar-walk-rigid", {"controllers.hzd-adrc.bandwidth": 10.0})
+    assert s.plugin_table("controller")[1]["bandwidth"] == 10.0
+    assert "hzd-adrc" not in s.config["controllers"]                      # one place
+    assert s.plugin_table("controller", "hzd-pd")[1] == {"bandwidth": 20.0}  # compare's other runs as before
+
+
+def test_both_overrides_run_the_same_loop(cli):
+    def run(*extra):
+        res = cli("simulate", "planar-walk-rigid", "--duration", "0.05", *extra, "--json", "-", "--quiet")
+        assert res.returncode == 0, res.stderr
+        return json.loads(res.stdout)["run"]
+    other = run("--set", "controllers.hzd-adrc.bandwidth=10")
+    assert other == run("--set", "controller.bandwidth=10")
+    assert other != run()
+
+
+def test_a_file_that_gives_a_key_in_both_places_with_two_values_is_a_one_line_error(cli, tmp_path):
+    path = tmp_path / "both.toml"
+    path.write_text('[observer]\nname = "gpi"\nbandwidth = 150.0\n[observers.gpi]\nbandwidth = 100.0\n')
+    res = cli("simulate", path, "--duration", "0.01", "--quiet")
+    err = res.stderr.strip()
+    assert res.returncode == 2 and len(err.splitlines()) == 1 and "Traceback" not in err, err
+    assert "both.toml: [observers.gpi] bandwidth: 100.0 here and 150.0 in [observer]" in err and "give it once" in err
+    path.write_text('[observer]\nname = "gpi"\nbandwidth = 150.0\n[observers.gpi]\nbandwidth = 150.0\n')
+    assert Scenario.load(str(path)).plugin_table("observer")[1]["bandwidth"] == 150.0
+
+
+def test_a_files_table_for_the_main_plugin_is_its_table(tmp_path):
+    """A file's [observers.gpi], the built-in scenario's main observer: over the built-in
+    [observer] (a later layer), not under it."""
+    path = tmp_path / "s.toml"
+    path.write_text("[observers.gpi]\nbandwidth = 100.0\n")
+    assert Scenario.load(str(path)).plugin_table("observer") == ("gpi", {"order": 2, "bandwidth": 100.0},
+                                                               f"{path}: [observer]")
+
+
+def test_naming_another_main_plugin_starts_from_its_table_and_later_keys_win():
+    s = Scenario.load(None, {"observer.name": "st", "observer.lipschitz": 500.0})
+    assert s.plugin_table("observer")[1] == {"variant": "observer", "lipschitz": 500.0}
+    s = Scenario.load(None, {"observer.name": "st", "observers.st.lipschitz": 700.0})
+    assert s.plugin_table("observer")[1] == {"variant": "observer", "lipschitz": 700.0}
+    assert Scenario.load(None).plugin_table("observer", "st")[1] == {"variant": "observer", "lipschitz": 300.0}
 
 
 # --- build() in steps ---------------------------------------------------------------------------

@@ -2,6 +2,13 @@
 over both. A later layer's key replaces an earlier one's; a table's selector (a plugin
 table's ``name``, [contact]'s ``model``, run/schema.py) naming another plugin or model starts
 the table afresh, since its other keys were the earlier one's.
+
+A plugin's parameters have one place. The main observer's and controller's are in
+[observer] and [controller]; [observers.NAME] and [controllers.NAME] hold those of the
+others (the runs of ``compare``). So a layer that makes NAME the main one moves its
+[observers.NAME] table into [observer], the layer's own [observer] keys over it; a layer
+that writes [observers.NAME] of the main observer writes [observer], over the earlier
+layers; and a file that gives one key in both places with two values is an error.
 """
 
 from __future__ import annotations
@@ -32,6 +39,11 @@ def merge(base: dict, over: dict) -> dict:
     return out
 
 
+def stacked(base: dict, layer: dict, source: str) -> dict:
+    """The file ``layer`` (read from ``source``) over ``base``, each plugin's parameters in one place."""
+    return _moved_in(merge(base, _in_main_tables(layer, base, source)), layer_wins=False)
+
+
 def set_key(config: dict, dotted: str, value) -> None:
     """Apply a command-line override such as ``observer.bandwidth=60``."""
     keys = dotted.split(".")
@@ -43,6 +55,7 @@ def set_key(config: dict, dotted: str, value) -> None:
     if len(keys) == 2 and _selector(keys[0]) == keys[1] and node.get(keys[1]) != value:
         node.clear()
     node[keys[-1]] = value
+    _moved_in(config, layer_wins=keys[0] in {t.key for t in schema.OTHERS.values()})
 
 
 def parse_value(text: str, key: str = ""):
@@ -54,3 +67,44 @@ def parse_value(text: str, key: str = ""):
         if text[:1] in "[{\"'":
             raise ConfigError(f"TOML syntax error in the value {text!r}: {exc}", f"--set {key}" if key else "--set") from None
         return text
+
+
+def _tables(kind: str) -> tuple[str, str]:
+    """The keys of the main table of ``kind`` and of its others' tables: 'observer', 'observers'."""
+    return schema.MAIN[kind].key, schema.OTHERS[kind].key
+
+
+def _in_main_tables(layer: dict, base: dict, source: str) -> dict:
+    """``layer`` with the keys it gives in [observers.NAME] for the main observer NAME (the
+    one it names, else ``base``'s) in its [observer] instead; a key given in both with two
+    values is an error."""
+    out = dict(layer)
+    for kind in schema.OTHERS:
+        main_key, others_key = _tables(kind)
+        main, others = out.get(main_key, {}), out.get(others_key)
+        if not (isinstance(main, dict) and isinstance(others, dict)):
+            continue
+        name = main.get("name", base.get(main_key, {}).get("name"))
+        own = others.get(name)
+        if not isinstance(own, dict):
+            continue
+        for key, value in own.items():
+            if key in main and main[key] != value:
+                raise ConfigError(f"{value!r} here and {main[key]!r} in [{main_key}], both for the main {kind} "
+                                  f"'{name}': give it once, in [{main_key}]", f"{source}: [{others_key}.{name}] {key}")
+        out[main_key] = {**own, **main}
+        out[others_key] = {n: t for n, t in others.items() if n != name}
+    return out
+
+
+def _moved_in(config: dict, layer_wins: bool) -> dict:
+    """``config`` with each main plugin's [observers.NAME] table moved into [observer]:
+    under its keys, or over them when that table is what the last layer wrote."""
+    for kind in schema.OTHERS:
+        main_key, others_key = _tables(kind)
+        main, others = config.get(main_key), config.get(others_key)
+        if not (isinstance(main, dict) and isinstance(others, dict) and isinstance(others.get(main.get("name")), dict)):
+            continue
+        own = others.pop(main["name"])
+        config[main_key] = {**main, **own} if layer_wins else {**own, **main}
+    return config

@@ -71,7 +71,7 @@ class Scenario:
     def load(cls, path: str | None = None, overrides: dict | None = None) -> "Scenario":
         """``path``: a scenario file, or the name of a shipped one (a file of that name wins);
         None: the built-in paper scenario, which fills whatever a file leaves out."""
-        config = toml.loads(builtin_text(), BUILTIN)
+        config = layers.stacked({}, toml.loads(builtin_text(), BUILTIN), BUILTIN)
         source, base_dir = BUILTIN, None
         if path is not None:
             p, names = Path(path), shipped()
@@ -85,7 +85,7 @@ class Scenario:
                 text = p.read_text()
             except (OSError, UnicodeDecodeError) as exc:
                 raise ConfigError(f"cannot be read ({exc})", str(path)) from None
-            config = layers.merge(config, toml.loads(text, source))
+            config = layers.stacked(config, toml.loads(text, source), source)
             base_dir = p.resolve().parent
         for key, value in (overrides or {}).items():
             layers.set_key(config, key, value)
@@ -128,16 +128,15 @@ class Scenario:
         return pairs
 
     def plugin_table(self, kind: str, name: str | None = None) -> tuple[str, dict, str]:
-        """(name, parameters, where) of the main plugin of ``kind`` (over its [observers.NAME]
-        table, if any), or of the plugin ``name`` (compare's others, from [observers.NAME])."""
-        main_table, others_table = schema.MAIN[kind], schema.OTHERS.get(kind)
+        """(name, parameters, where) of the main plugin of ``kind``, or of the plugin ``name``
+        when it is not the main one (compare's others, from [observers.NAME])."""
+        main_table = schema.MAIN[kind]
         main = self.config.get(main_table.key, {})
-        others = self.config.get(others_table.key, {}) if others_table else {}
         if name is None or name == main.get("name"):
-            name, where = main.get("name"), self.where(main_table.key)
-            table = {**(others.get(name, {}) if isinstance(name, str) else {}), **main}
+            name, table, where = main.get("name"), main, self.where(main_table.key)
         else:
-            table, where = others.get(name, {}), f"{self.source}: [{others_table.key}.{name}]"
+            others = schema.OTHERS[kind].key
+            table, where = self.config.get(others, {}).get(name, {}), f"{self.source}: [{others}.{name}]"
         if not isinstance(name, str):
             raise ConfigError(f"needs a 'name'; installed: {', '.join(registry.names(kind))}", where)
         own = schema.own_keys(main_table)
