@@ -43,6 +43,8 @@ CASES = {
     "contact_not_a_table": ('contact = 3\n', ["s.toml: [contact]", "must be a table"]),
     "perturbation_not_a_table": ('plant_perturbation = 3\n', ["s.toml: [plant_perturbation]", "must be a table"]),
     "observer_not_a_table": ('observer = 3\n', ["s.toml: [observer]", "must be a table"]),
+    "contact_model_a_list": ('[contact]\nmodel = ["rigid"]\n', ["[contact]", "['rigid'] is not allowed", "'compliant'"]),
+    "observer_name_a_list": ('[observer]\nname = ["st"]\n', ["[observer] name", "must be one of: str"]),
     "other_observer_not_a_table": ('[observers]\nst = 3\n', ["s.toml: [observers.st]", "must be a table"]),
     "two_values_in_two_places": ('[controller]\nbandwidth = 20.0\n[controllers.adrc]\nbandwidth = 10.0\n',
                                  ["[controllers.adrc] bandwidth", "10.0 here and 20.0 in [controller]",

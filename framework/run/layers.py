@@ -85,7 +85,7 @@ def _in_main_tables(layer: dict, base: dict, source: str) -> dict:
         if not (isinstance(main, dict) and isinstance(others, dict)):
             continue
         name = main.get("name", base.get(main_key, {}).get("name"))
-        own = others.get(name)
+        own = others.get(name) if isinstance(name, str) else None
         if not isinstance(own, dict):
             continue
         for key, value in own.items():
@@ -103,8 +103,9 @@ def _moved_in(config: dict, layer_wins: bool) -> dict:
     for kind in schema.OTHERS:
         main_key, others_key = _tables(kind)
         main, others = config.get(main_key), config.get(others_key)
-        if not (isinstance(main, dict) and isinstance(others, dict) and isinstance(others.get(main.get("name")), dict)):
+        name = main.get("name") if isinstance(main, dict) else None
+        if not (isinstance(name, str) and isinstance(others, dict) and isinstance(others.get(name), dict)):
             continue
-        own = others.pop(main["name"])
+        own = others.pop(name)
         config[main_key] = {**main, **own} if layer_wins else {**own, **main}
     return config

@@ -29,7 +29,7 @@ def contact_params(table: dict | None, where: str = "[contact]"):
     and that model's parameters."""
     table = dict(table or {})
     name = table.pop("model", "compliant")
-    if name not in MODELS:
+    if not isinstance(name, str) or name not in MODELS:
         raise ConfigError(f"key 'model' = {name!r} is not allowed; allowed: {', '.join(map(repr, MODELS))}", where)
     cls = MODELS[name]
     allowed = ["model", *sorted(cls.Params.__dataclass_fields__)]
