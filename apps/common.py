@@ -15,7 +15,8 @@ from biped_adrc.core import toml
 from biped_adrc.core.errors import ConfigError, UserError
 from biped_adrc.core.extras import optional_module, require
 from biped_adrc.core.logs.formats import format_for_writing
-from biped_adrc.run.scenario import Scenario, parse_value
+from biped_adrc.run.layers import parse_value
+from biped_adrc.run.scenario import Scenario
 
 try:
     from tqdm import tqdm

@@ -38,6 +38,17 @@ CASES = {
     "bad_mode": ('[actuation]\nmode = "all"\n', ["[actuation] mode", "'paper', 'joints'"]),
     "non_hurwitz_gains": ('[observer]\nname = "gpi"\ngains = [1.0, -1.0, 1.0, 1.0, 1.0]\n', ["Hurwitz", "eigenvalues"]),
     "negative_duration": ('duration = -1.0\n', ["duration", "positive"]),
+    "wrong_type_limit": ('[actuation]\nlimit = "high"\n', ["[actuation] limit", "'high' must be one of: float"]),
+    "wrong_type_urdf": ('[robot]\nurdf = 3\n', ["[robot] urdf", "must be a string, got 3"]),
+    "contact_not_a_table": ('contact = 3\n', ["s.toml: [contact]", "must be a table"]),
+    "perturbation_not_a_table": ('plant_perturbation = 3\n', ["s.toml: [plant_perturbation]", "must be a table"]),
+    "observer_not_a_table": ('observer = 3\n', ["s.toml: [observer]", "must be a table"]),
+    "contact_model_a_list": ('[contact]\nmodel = ["rigid"]\n', ["[contact]", "['rigid'] is not allowed", "'compliant'"]),
+    "observer_name_a_list": ('[observer]\nname = ["st"]\n', ["[observer] name", "must be one of: str"]),
+    "other_observer_not_a_table": ('[observers]\nst = 3\n', ["s.toml: [observers.st]", "must be a table"]),
+    "two_values_in_two_places": ('[controller]\nbandwidth = 20.0\n[controllers.adrc]\nbandwidth = 10.0\n',
+                                 ["[controllers.adrc] bandwidth", "10.0 here and 20.0 in [controller]",
+                                  "give it once"]),
 }
 
 
