@@ -355,3 +355,13 @@ def test_tick_labels_of_tables_keep_what_differs():
     assert short_labels(tables) == ["model compliant\nstiffness 5000\ndamping 60",
                                     "model compliant\nstiffness 50000\ndamping 60", "model rigid"]
     assert short_labels([json.dumps([50.0, 0.0, 0.0]), 0.5, "soft"]) == ["[50, 0, 0]", "0.5", "soft"]
+
+
+def test_a_sweep_whose_axes_complete_its_scenario_runs(cli, tmp_path):
+    """[scenario] may hold part of a table the axes fill in (a push's link and time, its force
+    an axis): the base alone is not a whole scenario, and the sweep still runs and records it."""
+    path = write(tmp_path, 'runs = ["gpi+adrc"]\n[scenario]\nduration = 0.2\n"push.link" = "torso"\n"push.t" = 0.05\n'
+                           '"push.duration" = 0.05\n[axes]\n"push.force" = {list = [[0.0, 0.0, 0.0], [50.0, 0.0, 0.0]]}\n')
+    res = cli("sweep", path, "--out", tmp_path / "o", "--quiet")
+    assert res.returncode == 0, res.stderr
+    assert '"push.link" = "torso"' in (tmp_path / "o" / "sweep.toml").read_text()

@@ -68,9 +68,11 @@ class Scenario:
     base_dir: Path | None
 
     @classmethod
-    def load(cls, path: str | None = None, overrides: dict | None = None) -> "Scenario":
+    def load(cls, path: str | None = None, overrides: dict | None = None, check: bool = True) -> "Scenario":
         """``path``: a scenario file, or the name of a shipped one (a file of that name wins);
-        None: the built-in paper scenario, which fills whatever a file leaves out."""
+        None: the built-in paper scenario, which fills whatever a file leaves out. ``check``
+        False: not checked against the schema (a part of a scenario, such as a sweep's base
+        before its axes fill it in)."""
         config = layers.stacked({}, toml.loads(builtin_text(), BUILTIN), BUILTIN)
         source, base_dir = BUILTIN, None
         if path is not None:
@@ -89,7 +91,8 @@ class Scenario:
             base_dir = p.resolve().parent
         for key, value in (overrides or {}).items():
             layers.set_key(config, key, value)
-        schema.check(config, source)
+        if check:
+            schema.check(config, source)
         return cls(config, source, base_dir)
 
     def where(self, table: str, key: str | None = None) -> str:

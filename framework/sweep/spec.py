@@ -128,8 +128,11 @@ class SweepSpec:
         return path
 
     def scenario_of(self, sample: Sample | None = None) -> Scenario:
-        """Sample ``sample``'s scenario; None: the base with the sweep's [scenario] keys only."""
-        return Scenario.load(self.base_path, dict(self.scenario) if sample is None else sample.overrides(self))
+        """Sample ``sample``'s scenario; None: the base with the sweep's [scenario] keys only,
+        which the axes complete (so it is not checked as a whole scenario)."""
+        if sample is None:
+            return Scenario.load(self.base_path, dict(self.scenario), check=False)
+        return Scenario.load(self.base_path, sample.overrides(self))
 
     def as_dict(self) -> dict:
         """The sweep as written (normalised): what sweep.toml keeps and what identifies it."""
