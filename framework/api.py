@@ -13,7 +13,10 @@ deprecation first; a minor version only adds):
   calls:
     * ``Observer``: ``__init__(params, context)``, ``reset(t0, y0) -> Estimate``,
       ``update(t, y, gu) -> Estimate`` (eq. 12's inputs: the measured positions and g(q)u
-      of the command applied over the period that just ended);
+      of the command applied over the period that just ended); ``needs`` (1.3: the
+      sensor channels it needs; a transport without one is refused when the scenario is
+      built) and ``sense(t, sensors)`` (1.3: given, before each reset/update, the channels
+      beyond the joint positions when ``needs`` names any);
     * ``Controller``: ``__init__(params, context)``, ``reset()``,
       ``compute(t, estimate, ref, g_inv) -> u`` (eq. 13's inputs), ``saturated(u_applied)``,
       ``attach(reference)`` (told the run's reference once, before the first tick; 1.2);
@@ -24,14 +27,26 @@ deprecation first; a minor version only adds):
     * ``Transport``: ``__init__(params, context, plant=None)``, the lifecycle ``configure`` /
       ``activate`` / ``deactivate`` / ``cleanup`` with the hooks ``on_configure``,
       ``on_activate``, ``on_deactivate``, ``on_cleanup``, ``on_safe_stop``, the states of
-      ``TransportState``, ``read(deadline=None) -> Measurement`` (``Measurement.t`` = k T for
-      the k-th read; ``deadline``: a paced read's ``time.perf_counter()`` limit),
-      ``write(u)``, ``counters`` (``Counters``); its clock: ``allowed_clocks()`` (the default
-      first, of ``Clock``), ``clock`` (the one it runs on), ``use_clock(name)``; a lockstep
-      backend waits for an answer at most ``LIVENESS_TIMEOUT_S`` before its link is lost; a backend that
-      simulates the robot says so with the classmethod ``needs_plant(params)`` and is built
-      with ``plant``. ``LinkLost`` ends a run with a safe stop, ``PlantDiverged`` as
-      'diverged', ``PlantFell`` as 'fell' (all ``RunEnded``); ``TransportError`` is a transport that cannot start;
+      ``TransportState``; ``read(deadline=None) -> Measurement`` and ``write(u)``, which check
+      that the transport is active, count the reads since activation (``reads``) and stamp
+      the k-th with ``t = k T``, then call the backend's hooks ``on_read(t, deadline) ->
+      Measurement`` and ``on_write(u)`` (1.3; ``deadline``: a paced read's
+      ``time.perf_counter()`` limit, ``answer_by(until, deadline)`` how long to wait for an
+      answer on the transport's clock); ``counters`` (``Counters``); its ``kind`` (1.3),
+      ``SIMULATOR`` (run by simulate, compare, tune --check, sweep, gait check) or ``DEVICE``
+      (run by hil and bench --transport; the default); ``provides`` (1.3: the sensor channels
+      its measurements carry, ``JOINT_POSITIONS`` by default); its clock:
+      ``allowed_clocks()`` (the default first, of ``Clock``), ``clock`` (the one it runs on),
+      ``use_clock(name)``; a lockstep backend waits for an answer at most
+      ``LIVENESS_TIMEOUT_S`` before its link is lost; ``missed_limit(max_missed, period)`` and
+      ``check_max_missed(value)`` (1.3) are the ``max_missed`` watchdog of a link (the periods
+      of 10 ms by default). A backend that simulates the robot says so with the classmethod
+      ``needs_plant(params)`` and is built with ``plant``: of it ``n``, ``t``, ``q``, ``v``,
+      ``tip_forces``, ``step(u, duration, dt)``, ``stable_at(dt)`` and ``max_stable_step()``
+      are the contract (1.3). ``start_emulator()`` (1.3) starts a device's emulator on its
+      own (``biped-adrc emulate``; the base raises ``TransportError``). ``LinkLost`` ends a
+      run with a safe stop, ``PlantDiverged`` as 'diverged', ``PlantFell`` as 'fell' (all
+      ``RunEnded``); ``TransportError`` is a transport that cannot start;
     * ``Tuner``: ``__init__(params, context)``, ``design() -> Design``; optionally
       ``certify(H, L, K, f0) -> dict | None`` (the method's certificate of given gains for
       per-coordinate disturbance bounds: what ``tune --check`` compares with the simulated
@@ -44,7 +59,11 @@ deprecation first; a minor version only adds):
   the helpers the framework itself uses.
 - The data types ``Measurement``, ``Estimate``, ``ReferenceSample`` and ``Design``: their
   fields (float64 arrays in the robot's declared coordinate order, SI units, radians);
-  ``Estimate.y`` (1.2) is the measurement the tick corrected it to.
+  ``Estimate.y`` (1.2) is the measurement the tick corrected it to. A measurement carries
+  its sensor channels by name (1.3): ``Measurement.q`` is ``JOINT_POSITIONS``,
+  ``Measurement.sensors`` the others (a dict, or None), ``Measurement.channels`` all of
+  them; its ground truth (``true_q``, ``true_v``, ``tip_forces``) is no channel and reaches
+  no observer.
 - ``Context``: its fields ``nominal``, ``actuated``, ``input_gain``, ``period``, ``seed``,
   ``base_dir``, ``extras`` and the properties ``n`` and ``m``. Of ``context.nominal`` (the
   controller's robot model) the attributes ``n``, ``names`` and ``tip_names`` and the
@@ -66,10 +85,15 @@ Deprecated in 1.1, working until 2.0 with a DeprecationWarning: ``Transport.free
 (read ``clock``; a subclass that sets it gets ``allowed_clocks() = (Clock.FREE,)``),
 ``Transport.wait_limit`` (the deadline is ``read``'s argument; a ``read(self)`` without one
 is still called, without it), ``Context.plant`` (always None: see ``Transport.plant``).
+
+Deprecated in 1.3, working until 2.0 with a DeprecationWarning when the class is defined: a
+transport that overrides ``read`` or ``write`` itself (checking its own state and stamping
+its own time, as 1.2 taught) still runs as before; override ``on_read`` / ``on_write``.
 """
 
 from __future__ import annotations
 
+from .core.channels import JOINT_POSITIONS
 from .core.clock import LIVENESS_TIMEOUT_S, Clock
 from .core.context import Context
 from .core.controller import Controller
@@ -80,20 +104,22 @@ from .core.params import build as build_params
 from .core.params import describe as describe_params
 from .core.reference import PhaseReference, Reference
 from .core.registry import KINDS as ENTRY_POINT_GROUPS
-from .core.transport import Counters, LinkLost, Transport, TransportError
+from .core.transport import (DEVICE, SIMULATOR, Counters, LinkLost, Transport, TransportError, check_max_missed,
+                             missed_limit)
 from .core.transport import State as TransportState
 from .core.tuner import Design, Tuner
 from .core.types import Estimate, Measurement, ReferenceSample
 
 #: The version of this contract (semantic versioning): a plugin may require ``API_VERSION[0] == 1``.
-API_VERSION = (1, 2)
+API_VERSION = (1, 3)
 
 __all__ = [
     "API_VERSION",
     # plugin base classes, one per kind
     "Observer", "Controller", "Reference", "Transport", "Tuner", "PhaseReference",
-    # the transport's lifecycle, link and clock
-    "TransportState", "Counters", "TransportError", "Clock", "LIVENESS_TIMEOUT_S",
+    # the transport's kind, lifecycle, link, clock and channels
+    "SIMULATOR", "DEVICE", "TransportState", "Counters", "TransportError", "Clock", "LIVENESS_TIMEOUT_S",
+    "missed_limit", "check_max_missed", "JOINT_POSITIONS",
     # what ends a run early
     "RunEnded", "LinkLost", "PlantDiverged", "PlantFell",
     # the values that flow around the loop

@@ -24,9 +24,11 @@ from biped_adrc.core.clock import Clock
 from biped_adrc.core.errors import ConfigError
 from biped_adrc.core.transport import LinkLost, State, TransportError
 from biped_adrc.plugins.transports.can import mit
+from biped_adrc.plugins.transports.can.bus_load import BusLoadWarning, bus_load
 from biped_adrc.plugins.transports.can.emulator import ActuatorEmulator
+from biped_adrc.plugins.transports.can.mit import frame_bits
 from biped_adrc.plugins.transports.can.pipe_bus import PipeBus, socket_pair
-from biped_adrc.plugins.transports.can.transport import BusLoadWarning, CanTransport, bus_load, frame_bits
+from biped_adrc.plugins.transports.can.transport import CanTransport
 from biped_adrc.run.scenario import Scenario, build
 
 SUPPORTED = {"robot.torso": "supported", "contact.model": "none"}

@@ -119,7 +119,7 @@ def test_a_safe_stop_exits_4(monkeypatch, tmp_path, capsys):
     read = SimTransport.read
 
     def losing(self, deadline=None):
-        if self._k == 40:
+        if self.reads == 40:
             raise LinkLost("the robot stopped answering")
         return read(self, deadline)
     monkeypatch.setattr(SimTransport, "read", losing)
@@ -268,7 +268,7 @@ def test_a_run_that_ends_early_leaves_its_bar_where_it_stopped():
     read = exp.transport.read
 
     def losing(deadline=None):
-        if exp.transport._k == 30:
+        if exp.transport.reads == 30:
             raise LinkLost("gone")
         return read(deadline)
     exp.transport.read = losing

@@ -6,6 +6,7 @@ from abc import ABC, abstractmethod
 
 import numpy as np
 
+from .channels import JOINT_POSITIONS
 from .context import Context
 from .types import Estimate
 
@@ -23,6 +24,9 @@ class Observer(ABC):
     #: delay). An observer with lead_ticks > 0 gives Estimate.ahead, its estimate for then,
     #: and the loop computes the command from it and the reference of that tick.
     lead_ticks: int = 0
+    #: The sensor channels it needs (framework/core/channels.py): a transport that lacks one
+    #: is refused when the scenario is built. ``y`` is always the joint positions.
+    needs: tuple[str, ...] = (JOINT_POSITIONS,)
 
     def __init__(self, params, context: Context):
         self.params = params
@@ -31,6 +35,10 @@ class Observer(ABC):
     @abstractmethod
     def reset(self, t0: float, y0: np.ndarray) -> Estimate:
         """Start from the first measurement (velocity and disturbance estimates zero)."""
+
+    def sense(self, t: float, sensors: dict | None) -> None:
+        """Given, before each ``reset``/``update``, the measurement's channels beyond the joint
+        positions (``Measurement.sensors``), when ``needs`` names any."""
 
     @abstractmethod
     def update(self, t: float, y: np.ndarray, gu: np.ndarray) -> Estimate:

@@ -2,6 +2,7 @@
 what ``replay`` feeds other observers with.
 
     meas = read(deadline)                            # positions only (output feedback)
+           (an observer that needs more channels: observer.sense(t, meas.sensors))
     y    = meas.q, a NaN coordinate predicted from the estimate (predicted)
     est  = observer.update(t, y, g(y_prev) u_prev)   # eq. (12), fed the *applied* input
     ref  = schedule.at_tick(k)                       # eq. (14) on the loop's t_k = k T
@@ -24,6 +25,7 @@ from typing import Callable
 
 import numpy as np
 
+from .channels import needs_more
 from .logs.runlog import FLAG_NAN_MEASUREMENT
 from .outcomes import LinkLost
 from .types import Estimate, Measurement
@@ -66,6 +68,8 @@ class Tick:
         closure's cells cost less than an object's attributes."""
         gain_at = self.context.input_gain.at
         update, reset = observer.update, observer.reset
+        if needs_more(observer):
+            read = _sensing(read, observer.sense)
         if getattr(schedule, "needs_state", False):            # a PhaseReference: from the estimate
             at_state = schedule.at_state
             at_tick = None
@@ -113,3 +117,12 @@ class Tick:
             return meas
 
         return run
+
+
+def _sensing(read: Callable, sense: Callable) -> Callable:
+    """``read`` that also gives an observer each measurement's further channels."""
+    def read_and_sense(deadline):
+        meas = read(deadline)
+        sense(meas.t, meas.sensors)
+        return meas
+    return read_and_sense

@@ -1,26 +1,33 @@
 """Transport plugin interface: the loop's only link to a robot, simulated or real.
 
-Shaped like python-can's ``BusABC`` (one small base, backends by name) with the
-lifecycle of a ros2_control hardware component:
+Shaped like python-can's ``BusABC`` (one small base, backends by name; ``recv()`` around a
+backend's ``_recv_internal()``) with the lifecycle of a ros2_control hardware component
+(``read(time, period)``/``write(time, period)`` around the backend's own):
 
     unconfigured --configure--> inactive --activate--> active --deactivate--> inactive
           any --(fault)--> error          inactive --cleanup--> unconfigured
 
-``read``/``write`` are allowed only while active. A backend overrides the ``on_*`` hooks;
-raising in any of them puts the transport into ``error``.
+A backend overrides the ``on_*`` hooks; raising in any lifecycle hook puts the transport into
+``error``. The base owns time and state: ``read``/``write`` refuse a transport that is not
+active, ``read`` counts the reads since activation and stamps the k-th with t = k T, and
+only then call the backend's ``on_read(t, deadline)`` / ``on_write(u)``.
 
 The contract with the loop (framework/core/loop.py):
 
+- ``kind``: a ``simulator`` (the simulated robot behind a sensor model: what ``simulate``,
+  ``compare``, ``tune --check``, ``sweep`` and ``gait check`` run) or a ``device`` (a link to
+  a robot, real or emulated: what ``hil`` and ``bench --transport`` run).
 - ``clock`` (framework/core/clock.py) is the transport's, chosen when it is built from the
   scenario's ``[transport] clock`` among ``allowed_clocks()`` (the first is the default). The
   loop paces a ``realtime`` transport, always; it never reads a clock for the others.
 - ``read(deadline)``: ``deadline`` is the ``time.perf_counter()`` instant by which a paced
   read must return (a late answer is then a missing sample, NaN), None when the clock is not
-  realtime. ``Measurement.t`` is the tick's time on the run's clock: k T for the k-th read
-  since activation, on every backend.
+  realtime; ``answer_by`` is how long a backend then waits. ``Measurement.t`` is the tick's
+  time on the run's clock: k T for the k-th read since activation, on every backend.
+- ``provides``: the sensor channels its measurements carry (framework/core/channels.py).
 - Ground truth stays behind the transport: a backend that simulates the robot (the
   simulator, an emulator) says so with ``needs_plant(params)`` and is then built with the
-  scenario's ``Plant``; the Context that every plugin gets holds none.
+  scenario's plant (``SimulatedRobot``); the Context that every plugin gets holds none.
 - A lost link is ``LinkLost`` (framework/core/outcomes.py): the loop makes a safe stop.
 """
 
@@ -28,16 +35,22 @@ from __future__ import annotations
 
 import enum
 import warnings
-from abc import ABC, abstractmethod
+from abc import ABC
 from dataclasses import asdict, dataclass
+from typing import Protocol
 
 import numpy as np
 
+from .channels import JOINT_POSITIONS
 from .clock import CLOCKS, Clock
 from .context import Context
 from .errors import ConfigError, UserError
 from .outcomes import LinkLost  # noqa: F401  (re-exported: transports raise it from here)
 from .types import Measurement
+
+SIMULATOR = "simulator"
+DEVICE = "device"
+KINDS = (SIMULATOR, DEVICE)
 
 
 class State(enum.Enum):
@@ -68,6 +81,22 @@ def check_max_missed(value) -> None:
         raise ValueError(f"key 'max_missed' must be a positive integer (or absent: 10 ms of periods), got {value!r}")
 
 
+class SimulatedRobot(Protocol):
+    """The plant a backend whose ``needs_plant`` is true is built with (model.plant.Plant is
+    one): the true robot, declared coordinate order. ``step`` raises ``PlantDiverged`` or
+    ``PlantFell`` (framework/core/outcomes.py) when the robot blows up or falls."""
+
+    n: int
+    t: float
+    q: np.ndarray                  # positions (a new array)
+    v: np.ndarray                  # velocities
+    tip_forces: np.ndarray         # (k, 3) world contact forces at the end of the last step
+
+    def step(self, u: np.ndarray, duration: float, dt: float) -> None: ...   # hold u, RK4 sub-steps of ~dt
+    def stable_at(self, dt: float) -> bool: ...
+    def max_stable_step(self) -> float: ...
+
+
 @dataclass
 class Counters:
     frames_sent: int = 0
@@ -81,13 +110,19 @@ class Counters:
 
 
 class Transport(ABC):
-    """One robot link. Subclasses set ``Params`` and implement ``read``/``write``."""
+    """One robot link. Subclasses set ``Params`` and ``kind`` and implement ``on_read`` and
+    ``on_write``."""
 
     Params: type
+    #: ``SIMULATOR`` or ``DEVICE`` (the default: the base's other defaults are a real device's).
+    kind: str = DEVICE
+    #: The sensor channels of its measurements (framework/core/channels.py); a backend whose
+    #: channels depend on its parameters sets them in ``__init__``.
+    provides: tuple[str, ...] = (JOINT_POSITIONS,)
     #: Deprecated (API 1.0): never set now; a paced read gets its deadline as read(deadline).
     read_by: float | None = None
 
-    def __init__(self, params, context: Context, plant=None):
+    def __init__(self, params, context: Context, plant: SimulatedRobot | None = None):
         self.params = params
         self.context = context
         #: The simulated robot, for a backend whose ``needs_plant(params)`` is true; else None.
@@ -96,14 +131,23 @@ class Transport(ABC):
         self.counters = Counters()
         self.fault: str | None = None
         self.clock: Clock = self.allowed_clocks()[0]
+        #: Reads since activation: the k of the read in progress, inside ``on_read``.
+        self.reads = 0
 
     def __init_subclass__(cls, **kwargs):
         super().__init_subclass__(**kwargs)
+        if cls.kind not in KINDS:
+            raise TypeError(f"{cls.__qualname__}.kind = {cls.kind!r}; allowed: {', '.join(map(repr, KINDS))}")
         if "free_running" in cls.__dict__:          # the 1.0 way of saying the clock
             warnings.warn(f"{cls.__qualname__}.free_running is deprecated: override allowed_clocks() "
                           "(framework/core/clock.py) instead", DeprecationWarning, stacklevel=2)
             if cls.__dict__["free_running"] and "allowed_clocks" not in cls.__dict__:
                 cls.allowed_clocks = lambda self: (Clock.FREE,)
+        own = [name for name in ("read", "write") if name in cls.__dict__]   # the 1.2 way of reading and writing
+        if own:
+            warnings.warn(f"{cls.__qualname__} overrides {' and '.join(n + '()' for n in own)}, deprecated since API "
+                          f"1.3 and removed in 2.0: override {' and '.join('on_' + n + '()' for n in own)} instead (the "
+                          "base class then checks the state and stamps t = k T)", DeprecationWarning, stacklevel=3)
 
     # --- what the backend is ---------------------------------------------------------------
     @classmethod
@@ -160,6 +204,7 @@ class Transport(ABC):
         self._transition(State.UNCONFIGURED, self.on_configure, State.INACTIVE)
 
     def activate(self) -> None:
+        self.reads = 0
         self._transition(State.INACTIVE, self.on_activate, State.ACTIVE)
 
     def deactivate(self) -> None:
@@ -183,8 +228,14 @@ class Transport(ABC):
     def on_safe_stop(self) -> None: ...
 
     def _inactive(self) -> RuntimeError:
-        """The error of a read or write outside the active state (backends raise it)."""
+        """The error of a read or write outside the active state."""
         return RuntimeError(f"transport is {self.state.value}; read/write need it active (call open())")
+
+    def start_emulator(self):
+        """The emulator behind this device (a board on a pty, ...), started on its own on the
+        scenario's plant with this transport's settings, for a host elsewhere to reach
+        (``biped-adrc emulate``); stop it with its ``stop()``. The base has none."""
+        raise TransportError(f"the {type(self).__name__} backend has no emulator to start on its own")
 
     def open(self) -> "Transport":
         self.configure()
@@ -216,13 +267,38 @@ class Transport(ABC):
         return until
 
     # --- data -------------------------------------------------------------------------
-    @abstractmethod
     def read(self, deadline: float | None = None) -> Measurement:
-        """The newest measurement, at t = k T for the k-th read since activation. A paced
-        loop gives the ``deadline`` (``time.perf_counter``) by which to return: an answer
-        not in by then is a missing sample (NaN). Raises LinkLost when the robot cannot be
-        reached."""
+        """The newest measurement, at t = k T for the k-th read since activation: the
+        backend's ``on_read(t, deadline)``, once the transport is checked to be active."""
+        if self.state is not State.ACTIVE:
+            raise self._inactive()
+        k = self.reads
+        meas = self.on_read(k * self.period, deadline)
+        self.reads = k + 1
+        return meas
 
-    @abstractmethod
     def write(self, u: np.ndarray) -> None:
-        """Apply the (already saturated) command u until the next write."""
+        """Apply the (already saturated) command u until the next write: the backend's
+        ``on_write(u)``, once the transport is checked to be active."""
+        if self.state is not State.ACTIVE:
+            raise self._inactive()
+        self.on_write(u)
+
+    def on_read(self, t: float, deadline: float | None) -> Measurement:
+        """The backend's read: the measurement of the tick at ``t`` (= k T, ``reads`` = k). A
+        paced loop gives the ``deadline`` (``time.perf_counter``) by which to return: an
+        answer not in by then is a missing sample (NaN). Raises LinkLost when the robot
+        cannot be reached."""
+        raise NotImplementedError(f"{type(self).__qualname__} implements neither on_read nor read")
+
+    def on_write(self, u: np.ndarray) -> None:
+        """The backend's write: apply the (already saturated) command u until the next one."""
+        raise NotImplementedError(f"{type(self).__qualname__} implements neither on_write nor write")
+
+    def answer_by(self, until: float, deadline: float | None) -> float | None:
+        """How long a read waits for its answer: None in lockstep (every answer is awaited,
+        with no limit but LIVENESS_TIMEOUT_S), else the backend's own limit ``until`` or the
+        paced loop's ``deadline`` (None: none), whichever comes first."""
+        if self.clock is Clock.LOCKSTEP:
+            return None
+        return until if deadline is None or until < deadline else deadline

@@ -6,17 +6,27 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .channels import JOINT_POSITIONS
+
 
 @dataclass(slots=True)
 class Measurement:
-    """What a transport reads: time and joint positions only (output feedback, eq. 12)."""
+    """What a transport reads: its time and its sensor channels by name (core/channels.py);
+    today the joint positions only (output feedback, eq. 12)."""
 
     t: float
-    q: np.ndarray
+    q: np.ndarray                          # the "joint_positions" channel: y = q
     # Simulation only: the true state, for estimation-error metrics. None on hardware.
     true_q: np.ndarray | None = None
     true_v: np.ndarray | None = None
     tip_forces: np.ndarray | None = None   # (k, 3) world-frame contact forces, if known
+    # Channels beyond the joint positions, by name (e.g. an IMU's); None: there are none.
+    sensors: dict[str, np.ndarray] | None = None
+
+    @property
+    def channels(self) -> dict[str, np.ndarray]:
+        """Every sensor channel by name, ``joint_positions`` first; no ground truth."""
+        return {JOINT_POSITIONS: self.q, **(self.sensors or {})}
 
 
 @dataclass(slots=True)

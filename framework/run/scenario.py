@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from ..core import params as params_mod
-from ..core import registry, toml
+from ..core import channels, registry, toml
 from ..core.context import Context
 from ..core.errors import ConfigError
 from ..model.contact import make_contact
@@ -411,5 +411,6 @@ def build(scenario: Scenario, observer: str | None = None, controller: str | Non
     else:
         transport = cls(p, context)
     transport.use_clock(cfg.get("transport", {}).get("clock"), scenario.where("transport", "clock"))
+    channels.require(made["observer"], transport, names, scenario.where("observer"))
     return Experiment(scenario, context, plant_robot, made["reference"], made["observer"], made["controller"],
                       transport, saturation, names, q0, v0, mode, plant)

@@ -35,8 +35,8 @@ from multiprocessing.connection import Connection
 
 import numpy as np
 
-from biped_adrc.core.errors import UserError
-from biped_adrc.model.plant import Plant
+from biped_adrc.api import UserError
+from biped_adrc.model.plant import Plant  # beyond the API: the plant is rebuilt in the emulator's process
 
 START_TIMEOUT_S = 60.0          # a cold start imports Pinocchio
 STOP_TIMEOUT_S = 5.0

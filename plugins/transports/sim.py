@@ -18,9 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from biped_adrc.core.clock import Clock
-from biped_adrc.core.transport import State, Transport, TransportError
-from biped_adrc.core.types import Measurement
+from biped_adrc.api import SIMULATOR, Clock, Measurement, Transport, TransportError
 
 
 @dataclass(frozen=True)
@@ -56,6 +54,7 @@ class SimTransport(Transport):
     """The scenario's plant (a :class:`biped_adrc.model.plant.Plant`, already reset)."""
 
     Params = SimParams
+    kind = SIMULATOR
 
     @classmethod
     def needs_plant(cls, params) -> bool:
@@ -69,7 +68,6 @@ class SimTransport(Transport):
 
     def __init__(self, params: SimParams, context, plant=None):
         super().__init__(params, context, plant)
-        self._k = 0
         self._measured = self._commands = None
         self.physics_dt = float(params.physics_dt) if params.physics_dt is not None else float(context.period)
         self._rng = np.random.default_rng(context.seed)
@@ -92,14 +90,11 @@ class SimTransport(Transport):
         self._dropouts = np.random.default_rng([self.context.seed, 2])     # a stream of its own
 
     def on_activate(self) -> None:
-        self._k = 0
         p = self.params
         self._measured = deque(maxlen=p.delay_ticks + 1) if p.delay_ticks else None
         self._commands = deque([np.zeros(self.context.m)] * p.command_delay_ticks) if p.command_delay_ticks else None
 
-    def read(self, deadline: float | None = None) -> Measurement:
-        if self.state is not State.ACTIVE:
-            raise self._inactive()
+    def on_read(self, t: float, deadline: float | None) -> Measurement:
         plant = self.plant
         q = plant.q
         y = q
@@ -116,13 +111,9 @@ class SimTransport(Transport):
             if lost.any():
                 y = np.where(lost, np.nan, y)
         self.counters.frames_received += 1
-        t = self._k * self.period
-        self._k += 1
         return Measurement(t, y if y is not q else q.copy(), q, plant.v, plant.tip_forces)
 
-    def write(self, u: np.ndarray) -> None:
-        if self.state is not State.ACTIVE:
-            raise self._inactive()
+    def on_write(self, u: np.ndarray) -> None:
         if self._commands is not None:             # the command of command_delay_ticks ago acts now
             self._commands.append(np.array(u, dtype=float))
             u = self._commands.popleft()

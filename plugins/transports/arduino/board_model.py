@@ -6,8 +6,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from biped_adrc.model.actuators.dc_motor import DCMotor
-from biped_adrc.model.plant import Plant
+from biped_adrc.model.actuators.dc_motor import DCMotor  # beyond the API: the motors the duties drive
+from biped_adrc.model.plant import Plant  # beyond the API: a board drives every actuated coordinate
 
 from .calibration import Calibration
 

@@ -14,7 +14,7 @@ import time
 
 import numpy as np
 
-from biped_adrc.model.actuators.dc_motor import DCMotor, DCMotorParams
+from biped_adrc.model.actuators.dc_motor import DCMotor, DCMotorParams  # beyond the API: the board's motors
 
 from ..emulator_process import EmulatorProcess
 from .calibration import Calibration

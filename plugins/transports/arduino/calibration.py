@@ -9,8 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
-from biped_adrc.core import toml
-from biped_adrc.core.errors import ConfigError
+from biped_adrc.api import ConfigError
+from biped_adrc.core import toml  # beyond the API: the file is read as scenarios are
 
 ADC_MAX = 1023
 DEFAULT_FILE = Path(__file__).with_name("brat_calibration.toml")

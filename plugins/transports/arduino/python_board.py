@@ -58,8 +58,8 @@ from typing import Callable
 
 import numpy as np
 
-from biped_adrc.core.realtime import fine_timer_slack
-from biped_adrc.model.actuators.dc_motor import DCMotor, DCMotorParams
+from biped_adrc.core.realtime import fine_timer_slack  # beyond the API: the board waits as the paced loop does
+from biped_adrc.model.actuators.dc_motor import DCMotor, DCMotorParams  # beyond the API: the motors the duties drive
 
 from .board_model import BoardPlant
 from .calibration import Calibration

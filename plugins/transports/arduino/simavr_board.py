@@ -40,9 +40,9 @@ from pathlib import Path
 
 import numpy as np
 
-from biped_adrc.core.build_cache import build_dir, build_lock
-from biped_adrc.core.errors import UserError
-from biped_adrc.model.actuators.dc_motor import DCMotor, DCMotorParams
+from biped_adrc.api import UserError
+from biped_adrc.core.build_cache import build_dir, build_lock  # beyond the API: the firmware's build cache
+from biped_adrc.model.actuators.dc_motor import DCMotor, DCMotorParams  # beyond the API: the motors the pins drive
 
 from .board_model import BoardPlant
 from .calibration import Calibration

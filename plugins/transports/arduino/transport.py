@@ -52,89 +52,28 @@ motor, baud and clock (``biped-adrc emulate`` starts one on its own).
 from __future__ import annotations
 
 import errno
-import math
 import select
 import time
-from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Literal
 
 import numpy as np
 import serial
 
-from biped_adrc.core import params as params_mod
-from biped_adrc.core.clock import LIVENESS_TIMEOUT_S, Clock
-from biped_adrc.core.transport import LinkLost, State, Transport, TransportError, check_max_missed, missed_limit
-from biped_adrc.core.types import Measurement
-from biped_adrc.model.actuators.dc_motor import DCMotor, DCMotorParams
+from biped_adrc.api import (DEVICE, LIVENESS_TIMEOUT_S, Clock, LinkLost, Measurement, Transport, TransportError,
+                            build_params, missed_limit)
+from biped_adrc.model.actuators.dc_motor import DCMotor, DCMotorParams  # beyond the API: duty = u / stall torque
 
 from . import protocol
 from .board_process import BoardProcess
+from .board_status import BoardStatus
 from .calibration import ADC_MAX, Calibration
+from .params import SerialParams
 from .protocol import (COMMAND, COMMAND_QUIET, FLAG_WATCHDOG, HELLO, HELLO_ACK, JOINTS, OLDEST_VERSION, POLL, STATE,
                        VERSION, StreamDecoder, encode)
 
-BAUDS = (115_200, 1_000_000)
 HELLO_EVERY = 0.1           # s between HELLOs during the handshake (docs/protocol.md)
-EMULATORS = ("", "python", "simavr")
 KNOWN_FLAGS = 0x0F
 POLL_WAIT = 0.8             # 'poll': a read waits this many periods for the STATE answering its POLL
-
-
-@dataclass(frozen=True)
-class SerialParams:
-    port: str = field(default="", metadata={
-        "help": "serial device of the board, e.g. /dev/ttyACM0 or COM3 (not needed with emulate)"})
-    baud: int = field(default=1_000_000, metadata={
-        "help": "UART rate, 115200 or 1000000: the rate the firmware was built for", "unit": "bit/s"})
-    calibration: str = field(default="", metadata={
-        "help": "potentiometer calibration TOML (docs/protocol.md), relative to the scenario; "
-                "empty = the shipped Brat calibration"})
-    motor: dict = field(default_factory=dict, metadata={
-        "help": "DC-motor parameters (keys of framework/model/actuators/dc_motor.py's DCMotorParams): "
-                "duty = u / stall torque; also the emulated board's motors"})
-    hello_timeout: float = field(default=2.0, metadata={
-        "help": "how long the handshake may take (opening the port resets an UNO)", "unit": "s"})
-    max_missed: int | None = field(default=None, metadata={
-        "help": "this many consecutive reads without a valid STATE is a lost link (the firmware's own "
-                "watchdog stops the motors 50 ms after the last COMMAND); none = the periods in 10 ms, "
-                "at least 2 (2 at 200 Hz, 10 at 1 kHz)"})
-    sample: Literal["reply", "poll"] = field(default="reply", metadata={
-        "help": "'reply': each COMMAND is answered by a STATE, read() returns the answer to the previous "
-                "write (positions one period old); 'poll': read() polls a fresh STATE and write() sends "
-                "an unanswered COMMAND (protocol version 2, docs/protocol.md)"})
-    emulate: str = field(default="", metadata={
-        "help": "'' = a real board on 'port'; 'python' = the Python board emulator, 'simavr' = the "
-                "real firmware on an emulated ATmega328P, each on a pty driving the scenario's plant"})
-
-    def validate(self) -> None:
-        if self.baud not in BAUDS:
-            raise ValueError(f"key 'baud' = {self.baud} is not allowed; allowed: 115200, 1000000")
-        if self.emulate not in EMULATORS:
-            raise ValueError(f"key 'emulate' = {self.emulate!r} is not allowed; allowed: '', 'python', 'simavr'")
-        if not self.emulate and not self.port:
-            raise ValueError("key 'port' is required: the board's serial device (hil --port /dev/ttyACM0, or port = "
-                             "\"/dev/ttyACM0\"); without a robot, an emulated board (hil --emulate, or emulate = "
-                             "\"python\")")
-        if not (self.hello_timeout > 0 and math.isfinite(self.hello_timeout)):
-            raise ValueError(f"key 'hello_timeout' must be a positive number of seconds, got {self.hello_timeout!r}")
-        if not isinstance(self.motor, dict):
-            raise ValueError(f"key 'motor' must be a table of DC-motor parameters, got {self.motor!r}")
-        check_max_missed(self.max_missed)
-
-
-@dataclass
-class BoardStatus:
-    """What the board says about itself: HELLO_ACK, then every STATE."""
-
-    version: int = 0
-    firmware: str = ""
-    flags: int = 0               # of the newest STATE
-    flags_seen: int = 0          # every flag any STATE carried since activation
-    crc_errors: int = 0          # the board's count of corrupt frames since its reset (16-bit)
-    watchdog_trips: int = 0      # STATEs reporting WATCHDOG
-    time_us: int = 0             # the board's clock in the newest STATE
-    time_s: float = 0.0          # the same, unwrapped, since the HELLO_ACK
 
 
 def _open_error(port: str, exc: Exception) -> TransportError:
@@ -157,6 +96,7 @@ class SerialTransport(Transport):
     """The Arduino board of docs/protocol.md, a real one or an emulated one."""
 
     Params = SerialParams
+    kind = DEVICE
 
     @classmethod
     def needs_plant(cls, params: SerialParams) -> bool:
@@ -179,7 +119,7 @@ class SerialTransport(Transport):
         if path is not None and not path.is_absolute() and context.base_dir is not None:
             path = Path(context.base_dir) / path
         self.calibration = Calibration.load(path, joints)
-        self.motor = DCMotor(params_mod.build(DCMotorParams, params.motor, "[transport.motor]"))
+        self.motor = DCMotor(build_params(DCMotorParams, params.motor, "[transport.motor]"))
         self.full_scale = self.motor.full_scale_torque       # duty 1 = the stall torque
         self.port_name = params.port
         self.board = None                                      # the PythonBoard when emulating (kept after the run)
@@ -205,7 +145,6 @@ class SerialTransport(Transport):
         self._state = None
         self._hello_ack = None
         self._misses = 0
-        self._k = 0
         self._dead = False
         self._stopped = False
         self.stale_states = 0                  # 'poll': STATEs answering an earlier POLL, discarded
@@ -262,7 +201,7 @@ class SerialTransport(Transport):
             self._handshake()
             self._rejected0, self._overflows0 = self._decoder.rejected, self._decoder.overflows
             self._send_command((0,) * JOINTS)
-            self._settle(self._clock() + self.params.hello_timeout)
+            self._settle(self.answer_by(self._clock() + self.params.hello_timeout, None))
             if not self._answered:
                 raise TransportError(f"the board on {self.port_name} answered HELLO but no COMMAND within "
                                      f"{self.params.hello_timeout:g} s; check its firmware")
@@ -331,7 +270,7 @@ class SerialTransport(Transport):
             try:
                 self._send_command((0,) * JOINTS)
                 self._stopped = True
-                self._settle(self._clock() + 2 * self.period)
+                self._settle(self.answer_by(self._clock() + 2 * self.period, None))
             except LinkLost:
                 pass
 
@@ -346,9 +285,7 @@ class SerialTransport(Transport):
             self.board.stop()                      # idempotent; kept for inspection after the run
 
     # --- data ---------------------------------------------------------------------------------
-    def read(self, deadline: float | None = None) -> Measurement:
-        if self.state is not State.ACTIVE:
-            raise self._inactive()
+    def on_read(self, t: float, deadline: float | None) -> Measurement:
         now = self._clock()
         if self.params.sample == "poll":
             self._take(self._read_now())             # what arrived since: late answers, discarded
@@ -358,39 +295,40 @@ class SerialTransport(Transport):
             until = now + POLL_WAIT * self.period
         else:
             until = self._await_time + self.period
-        self._settle(until if deadline is None or until < deadline else deadline)
-        t = self._k * self.period
-        self._k += 1
+        self._settle(self.answer_by(until, deadline))
         if self._answered or self._fresh:
             if not self._answered:
                 self.counters.timeouts += 1          # late: the STATE of an earlier COMMAND
             self._misses = 0
             q = self.calibration.to_radians(self._state.fields[:JOINTS])
         else:
-            self.counters.timeouts += 1
-            self._misses += 1
-            if self._misses >= self.max_missed:
-                self.lost_at = self._clock()
-                if self.board is not None:
-                    self.board.raise_ending()
-                raise LinkLost(f"no STATE from the board on {self.port_name} for {self._misses} periods "
-                               f"({self._misses * self.period * 1e3:g} ms); [transport] max_missed sets how many "
-                               "make a lost link")
-            q = np.full(JOINTS, np.nan)
+            q = self._missed_state()
         self._fresh = False
         if self.board is not None:
             true_q, true_v = self.board.truth()
             return Measurement(t, q, true_q, true_v)
         return Measurement(t, q)
 
-    def write(self, u: np.ndarray) -> None:
-        if self.state is not State.ACTIVE:
-            raise self._inactive()
+    def on_write(self, u: np.ndarray) -> None:
         u = np.asarray(u, dtype=float)
         if u.shape != (JOINTS,):
             raise ValueError(f"write needs {JOINTS} torques, got shape {u.shape}")
         self._send_command(protocol.duties(u / self.full_scale),     # NaN -> 0, saturated at +-1
                            answered=self.params.sample == "reply")
+
+    def _missed_state(self) -> np.ndarray:
+        """A read without a valid STATE: NaN positions, counted; ``max_missed`` in a row are a
+        lost link."""
+        self.counters.timeouts += 1
+        self._misses += 1
+        if self._misses >= self.max_missed:
+            self.lost_at = self._clock()
+            if self.board is not None:
+                self.board.raise_ending()
+            raise LinkLost(f"no STATE from the board on {self.port_name} for {self._misses} periods "
+                           f"({self._misses * self.period * 1e3:g} ms); [transport] max_missed sets how many "
+                           "make a lost link")
+        return np.full(JOINTS, np.nan)
 
     # --- bytes ----------------------------------------------------------------------------------
     def _next_seq(self) -> int:
@@ -435,10 +373,10 @@ class SerialTransport(Transport):
         self._bytes_received += len(data)
         return data
 
-    def _settle(self, deadline: float) -> None:
-        """Wait for the STATE awaited: in lockstep until it is in or no answer is coming
-        (``_await``), else until ``deadline``."""
-        if self.clock is Clock.LOCKSTEP:
+    def _settle(self, deadline: float | None) -> None:
+        """Wait for the STATE awaited until ``deadline``; None (lockstep): until it is in or
+        no answer is coming (``_await``)."""
+        if deadline is None:
             self._await()
         else:
             self._pump(deadline)

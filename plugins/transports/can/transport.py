@@ -42,118 +42,25 @@ from __future__ import annotations
 import math
 import time
 import warnings
-from dataclasses import dataclass, field
-from typing import Literal
 
 import can
 import numpy as np
 
-from biped_adrc.core.clock import LIVENESS_TIMEOUT_S, Clock
-from biped_adrc.core.transport import LinkLost, State, Transport, TransportError, check_max_missed, missed_limit
-from biped_adrc.core.types import Measurement
+from biped_adrc.api import (DEVICE, LIVENESS_TIMEOUT_S, Clock, LinkLost, Measurement, Transport, TransportError,
+                            missed_limit)
 
 from . import mit
 from .actuator_process import ActuatorProcess
-from .mit import frame_bits
+from .bus_load import BusLoadWarning, bus_load
+from .params import CanParams
 from .pipe_bus import PipeBus, recv_any, socket_pair
-
-
-class BusLoadWarning(UserWarning):
-    """The frames of one control period need more time than the bus has."""
-
-
-def bus_load(joints: int, period: float, bitrate: float, polled: bool = True, reply_bytes: int = 6,
-             buses: int = 1) -> float:
-    """Fraction of the busiest bus one control period needs: per joint one command (8 bytes)
-    and one reply, twice when polled, the joints spread over ``buses`` buses (the busiest
-    carries ceil(joints / buses)). Above 1 the frames do not fit in the period."""
-    pairs = 2 if polled else 1
-    per_bus = -(-joints // buses)
-    bits = per_bus * pairs * (frame_bits(mit.COMMAND_LENGTH) + frame_bits(reply_bytes))
-    return bits / (bitrate * period)
-
-
-def _opt(help: str, unit: str = "") -> object:
-    return field(default=None, metadata={"help": help, "unit": unit})
-
-
-@dataclass(frozen=True)
-class CanParams:
-    interface: str = field(default="virtual", metadata={
-        "help": "python-can interface: virtual, socketcan, pcan, slcan, kvaser, ..."})
-    channel: str | tuple[str, ...] = field(default="biped-adrc", metadata={
-        "help": "python-can channel (can0 for socketcan; any name on the virtual bus), or a list: one bus "
-                "per group of joints, the joints split in equal consecutive groups (e.g. one leg a bus)"})
-    bitrate: int = field(default=1_000_000, metadata={"help": "CAN bit rate", "unit": "bit/s"})
-    ids: tuple[int, ...] | None = field(default=None, metadata={
-        "help": "CAN id of each actuated joint's motor, in the actuated order; none = 1, 2, ..., m"})
-    host_id: int = field(default=0, metadata={
-        "help": "arbitration id the motors reply on (the firmware's master id)"})
-    model: str = field(default="ak80-6", metadata={
-        "help": f"motor preset: {', '.join(sorted(mit.MODELS))}; sets the packing ranges"})
-    p_min: float | None = _opt("override the model's position range (must match the firmware)", "rad")
-    p_max: float | None = _opt("override the model's position range", "rad")
-    v_min: float | None = _opt("override the model's velocity range", "rad/s")
-    v_max: float | None = _opt("override the model's velocity range", "rad/s")
-    kp_min: float | None = _opt("override the model's kp range", "N m/rad")
-    kp_max: float | None = _opt("override the model's kp range", "N m/rad")
-    kd_min: float | None = _opt("override the model's kd range", "N m s/rad")
-    kd_max: float | None = _opt("override the model's kd range", "N m s/rad")
-    t_min: float | None = _opt("override the model's torque range", "N m")
-    t_max: float | None = _opt("override the model's torque range", "N m")
-    torque_limit: float | None = field(default=None, metadata={
-        "help": "commanded torque is clamped to +-this; none = the model's torque range", "unit": "N m"})
-    directions: tuple[float, ...] | None = field(default=None, metadata={
-        "help": "+1 or -1 per joint: motor axis relative to the robot's coordinate; none = all +1"})
-    offsets: tuple[float, ...] | None = field(default=None, metadata={
-        "help": "robot coordinate at motor position zero, per joint; none = all 0", "unit": "rad"})
-    sample: Literal["poll", "reply"] = field(default="poll", metadata={
-        "help": "'poll': re-send the held command at read time for a fresh position (2 frame pairs "
-                "per joint per period); 'reply': use the replies to the previous write (1 pair, "
-                "positions one period old)"})
-    reply_timeout: float | None = field(default=None, metadata={
-        "help": "a reply later than this after its request is missing; none = half the control period", "unit": "s"})
-    activate_timeout: float = field(default=0.5, metadata={
-        "help": "how long activation waits for every motor to answer enter-motor-mode", "unit": "s"})
-    max_missed: int | None = field(default=None, metadata={
-        "help": "this many consecutive periods without a reply from one joint is a lost link; none = "
-                "the periods in 10 ms, at least 2 (2 at 200 Hz, 10 at 1 kHz)"})
-    emulate: bool = field(default=False, metadata={
-        "help": "run emulated motors in a process of their own, driving the scenario's simulated plant "
-                "(interface 'virtual': the host reaches them over a socket pair per channel)"})
-    emulator_dt: float = field(default=0.001, metadata={
-        "help": "the emulator's physics step (RK4, paced to the wall clock)", "unit": "s"})
-
-    def validate(self) -> None:
-        for key in ("reply_timeout", "torque_limit"):
-            value = getattr(self, key)
-            if value is not None and not (value > 0 and math.isfinite(value)):
-                raise ValueError(f"key '{key}' must be a positive number, got {value!r}")
-        for key in ("activate_timeout", "emulator_dt"):
-            value = getattr(self, key)
-            if not (value > 0 and math.isfinite(value)):
-                raise ValueError(f"key '{key}' must be a positive number, got {value!r}")
-        if self.bitrate <= 0:
-            raise ValueError(f"key 'bitrate' must be a positive number of bit/s, got {self.bitrate}")
-        check_max_missed(self.max_missed)
-        if not 0 <= self.host_id <= 0x7FF:
-            raise ValueError(f"key 'host_id' must be an 11-bit CAN id (0..2047), got {self.host_id}")
-        if self.directions is not None and any(d not in (1.0, -1.0) for d in self.directions):
-            raise ValueError(f"key 'directions' takes +1 or -1 per joint, got {list(self.directions)}")
-        limits = self.limits()
-        if not limits.t_min < 0.0 < limits.t_max:
-            raise ValueError(f"the torque range [{limits.t_min:g}, {limits.t_max:g}] N m must contain zero")
-
-    def limits(self) -> mit.Limits:
-        over = {k: getattr(self, k) for k in ("p_min", "p_max", "v_min", "v_max", "kp_min", "kp_max",
-                                              "kd_min", "kd_max", "t_min", "t_max")}
-        return mit.limits_for(self.model, **over)
 
 
 class CanTransport(Transport):
     """One MIT-mode motor per actuated joint, over python-can (``can.Bus``)."""
 
     Params = CanParams
+    kind = DEVICE
 
     @classmethod
     def needs_plant(cls, params: CanParams) -> bool:
@@ -206,7 +113,6 @@ class CanTransport(Transport):
         self._raw_max = math.floor((self.torque_limit - L.t_min) * self._t_scale + 1e-9)
         self._held = [self._torque_frame(0.0)] * self.m
         self._sent_at = 0.0
-        self._k = 0                            # reads since activation: tick k is at k T
         self._vt = 0.0                         # lockstep: the host's virtual time, stamped on each frame
         self._pending_first = False
 
@@ -229,8 +135,6 @@ class CanTransport(Transport):
             value = getattr(p, key)
             if value is not None and len(value) != self.m:
                 raise TransportError(f"[transport] {key} needs {self.m} values (one per joint), got {len(value)}")
-        if p.emulate and p.interface != "virtual":
-            raise TransportError(f"emulate = true needs interface \"virtual\", got \"{p.interface}\"")
         if p.emulate and self.plant is None:
             raise TransportError("emulate = true needs a simulated plant; none was built for this scenario")
         if p.emulate and p.emulator_dt > self.plant.max_stable_step():
@@ -304,7 +208,6 @@ class CanTransport(Transport):
         self._await_all(timeout, "a zero-torque command")
         self._missed[:] = 0
         self._pending[:] = 0
-        self._k = 0
         self._vt = 0.0
         # 'reply' sampling: the first read returns these replies; 'poll' polls as always.
         self._pending_first = self.params.sample == "reply"
@@ -338,67 +241,67 @@ class CanTransport(Transport):
             self._shutdown_buses()
 
     # --- data -------------------------------------------------------------------------
-    def read(self, deadline: float | None = None) -> Measurement:
-        if self.state is not State.ACTIVE:
-            raise self._inactive()
-        first = self._k == 0
-        t = self._k * self.period
-        self._k += 1
+    def on_read(self, t: float, deadline: float | None) -> Measurement:
         self._vt = t
-        lockstep = self.clock is Clock.LOCKSTEP
         if self._pending_first:
             self._pending_first = False
         else:
-            poll = self.params.sample == "poll"
-            if poll:
-                self._drain()                     # the replies to the last write: superseded
-                # A motor still owing replies (late, or lost) is polled once they are in, or
-                # after a reply timeout (then they are lost): so a late reply can never pass
-                # for the answer to the poll (MIT replies carry no sequence number).
-                owed = np.flatnonzero(self._pending > 0)
-                if owed.size:
-                    self._collect(None if lockstep else time.perf_counter() + self.reply_timeout, owed)
-                    self.counters.timeouts += int(self._pending[owed].sum())
-                    self._pending[owed] = 0
-                self._send_all(self._held)
-            # The first sample has no earlier one to fall back on: it gets activation's patience.
-            timeout = self.params.activate_timeout if first else self.reply_timeout
-            until = self._sent_at + timeout
-            if lockstep:
-                until = None
-            elif not first and deadline is not None and deadline < until:
-                until = deadline
-            got = self._collect(until)
-            missing = [j for j in range(self.m) if j not in got]
-            if missing:
-                if self.emulator is not None:
-                    self.emulator.raise_ending()
-                if not poll:
-                    # Late or lost, the replies still owed are forgotten; a late one may then
-                    # pass for the answer to the next command: a sample one period older.
-                    self._pending[missing] = 0
-                self.counters.timeouts += len(missing)
-                self._missed[missing] += 1
-                self._q[self._coords[missing]] = np.nan
-                worst = int(np.argmax(self._missed))
-                if first or self._missed[worst] >= self.max_missed:
-                    why = f" (emulator: {self.emulator.fault})" if self.emulator and self.emulator.fault else ""
-                    raise LinkLost(f"motor {self.ids[worst]} ({self.context.nominal.names[self._coords[worst]]}) "
-                                   f"has not replied for {self._missed[worst]} period(s) on "
-                                   f"'{self.channels[self.bus_of[worst]]}'{why}; [transport] max_missed sets how "
-                                   "many make a lost link")
-            self._missed[list(got)] = 0
+            self._sample(self.reads == 0, deadline)
         if self.emulator is None:
             return Measurement(t, self._q.copy())
         true_q, true_v = self.emulator.sampled_truth()
         return Measurement(t, self._q.copy(), true_q, true_v)
 
-    def write(self, u: np.ndarray) -> None:
-        if self.state is not State.ACTIVE:
-            raise self._inactive()
+    def on_write(self, u: np.ndarray) -> None:
         held = [self._torque_frame(t) for t in self.direction * np.asarray(u, dtype=float)]
         self._held = held
         self._send_all(held)
+
+    def _sample(self, first: bool, deadline: float | None) -> None:
+        """The joints' positions into ``_q``: polled, or ('reply') the answers to the last write."""
+        poll = self.params.sample == "poll"
+        if poll:
+            self._poll()
+        # The first sample has no earlier one to fall back on: it gets activation's patience.
+        timeout = self.params.activate_timeout if first else self.reply_timeout
+        got = self._collect(self.answer_by(self._sent_at + timeout, None if first else deadline))
+        missing = [j for j in range(self.m) if j not in got]
+        if missing:
+            self._missing(missing, first, poll)
+        self._missed[list(got)] = 0
+
+    def _poll(self) -> None:
+        """Re-send the held command (the torque does not change), for a fresh position."""
+        self._drain()                     # the replies to the last write: superseded
+        # A motor still owing replies (late, or lost) is polled once they are in, or after a
+        # reply timeout (then they are lost): so a late reply can never pass for the answer
+        # to the poll (MIT replies carry no sequence number).
+        owed = np.flatnonzero(self._pending > 0)
+        if owed.size:
+            self._collect(self.answer_by(time.perf_counter() + self.reply_timeout, None), owed)
+            self.counters.timeouts += int(self._pending[owed].sum())
+            self._pending[owed] = 0
+        self._send_all(self._held)
+
+    def _missing(self, missing: list, first: bool, poll: bool) -> None:
+        """Joints that did not answer this tick: NaN, counted; ``max_missed`` misses in a row
+        of one joint (any, at the first read) are a lost link."""
+        if self.emulator is not None:
+            self.emulator.raise_ending()
+        if not poll:
+            # Late or lost, the replies still owed are forgotten; a late one may then pass
+            # for the answer to the next command: a sample one period older.
+            self._pending[missing] = 0
+        self.counters.timeouts += len(missing)
+        self._missed[missing] += 1
+        self._q[self._coords[missing]] = np.nan
+        worst = int(np.argmax(self._missed))
+        if first or self._missed[worst] >= self.max_missed:
+            why = f" (emulator: {self.emulator.fault})" if self.emulator and self.emulator.fault else ""
+            raise LinkLost(f"motor {self.ids[worst]} ({self.context.nominal.names[self._coords[worst]]}) "
+                           f"has not replied for {self._missed[worst]} period(s) on "
+                           f"'{self.channels[self.bus_of[worst]]}'{why}; [transport] max_missed sets how "
+                           "many make a lost link")
 
     def _torque_frame(self, t: float) -> bytes:
         """A pure torque command (p = v = kp = kd = 0): t clamped to +-torque_limit (counted),
@@ -512,7 +415,7 @@ class CanTransport(Transport):
                 msg = bus.recv(0.0)
 
     def _await_all(self, timeout: float, what: str) -> None:
-        got = self._collect(None if self.clock is Clock.LOCKSTEP else time.perf_counter() + timeout)
+        got = self._collect(self.answer_by(time.perf_counter() + timeout, None))
         if len(got) < self.m:
             silent = [self.ids[j] for j in range(self.m) if j not in got]
             raise TransportError(f"motors {silent} did not answer {what} within {timeout:g} s on "
