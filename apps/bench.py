@@ -16,12 +16,14 @@ import pinocchio as pin
 
 from biped_adrc.bench import pacing, physics, sweeps, ticks, tuners
 from biped_adrc.core.errors import ConfigError
+from biped_adrc.core.transport import DEVICE
 from biped_adrc.model.contact.compliant_native import NativeToolchainMissing
 from biped_adrc.model.mjcf import NoTwin
+from biped_adrc.run import transports
 from biped_adrc.run.runner import physics_note, run_scenario, take_realtime_priority
 
-from .common import (Progress, add_realtime_arg, add_scenario_args, check_outputs, format_table, hil_scenario,
-                     load_average, load_scenario, transport_overrides, write_json)
+from .common import (Progress, add_device_args, add_realtime_arg, add_scenario_args, add_transport_arg, check_outputs,
+                     format_table, hil_scenario, load_average, load_scenario, transport_overrides, write_json)
 
 PACING_RATE_HZ = 1000.0
 PACING_DURATION_S = 10.0
@@ -57,17 +59,14 @@ def add_parser(sub) -> None:
                    help="measure the pacing floor: the realtime Pacer with empty ticks at --rate (default "
                         f"{PACING_RATE_HZ:g} Hz) for --duration (default {PACING_DURATION_S:g} s), with --realtime if "
                         "given")
-    p.add_argument("--transport", choices=["serial", "can"],
-                   help="measure this backend's real-time rate, emulated: the hil loop (default scenario: the "
-                        "Brat on a stand) against the Python board or the firmware on simavr (serial), or "
-                        "emulated MIT actuators (can), each in a process of its own, on the realtime clock")
-    p.add_argument("--firmware", choices=["python", "simavr"], default="python",
-                   help="serial: the emulated board (default python)")
-    p.add_argument("--baud", type=int, choices=[115200, 1000000], help="serial baud rate")
+    add_transport_arg(p, "measure this device's real-time rate, emulated: the hil loop (default scenario: the "
+                         "Brat on a stand) against its emulator, on the realtime clock")
+    p.add_argument("--firmware", metavar="NAME",
+                   help="the emulator, for a device with several ([transport] emulate, e.g. python or simavr)")
+    add_device_args(p, ("baud", "sample"))
     p.add_argument("--rate", type=float, metavar="HZ", help="control rate (overrides transport.control_period)")
-    p.add_argument("--sample", choices=["poll", "reply"],
-                   help="sampling: transport.sample of can (docs/can.md) or serial (docs/protocol.md)")
-    p.add_argument("--buses", type=int, metavar="N", help="can: spread the joints over N emulated buses")
+    p.add_argument("--buses", type=int, metavar="N", help="spread the joints over N emulated buses ([transport] "
+                                                          "channel: N names)")
     add_realtime_arg(p)
     p.add_argument("--tuners", action="store_true",
                    help="measure the tuners instead: Riccati (18) for the coupled system, the decoupled and "
@@ -117,18 +116,18 @@ def transport_rate(args, say) -> dict:
     """The hil loop on the emulated backend, on the realtime clock; one row of the rate table."""
     if args.scenario is None:
         args.scenario = hil_scenario()
-    args.emulate = args.firmware if args.transport == "serial" else "python"
+    args.emulate = args.firmware or True
     args.clock = "realtime"
-    extra = transport_overrides(args)
-    if args.sample:
-        extra["transport.sample"] = args.sample
-    if args.transport == "can" and args.buses is not None:
-        if args.buses < 1:
-            raise ConfigError(f"--buses {args.buses}: must be at least 1")
-        extra["transport.channel"] = [f"bench-{i}" for i in range(args.buses)]
-    run = run_scenario(load_scenario(args, extra), realtime=args.realtime)
+    if args.buses is not None and args.buses < 1:
+        raise ConfigError(f"--buses {args.buses}: must be at least 1")
+    buses = [f"bench-{i}" for i in range(args.buses)] if args.buses is not None else None
+    extra = transport_overrides(args, "bench --transport", [("--buses", "channel", buses)])
+    scenario = load_scenario(args, extra)
+    transports.require(scenario, DEVICE, "bench --transport")
+    run = run_scenario(scenario, realtime=args.realtime)
     result = run.result
-    label = args.transport + ("/" + args.firmware if args.transport == "serial" else "")
+    emulator = extra["transport.emulate"]
+    label = args.transport + (f"/{emulator}" if isinstance(emulator, str) else "")
     row = {"backend": label, "status": result["status"], "ended_at_s": result.get("ended_at_s", 0.0),
            **{k: result[k] for k, _, _ in TRANSPORT_COLUMNS}, "safe_stop": result["safe_stop"],
            "period_jitter_median_ms": result.get("period_jitter_median_ms"),

@@ -17,6 +17,7 @@ from biped_adrc.core import toml
 from biped_adrc.core.errors import ConfigError, UserError
 from biped_adrc.core.logs.formats import format_for_writing
 from biped_adrc.run.scenario import Scenario, parse_value
+from biped_adrc.run.transports import flag_overrides
 
 # No tqdm monitor thread: a process with a thread of its own cannot fork safely, and a
 # sweep's local pool forks its workers (biped_adrc.sweep.executors).
@@ -100,24 +101,47 @@ def add_realtime_arg(p) -> None:
                         "above its emulators (needs root or CAP_SYS_NICE)")
 
 
-def transport_overrides(args) -> dict:
-    """Scenario overrides from the transport flags of hil and bench --transport."""
-    extra = {"transport.name": args.transport}
-    for flag, key in (("port", "port"), ("baud", "baud"), ("interface", "interface"), ("channel", "channel"),
-                      ("bitrate", "bitrate"), ("clock", "clock")):
-        if getattr(args, flag, None) is not None:
-            extra[f"transport.{key}"] = getattr(args, flag)
+#: The transport flags of hil and bench --transport, each the [transport] key of its name.
+TRANSPORT_FLAGS = ("port", "baud", "interface", "channel", "bitrate", "sample", "emulate")
+
+
+#: Flags of a device's [transport] keys: metavar, type, what the key is.
+DEVICE_KEYS = {
+    "port": ("PORT", str, "the device's serial port, e.g. /dev/ttyACM0"),
+    "baud": ("B", int, "the serial line's rate, bit/s"),
+    "interface": ("NAME", str, "the python-can interface, e.g. socketcan, pcan, virtual"),
+    "channel": ("NAME", str, "the bus, e.g. can0"),
+    "bitrate": ("BITS", int, "the bus's bit rate, bit/s"),
+    "sample": ("HOW", str, "how a read samples the robot, e.g. poll or reply"),
+}
+
+
+def add_transport_arg(p, help: str, required: bool = False) -> None:
+    p.add_argument("--transport", metavar="NAME", required=required,
+                   help=f"{help}: a transport of kind 'device', by name (an unknown one's error lists the installed "
+                        "ones, as 'biped-adrc plugins' does)")
+
+
+def add_device_args(p, keys=("port", "baud", "interface", "channel", "bitrate")) -> None:
+    """Flags that set the chosen device's [transport] key of their name (an error for a
+    device without that key)."""
+    for key in keys:
+        metavar, kind, what = DEVICE_KEYS[key]
+        p.add_argument(f"--{key}", metavar=metavar, type=kind, help=f"[transport] {key}: {what}")
+
+
+def transport_overrides(args, command: str, more=()) -> dict:
+    """Scenario overrides from the transport flags of hil and bench --transport (``more``:
+    further (flag, key, value) triples), for the device ``args.transport``."""
+    flags = [(f"--{key}", key, getattr(args, key, None)) for key in TRANSPORT_FLAGS]
+    extra = {"transport.name": args.transport, **flag_overrides(args.transport, command, [*flags, *more])}
+    if getattr(args, "clock", None) is not None:
+        extra["transport.clock"] = args.clock
     if args.rate is not None:
         if not (args.rate > 0 and math.isfinite(args.rate)):
             raise ConfigError(f"--rate {args.rate}: must be a positive number of Hz")
         extra["transport.control_period"] = 1.0 / args.rate
-    if args.emulate:
-        if args.transport == "can":
-            extra["transport.emulate"] = True
-            extra.setdefault("transport.interface", "virtual")
-        else:
-            extra["transport.emulate"] = args.emulate
-    elif getattr(args, "clock", None) == "lockstep":
+    if not args.emulate and getattr(args, "clock", None) == "lockstep":
         raise ConfigError("--clock lockstep needs --emulate: a real device runs on the wall clock")
     return extra
 

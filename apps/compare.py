@@ -5,6 +5,8 @@ from __future__ import annotations
 from biped_adrc.analysis.metrics import COLUMNS, WALK_COLUMNS
 from biped_adrc.core import registry
 from biped_adrc.core.errors import ConfigError
+from biped_adrc.core.transport import SIMULATOR
+from biped_adrc.run import transports
 from biped_adrc.run.comparison import RUNS, compare
 
 from .common import Progress, add_scenario_args, check_outputs, format_table, load_scenario, write_json
@@ -35,6 +37,7 @@ def add_parser(sub) -> None:
 def main(args) -> int:
     check_outputs({"--json": args.json}, {"--plots": args.plots, "--log": args.log})
     scenario = load_scenario(args)
+    transports.require(scenario, SIMULATOR, "compare")
     installed = registry.names("observer")
     for name in args.observer:
         if name not in installed:

@@ -5,12 +5,15 @@ from __future__ import annotations
 
 import numpy as np
 
+from biped_adrc.core.transport import SIMULATOR
 from biped_adrc.hzd.design import DesignSpec, GaitDesign
 from biped_adrc.hzd.figures import gait_figures
 from biped_adrc.hzd.gait import Gait, VirtualConstraints, resolve_gait
 from biped_adrc.hzd.poincare import describe, return_map
 from biped_adrc.hzd.stance import PinnedStance
 from biped_adrc.model.robot import Robot
+from biped_adrc.run import transports
+from biped_adrc.run.scenario import Scenario
 
 from .common import Progress, check_outputs, make_parent, set_overrides, write_json
 
@@ -102,6 +105,7 @@ def check(args) -> int:
     check_outputs({"--json": args.json})
     path = resolve_gait(args.gait)
     overrides = set_overrides({"reference.gait": str(path.resolve())}, args.overrides)
+    transports.require(Scenario.load(args.scenario, overrides), SIMULATOR, "gait check")
     bar = Progress("gait check", not args.quiet)
     try:
         result = return_map(args.scenario, overrides, progress=lambda what, done: bar(done))

@@ -4,15 +4,18 @@ from __future__ import annotations
 
 from biped_adrc.analysis.metrics import COLUMNS
 from biped_adrc.core.logs.runlog import ENDINGS
+from biped_adrc.core.transport import DEVICE
+from biped_adrc.run import transports
 from biped_adrc.run.runner import run_scenario
 
-from .common import (Progress, add_realtime_arg, add_scenario_args, check_outputs, format_table, hil_scenario,
-                     load_scenario, print_events, run_exit, transport_overrides, write_json)
+from .common import (Progress, add_device_args, add_realtime_arg, add_scenario_args, add_transport_arg, check_outputs,
+                     format_table, hil_scenario, load_scenario, print_events, run_exit, transport_overrides,
+                     write_json)
 
 
 def add_parser(sub) -> None:
-    p = sub.add_parser("hil", help="run a scenario on a hardware transport (serial Arduino, CAN)",
-                       description="Run the control loop against a robot over a hardware transport. Default "
+    p = sub.add_parser("hil", help="run a scenario on a device: a robot over its link, or its emulator",
+                       description="Run the control loop against a robot over a device transport. Default "
                                    "scenario: the Lynxmotion Brat on a stand (framework/run/scenarios/brat_hil.toml). "
                                    "A real device runs paced to the wall clock at the scenario's control period. "
                                    "Without a robot, --emulate runs an emulated board or actuators coupled to the "
@@ -28,16 +31,13 @@ def add_parser(sub) -> None:
                               "measured positions (run.against). Exit status 3: diverged, 4: safe stop. See "
                               "docs/hardware.md, docs/can.md, docs/backends.md.")
     add_scenario_args(p, default="the Brat on a stand", duration="length of the run, s (overrides 'duration')")
-    p.add_argument("--transport", choices=["serial", "can"], required=True, help="the backend")
-    p.add_argument("--port", help="serial device, e.g. /dev/ttyACM0 (serial)")
-    p.add_argument("--baud", type=int, choices=[115200, 1000000], help="serial baud rate (serial)")
-    p.add_argument("--interface", help="python-can interface, e.g. socketcan, pcan, virtual (can)")
-    p.add_argument("--channel", help="CAN channel, e.g. can0 (can)")
-    p.add_argument("--bitrate", type=int, help="CAN bitrate, bit/s (can)")
+    add_transport_arg(p, "the device", required=True)
+    add_device_args(p)
     p.add_argument("--rate", type=float, metavar="HZ", help="control rate (overrides transport.control_period)")
-    p.add_argument("--emulate", nargs="?", const="python", choices=["python", "simavr"],
-                   help="no robot: serial -> an emulated board ('python', the default, or 'simavr' running the "
-                        "real firmware); can -> emulated actuators; each in a process of its own")
+    p.add_argument("--emulate", nargs="?", const=True, metavar="NAME",
+                   help="no robot: the device emulated on the simulated robot ([transport] emulate: true, or NAME for a "
+                        "device with several emulators, e.g. simavr to run a board's real firmware; 'biped-adrc "
+                        "plugins --describe DEVICE' lists them)")
     p.add_argument("--clock", choices=["lockstep", "realtime"],
                    help="with --emulate: 'lockstep' (default: one control period per command, deterministic) or "
                         "'realtime' (paced to the wall clock); a real device is always realtime")
@@ -51,7 +51,8 @@ def main(args) -> int:
     check_outputs({"--json": args.json, "--log": args.log})
     if args.scenario is None:
         args.scenario = hil_scenario()
-    scenario = load_scenario(args, transport_overrides(args))
+    scenario = load_scenario(args, transport_overrides(args, "hil"))
+    transports.require(scenario, DEVICE, "hil")
     run = run_scenario(scenario, progress=Progress(f"hil {args.transport}", not args.quiet), log_path=args.log,
                        realtime=args.realtime)
     result = run.result

@@ -8,9 +8,10 @@ import textwrap
 
 from biped_adrc.core import params, registry
 from biped_adrc.core.errors import ConfigError
+from biped_adrc.core.transport import KINDS as TRANSPORT_KINDS
 from biped_adrc.model import fall, perturbation, push
 from biped_adrc.model.contact import MODELS as CONTACT_MODELS
-from biped_adrc.run import scenario
+from biped_adrc.run import scenario, transports
 
 from .common import write_json
 
@@ -174,10 +175,12 @@ def main(args) -> int:
                for kind in registry.KINDS}
     write_json(args.json, listing)
     if not args.quiet and args.json != "-":
+        of_kind = {name: kind for kind in TRANSPORT_KINDS for name in transports.names_of(kind)}
         for kind, entries in listing.items():
             print(f"{kind}s ({registry.KINDS[kind]}):")
             for name, value in entries.items():
-                print(f"  {name:<12} {value}")
+                note = f"{of_kind.get(name, '?'):<10}" if kind == "transport" else ""
+                print(f"  {name:<12} {note}{value}")
     return 0
 
 

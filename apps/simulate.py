@@ -5,7 +5,8 @@ from __future__ import annotations
 import sys
 
 from biped_adrc.analysis import metrics
-from biped_adrc.core.errors import ConfigError
+from biped_adrc.core.transport import SIMULATOR
+from biped_adrc.run import transports
 from biped_adrc.run.runner import run_label, run_note, run_scenario
 
 from .common import (Progress, add_live_args, add_scenario_args, check_outputs, format_table, live_session,
@@ -14,10 +15,11 @@ from .common import (Progress, add_live_args, add_scenario_args, check_outputs, 
 
 def add_parser(sub) -> None:
     p = sub.add_parser("simulate", help="run one scenario and print its metrics",
-                       description="Run one scenario (default: the paper's simulation) on the simulator and print "
-                                   "the run's metrics. --observer/--controller choose other plugins with the "
-                                   "scenario's [observers.NAME]/[controllers.NAME] tables, as compare runs them. "
-                                   "For a robot over a serial or CAN link use 'biped-adrc hil'.",
+                       description="Run one scenario (default: the paper's simulation) on a simulator (its "
+                                   "[transport], a transport of kind 'simulator') and print the run's metrics. "
+                                   "--observer/--controller choose other plugins with the scenario's "
+                                   "[observers.NAME]/[controllers.NAME] tables, as compare runs them. For a device "
+                                   "(a robot over its link, or its emulator) use 'biped-adrc hil'.",
                        epilog="The metrics: estimation and tracking ultimate bounds (the last second), convergence "
                               "time, RMS tracking, peak |u|, time saturated, total variation of u, stance slip "
                               "(docs/reproduction.md). JSON: "
@@ -37,10 +39,7 @@ def main(args) -> int:
     check_outputs({"--json": args.json, "--log": args.log}, {"--plots": args.plots})
     extra = {"transport.clock": "realtime"} if args.meshcat else {}
     scenario = load_scenario(args, extra)
-    name = scenario.config.get("transport", {}).get("name")
-    if name != "sim":
-        raise ConfigError(f"[transport] name = {name!r}: simulate runs the simulator ('sim'); "
-                          "for a robot over a serial or CAN link use 'biped-adrc hil'")
+    transports.require(scenario, SIMULATOR, "simulate")
     observer = args.observer or scenario.config["observer"]["name"]
     controller = args.controller or scenario.config["controller"]["name"]
     label = run_label(observer, controller)

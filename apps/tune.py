@@ -7,7 +7,9 @@ import numpy as np
 from biped_adrc.analysis import certificate_check, metrics
 from biped_adrc.core import loop
 from biped_adrc.core.errors import ConfigError
+from biped_adrc.core.transport import SIMULATOR
 from biped_adrc.core.tuner import make_tuner
+from biped_adrc.run import transports
 from biped_adrc.run.scenario import build
 
 from .common import Progress, add_scenario_args, check_outputs, load_scenario, make_parent, write_json
@@ -46,6 +48,8 @@ def _first(value):
 def main(args) -> int:
     check_outputs({"--json": args.json, "--gains-out": args.gains_out})
     scenario = load_scenario(args)
+    if args.check:
+        transports.require(scenario, SIMULATOR, "tune --check")
     exp = build(scenario)
     tuner, method = make_tuner(scenario, exp.context, args.method)
     bar = tuner.progress = Progress(method, not args.quiet)

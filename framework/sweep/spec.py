@@ -42,6 +42,8 @@ import numpy as np
 
 from ..core import registry, toml
 from ..core.errors import ConfigError, UserError
+from ..core.transport import SIMULATOR
+from ..run import transports
 from ..run.runner import run_label
 from ..run.scenario import Scenario, build
 
@@ -216,6 +218,9 @@ def check_keys(spec: SweepSpec, where: str) -> None:
     except UserError as exc:
         message = exc.message if isinstance(exc, ConfigError) else str(exc)
         raise ConfigError(message, f"{where}: {_culprit(spec, sample)}") from None
+    transports.require(spec.scenario_of(), SIMULATOR, "sweep")
+    for name in {point["transport.name"] for point in spec.grid if "transport.name" in point}:
+        transports.check_kind(name, SIMULATOR, "sweep", f"{where}: [axes] transport.name")
 
 
 def _culprit(spec: SweepSpec, sample: Sample) -> str:
