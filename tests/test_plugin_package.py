@@ -165,3 +165,97 @@ def test_zoh_leso_is_the_gpi_observer_of_order_zero(leso_installed):
         for x, z in ((a.q, b.q), (a.v, b.v), (a.rho, b.rho)):
             np.testing.assert_allclose(x, z, rtol=1e-7, atol=1e-9)
     assert np.max(np.abs(a.rho)) > 1.0          # the comparison saw a disturbance estimate, not zeros
+
+
+# --- the package's transports: a simulator and a device -------------------------------------
+
+def test_the_package_registers_a_simulator_and_a_device():
+    text = (PACKAGE / "pyproject.toml").read_text()
+    assert '[project.entry-points."biped_adrc.transports"]' in text
+    assert 'lowpass-sim = "biped_adrc_leso.lowpass_sim:LowPassSim"' in text
+    assert 'udp = "biped_adrc_leso.udp_device:UdpDevice"' in text
+
+
+def _run(res) -> dict:
+    return _json(res)["run"]
+
+
+def test_simulate_runs_the_package_simulator(cli, leso_installed):
+    sim = _run(cli("simulate", "brat-hil", "--duration", "1", "--json", "-"))
+    lagged = _run(cli("simulate", "brat-hil", "--set", "transport.name=lowpass-sim", "--duration", "1", "--json", "-"))
+    exact = _run(cli("simulate", "brat-hil", "--set", "transport.name=lowpass-sim", "--set", "transport.time_constant=0",
+                     "--duration", "1", "--json", "-"))
+    assert exact == sim                                  # no lag: the built-in simulator's run, to the bit
+    assert lagged["status"] == "completed" and lagged["estimation_bound"] > 5 * sim["estimation_bound"]
+
+
+def test_hil_runs_the_package_device_in_lockstep(cli, leso_installed):
+    argv = ("hil", "--transport", "udp", "--emulate", "--duration", "1", "--json", "-")
+    first, second = _run(cli(*argv)), _run(cli(*argv))
+    assert first == second and first["clock"] == "lockstep" and first["safe_stop"] is None
+    sim = _run(cli("simulate", "brat-hil", "--duration", "1", "--json", "-"))
+    # One period of the plant per SAMPLE under the held COMMAND: the simulator's trajectory.
+    assert {k: first[k] for k in sim} == sim
+    # HELLO, a SAMPLE and a COMMAND a tick, the zero COMMANDs of the close's safe stop and deactivation.
+    assert first["frames_sent"] == 1 + 2 * 201 + 2 and first["timeouts"] == 0
+
+
+def test_each_command_refuses_the_package_transport_of_the_other_kind(cli, leso_installed):
+    for argv, words in ((["hil", "--transport", "lowpass-sim"], "'lowpass-sim' is a simulator; hil runs a device"),
+                        (["simulate", "--set", "transport.name=udp"], "'udp' is a device; simulate runs a simulator")):
+        res = cli(*argv, "--duration", "0.1")
+        assert res.returncode == 2 and words in res.stderr and res.stderr.strip().count("\n") == 0, res.stderr
+
+
+def test_bench_measures_the_package_device_on_the_wall_clock(cli, leso_installed):
+    out = _json(cli("bench", "--transport", "udp", "--duration", "0.3", "--set", "transport.max_missed=100",
+                    "--json", "-"))["transport"]
+    assert out["backend"] == "udp" and out["status"] == "completed" and out["ticks"] == 61
+
+
+def _device(**table):
+    from biped_adrc.run.scenario import Scenario, build
+    return build(Scenario.load("brat-hil", {"transport": {"name": "udp", "emulate": True, **table}, "duration": 1.0}))
+
+
+class SilenceAt:
+    """A tick hook: the emulated device of ``transport`` stops answering after tick ``k``."""
+
+    def __init__(self, transport, k: int):
+        self.transport, self.k = transport, k
+
+    def on_tick(self, k, meas, tick):
+        if k == self.k:
+            self.transport.emulator.silent = True
+
+
+def test_a_lost_link_is_a_safe_stop_on_the_host_and_the_device_holds_zero(leso_installed):
+    from biped_adrc.core import loop
+    exp = _device(max_missed=3)
+    log = loop.run(exp, hooks=[SilenceAt(exp.transport, 50)])
+    stop = [e for e in log.events if e["kind"] == "safe_stop"]
+    assert len(stop) == 1 and stop[0]["t"] == pytest.approx(53 * 0.005) and "for 3 periods" in stop[0]["detail"]
+    device = exp.transport.emulator
+    assert not device.held.any() and device.watchdog_trips == 0     # the host's safe stop: a zero COMMAND
+
+
+def test_the_device_watchdog_stops_its_robot_when_commands_stop(leso_installed):
+    exp = _device(watchdog=0.02)
+    tr = exp.transport
+    with tr:
+        tr.read()
+        tr.write(np.full(exp.context.m, 0.1))
+        for _ in range(4):
+            tr.read()
+            assert tr.emulator.held.any()               # 5, 10, 15, 20 ms since the COMMAND
+        tr.read()
+        assert not tr.emulator.held.any() and tr.emulator.watchdog_trips == 1
+
+
+def test_a_device_that_does_not_answer_cannot_start_and_has_no_emulator_of_its_own(cli, leso_installed):
+    res = cli("hil", "--transport", "udp", "--set", 'transport.address="127.0.0.1:9"', "--set",
+              "transport.hello_timeout=0.2", "--duration", "0.1")
+    assert res.returncode == 2 and "the device at udp://127.0.0.1:9" in res.stderr, res.stderr
+    assert res.stderr.strip().count("\n") == 0
+    with pytest.raises(api.TransportError, match="the UdpDevice backend has no emulator to start on its own"):
+        _device().transport.start_emulator()
