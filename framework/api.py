@@ -4,7 +4,8 @@
 
 A plugin package imports ``biped_adrc.api`` and nothing else from ``biped_adrc``; the
 modules behind it may be reorganised, this surface stays. docs/plugins.md is the guide,
-docs/examples/biped-adrc-leso/ a complete out-of-tree observer.
+docs/examples/biped-adrc-leso/ a complete out-of-tree package (an observer, a simulator and
+a device).
 
 What is stable (changed only with a new major version of ``API_VERSION``, and then with a
 deprecation first; a minor version only adds):
@@ -41,9 +42,9 @@ deprecation first; a minor version only adds):
       ``LIVENESS_TIMEOUT_S`` before its link is lost; ``missed_limit(max_missed, period)`` and
       ``check_max_missed(value)`` (1.3) are the ``max_missed`` watchdog of a link (the periods
       of 10 ms by default). A backend that simulates the robot says so with the classmethod
-      ``needs_plant(params)`` and is built with ``plant``: of it ``n``, ``t``, ``q``, ``v``,
-      ``tip_forces``, ``step(u, duration, dt)``, ``stable_at(dt)`` and ``max_stable_step()``
-      are the contract (1.3). ``start_emulator()`` (1.3) starts a device's emulator on its
+      ``needs_plant(params)`` and is built with ``plant``, a ``SimulatedRobot`` (1.3: ``n``,
+      ``t``, ``q``, ``v``, ``tip_forces``, ``step(u, duration, dt)``, ``stable_at(dt)``,
+      ``max_stable_step()``). ``start_emulator()`` (1.3) starts a device's emulator on its
       own (``biped-adrc emulate``; the base raises ``TransportError``). ``LinkLost`` ends a
       run with a safe stop, ``PlantDiverged`` as 'diverged', ``PlantFell`` as 'fell' (all
       ``RunEnded``); ``TransportError`` is a transport that cannot start;
@@ -104,8 +105,8 @@ from .core.params import build as build_params
 from .core.params import describe as describe_params
 from .core.reference import PhaseReference, Reference
 from .core.registry import KINDS as ENTRY_POINT_GROUPS
-from .core.transport import (DEVICE, SIMULATOR, Counters, LinkLost, Transport, TransportError, check_max_missed,
-                             missed_limit)
+from .core.transport import (DEVICE, SIMULATOR, Counters, LinkLost, SimulatedRobot, Transport, TransportError,
+                             check_max_missed, missed_limit)
 from .core.transport import State as TransportState
 from .core.tuner import Design, Tuner
 from .core.types import Estimate, Measurement, ReferenceSample
@@ -119,7 +120,7 @@ __all__ = [
     "Observer", "Controller", "Reference", "Transport", "Tuner", "PhaseReference",
     # the transport's kind, lifecycle, link, clock and channels
     "SIMULATOR", "DEVICE", "TransportState", "Counters", "TransportError", "Clock", "LIVENESS_TIMEOUT_S",
-    "missed_limit", "check_max_missed", "JOINT_POSITIONS",
+    "missed_limit", "check_max_missed", "JOINT_POSITIONS", "SimulatedRobot",
     # what ends a run early
     "RunEnded", "LinkLost", "PlantDiverged", "PlantFell",
     # the values that flow around the loop

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from biped_adrc.api import SIMULATOR, Clock, Measurement, Transport, TransportError
+from biped_adrc.api import SIMULATOR, Clock, Measurement, SimulatedRobot, Transport, TransportError
 
 
 @dataclass(frozen=True)
@@ -48,7 +48,7 @@ class LowPassSim(Transport):
     def clock_note(self) -> str:
         return "this simulator runs free"
 
-    def __init__(self, params: LowPassParams, context, plant=None):
+    def __init__(self, params: LowPassParams, context, plant: SimulatedRobot | None = None):
         super().__init__(params, context, plant)
         tau = params.time_constant
         self.gain = 1.0 - math.exp(-context.period / tau) if tau > 0 else None      # None: no lag
