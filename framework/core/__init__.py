@@ -1,7 +1,7 @@
 """The loop and its contracts: what every run is, whatever robot or link it runs on.
 
 - values: ``types`` (Measurement, Estimate, ReferenceSample), ``errors``, ``outcomes`` (what ends
-  a run), ``clock``;
+  a run), ``clock``, ``channels`` (sensor channels by name);
 - parameters and plugins: ``params`` (frozen dataclasses from TOML tables), ``toml``,
   ``registry`` (plugins by entry-point name), ``context`` (what every plugin is built with);
 - the plugin bases: ``observer``, ``controller``, ``reference``, ``transport``, ``tuner``, and

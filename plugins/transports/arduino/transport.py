@@ -32,9 +32,10 @@ every byte it answered has arrived, when no STATE is coming (a corrupt frame, a 
 board: a missing sample at once) -- with no deadline but the liveness timeout. The bytes
 are the same; only the waiting changes.
 
-Measurement time: ``t = k T`` for the k-th read since activation -- the loop's own
-schedule (the Pacer starts tick k at t0 + k T and the reference is sampled at k T), so it
-is monotonic whatever the board's clock does. The positions are older than that: in
+Measurement time: ``t = k T`` for the k-th read since activation, stamped by the base class
+(this backend's hooks are ``on_read`` and ``on_write``) -- the loop's own schedule (the
+Pacer starts tick k at t0 + k T and the reference is sampled at k T), so it is monotonic
+whatever the board's clock does. The positions are older than that: in
 ``reply`` sampling the STATE was assembled when the previous COMMAND was applied, about one
 period earlier; in ``poll`` sampling when the POLL arrived, a fraction of a millisecond
 after the read began. The board's clock is kept, unwrapped, in ``board_status.time_s``.

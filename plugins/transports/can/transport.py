@@ -34,7 +34,8 @@ until the motors have served every frame sent and every reply they sent is in, w
 reply is coming -- with no deadline but the liveness timeout. The frames are the same; only
 the waiting changes. On a real interface the clock is ``realtime``.
 
-``Measurement.t`` is k T for the k-th read since activation, on either clock.
+``Measurement.t`` is k T for the k-th read since activation, on either clock (the base class
+stamps it; this backend's hooks are ``on_read`` and ``on_write``).
 """
 
 from __future__ import annotations
