@@ -15,10 +15,9 @@ import sys
 from pathlib import Path
 
 import pytest
+from conftest import missing
 
 import biped_adrc
-
-from conftest import missing
 
 ROOT = Path(__file__).resolve().parents[1]
 

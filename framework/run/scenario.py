@@ -16,8 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..core import channels, registry, toml
 from ..core import params as params_mod
-from ..core import registry, toml
 from ..core.context import Context
 from ..core.errors import ConfigError
 from ..model.contact import contact_params
@@ -228,6 +228,7 @@ def build(scenario: Scenario, observer: str | None = None, controller: str | Non
     ctx = context(scenario, actuated, input_gain, q0, v0)
     names, made = plugins(scenario, ctx, observer, controller)
     names["transport"], transport, plant = connect(scenario, ctx, plant_robot, q0, v0)
+    channels.require(made["observer"], transport, names, scenario.where("observer"))
     return Experiment(scenario, ctx, plant_robot, made["reference"], made["observer"], made["controller"],
                       transport, saturation, names, q0, v0, ctx.extras["actuation_mode"], plant)
 
