@@ -13,7 +13,7 @@ import dataclasses
 import typing
 
 from ..core import registry
-from ..core.errors import ConfigError
+from ..core.errors import ConfigError, UserError
 from ..core.transport import DEVICE, SIMULATOR
 
 #: Where the other kind runs, for the message that refuses it.
@@ -22,13 +22,13 @@ COMMAND_OF = {SIMULATOR: "simulate", DEVICE: "hil"}
 
 def names_of(kind: str) -> list[str]:
     """The installed transports of ``kind``, by name (one that fails to load is left out:
-    naming it gives its own error)."""
+    naming it gives its own error, a missing extra's included)."""
     out = []
     for name in registry.names("transport"):
         try:
             if registry.load("transport", name).kind == kind:
                 out.append(name)
-        except ConfigError:
+        except UserError:
             continue
     return out
 
@@ -37,12 +37,16 @@ def check_kind(name: str, kind: str, command: str, where: str):
     """The transport class registered as ``name``, if it is of ``kind``; else a one-line
     ConfigError at ``where`` saying what ``command`` runs and where the other kind runs."""
     if registry.entry("transport", name) is None:
-        raise ConfigError(f"unknown transport '{name}'; {command} runs a {kind}: {', '.join(names_of(kind))}", where)
+        raise ConfigError(f"unknown transport '{name}'; {command} runs a {kind}: {_listed(kind)}", where)
     cls = registry.load("transport", name, where)
     if cls.kind != kind:
-        raise ConfigError(f"'{name}' is a {cls.kind}; {command} runs a {kind} ({', '.join(names_of(kind))}); "
+        raise ConfigError(f"'{name}' is a {cls.kind}; {command} runs a {kind} ({_listed(kind)}); "
                           f"a {cls.kind} runs with 'biped-adrc {COMMAND_OF[cls.kind]}'", where)
     return cls
+
+
+def _listed(kind: str) -> str:
+    return ", ".join(names_of(kind)) or "none installed"
 
 
 def require(scenario, kind: str, command: str) -> None:
