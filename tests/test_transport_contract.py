@@ -52,9 +52,10 @@ def context():
     return build(Scenario.load(None, {"duration": 0.5})).context
 
 
-def same_logs(a, b) -> None:
+def same_logs(a, b, but=()) -> None:
     for name in a.columns:
-        assert np.array_equal(a[name], b[name], equal_nan=True), name
+        if name not in but:
+            assert np.array_equal(a[name], b[name], equal_nan=True), name
 
 
 def test_the_base_checks_the_state_counts_the_reads_and_stamps_the_time():
@@ -142,7 +143,9 @@ def test_a_1_2_transport_that_reads_and_writes_itself_still_runs_with_a_deprecat
     exp.transport.use_clock(None)
     old = loop.run(exp)
     assert old.size == 101 and not old.events
-    same_logs(old, loop.run(build(Scenario.load(None, {"duration": 0.5}))))
+    new = loop.run(build(Scenario.load(None, {"duration": 0.5})))
+    same_logs(old, new, but=("tip_positions",))       # which API 1.2 did not hand a simulator
+    assert np.isnan(old["tip_positions"]).all()
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         type("New", (Recorder,), {})                      # the hooks: no warning

@@ -59,7 +59,8 @@ def run_scenario(scenario: Scenario, observer: str | None = None, controller: st
     pacer = Pacer(exp.context.period, priority=priority) if paced else None
     stolen = steal_seconds() if paced else None
     log = loop.run(exp, progress=progress, log_path=log_path, hooks=hooks, pacer=pacer)
-    summary = metrics.summarize(log)
+    # The plant's tips stand in where the log has no tip positions (a simulator of API 1.2).
+    summary = metrics.summarize(log, tips=exp.plant_robot.tip_positions)
     result = dict(summary)
     result["clock"] = str(exp.transport.clock)
     result["rate_hz"] = 1.0 / exp.context.period
