@@ -281,3 +281,11 @@ def test_a_device_that_does_not_answer_cannot_start_and_has_no_emulator_of_its_o
     assert res.stderr.strip().count("\n") == 0
     with pytest.raises(api.TransportError, match="the UdpDevice backend has no emulator to start on its own"):
         _device().transport.start_emulator()
+
+
+def test_the_guide_lists_exactly_what_the_api_exports():
+    """docs/plugins.md's import of biped_adrc.api names every exported name and nothing else."""
+    text = (ROOT / "docs" / "plugins.md").read_text()
+    block = re.search(r"```python\nfrom biped_adrc\.api import \((.*?)\)\n```", text, re.S).group(1)
+    listed = set(re.findall(r"\b[A-Za-z_]\w*\b", re.sub(r"#.*", "", block)))
+    assert listed == set(api.__all__), (sorted(set(api.__all__) - listed), sorted(listed - set(api.__all__)))
