@@ -4,6 +4,8 @@
  * the same touchdown / lift-off / slip events frozen per step, the same stage arithmetic.
  * Each function below names its Python counterpart; keep the two equal (tests/test_contact.py).
  * Called through ctypes (compliant_native.py); the model arrives by Pinocchio's serialisation.
+ * The plant's q, v and tau and the Python side's force and position arrays are bound once, so a
+ * step is one call with two arguments and its results are read with no call at all.
  */
 #include <pinocchio/multibody.hpp>
 #include <pinocchio/algorithm/aba.hpp>
@@ -27,20 +29,25 @@ struct Ground {
     pin::Data data;
     std::vector<pin::FrameIndex> frames;
     double h, kn, cn, kt, ct, mu;
-    std::vector<int> has_anchor, watch;
-    std::vector<double> ax, ay, z, dz, forces, positions;
+    std::vector<int> has_anchor, watch, w_next;
+    std::vector<double> ax, ay, z, dz;
+    double *forces, *positions;                  /* (fx, fy, fn) and (x, y, z) per tip: the caller's arrays */
+    double *q_io = nullptr, *v_io = nullptr;     /* the plant's state, integrated in place (ground_bind) */
+    const double *tau_io = nullptr;
     double dt = std::numeric_limits<double>::infinity();
     bool has_tc0 = false;
-    Vec tc0, tc, tau_c, q2, v2, a1, a2, a3, a4;
+    Vec tc0, tc, g, tau_held, tau_c, q2, v2, a1, a2, a3, a4;
     Jac J;
 
-    Ground(const pin::Model &m, const int *f, int k, const double *law)
+    Ground(const pin::Model &m, const int *f, int k, const double *law, double *forces_out, double *positions_out)
         : model(m), data(m), frames(f, f + k), h(law[0]), kn(law[1]), cn(law[2]), kt(law[3]), ct(law[4]),
-          mu(law[5]), J(6, m.nv)
+          mu(law[5]), forces(forces_out), positions(positions_out), J(6, m.nv)
     {
         int n = m.nv;
-        for (Vec *x : {&tc0, &tc, &tau_c, &q2, &v2, &a1, &a2, &a3, &a4})
+        for (Vec *x : {&tc0, &tc, &g, &tau_held, &tau_c, &q2, &v2, &a1, &a2, &a3, &a4})
             x->setZero(n);
+        w_next.reserve(k);
+        watch.reserve(k);
         clear();
     }
 
@@ -52,8 +59,8 @@ struct Ground {
         ay.assign(k, 0.0);
         z.assign(k, std::numeric_limits<double>::infinity());
         dz.assign(k, 0.0);
-        forces.assign(3 * k, 0.0);
-        positions.assign(3 * k, std::numeric_limits<double>::quiet_NaN());
+        std::fill(forces, forces + 3 * k, 0.0);
+        std::fill(positions, positions + 3 * k, std::numeric_limits<double>::quiet_NaN());
         watch.clear();
         for (size_t i = 0; i < k; i++)
             watch.push_back((int)i);
@@ -86,7 +93,7 @@ struct Ground {
     /* J^T F of one tip into tc (a force at the tip, no moment: only J's linear rows). */
     void add_force(double fx, double fy, double fn, bool &any)
     {
-        Vec g = J.row(0).transpose() * fx + J.row(1).transpose() * fy + J.row(2).transpose() * fn;
+        g = J.row(0).transpose() * fx + J.row(1).transpose() * fy + J.row(2).transpose() * fn;
         if (any)
             tc += g;
         else
@@ -103,11 +110,13 @@ struct Ground {
         return pin::aba(model, data, q, v, tau, pin::Convention::WORLD);
     }
 
-    /* CompliantContact.acceleration */
-    Vec acceleration(const Eigen::Ref<const Vec> &q, const Eigen::Ref<const Vec> &v, const Vec &tau)
+    /* CompliantContact.acceleration, into ``out`` */
+    void acceleration(const Eigen::Ref<const Vec> &q, const Eigen::Ref<const Vec> &v, const Vec &tau, Vec &out)
     {
-        if (watch.empty())
-            return aba(q, v, tau, nullptr);
+        if (watch.empty()) {
+            out = aba(q, v, tau, nullptr);
+            return;
+        }
         pin::computeJointJacobians(model, data, q);
         bool any = false;
         for (int i : watch) {
@@ -132,14 +141,14 @@ struct Ground {
             on_cone(fn, fx, fy);
             add_force(fx, fy, fn, any);
         }
-        return aba(q, v, tau, any ? &tc : nullptr);
+        out = aba(q, v, tau, any ? &tc : nullptr);
     }
 
     /* CompliantContact.end_step */
     void end_step(const Eigen::Ref<const Vec> &q, const Eigen::Ref<const Vec> &v)
     {
-        std::fill(forces.begin(), forces.end(), 0.0);
-        std::vector<int> w_next;
+        std::fill(forces, forces + 3 * frames.size(), 0.0);
+        w_next.clear();
         double r = reach();
         bool any = false;
         pin::computeJointJacobians(model, data, q);
@@ -195,16 +204,17 @@ struct Ground {
         has_tc0 = any;
         if (any)
             tc0 = tc;
-        watch = w_next;
+        watch.swap(w_next);
     }
 
     /* Plant.step with begin_step / first_acceleration inlined: nsub RK4 sub-steps of size hs
-     * with tau held, as the row combinations of Plant._butcher; false if v is not finite. */
-    bool step(double *qp, double *vp, const double *taup, double hs, int nsub)
+     * with the bound tau held, as the row combinations of Plant._butcher; false if v is not finite. */
+    bool step(double hs, int nsub)
     {
         int n = model.nv;
-        Eigen::Map<Vec> q(qp, n), v(vp, n);
-        const Vec tau = Eigen::Map<const Vec>(taup, n);
+        Eigen::Map<Vec> q(q_io, n), v(v_io, n);
+        tau_held = Eigen::Map<const Vec>(tau_io, n);
+        const Vec &tau = tau_held;
         double hh = 0.5 * hs, h2 = hs * hs;
         for (int s = 0; s < nsub; s++) {
             if (hs != dt) {          /* begin_step */
@@ -214,13 +224,13 @@ struct Ground {
             a1 = aba(q, v, tau, has_tc0 ? &tc0 : nullptr);   /* first_acceleration */
             q2 = q + hh * v;
             v2 = v + hh * a1;
-            a2 = acceleration(q2, v2, tau);
+            acceleration(q2, v2, tau, a2);
             q2 = q + hh * v + (h2 / 4) * a1;
             v2 = v + hh * a2;
-            a3 = acceleration(q2, v2, tau);
+            acceleration(q2, v2, tau, a3);
             q2 = q + hs * v + (h2 / 2) * a2;
             v2 = v + hs * a3;
-            a4 = acceleration(q2, v2, tau);
+            acceleration(q2, v2, tau, a4);
             q2 = q + hs * v + (h2 / 6) * a1 + (h2 / 6) * a2 + (h2 / 6) * a3;
             v2 = v + (hs / 6) * a1 + (hs / 3) * a2 + (hs / 3) * a3 + (hs / 6) * a4;
             q = q2;
@@ -232,12 +242,14 @@ struct Ground {
 };
 
 extern "C" {
-void *ground_new(const char *model_text, const int *frames, int k, const double *law)
+/* forces_out, positions_out: 3 k doubles each, kept current from now on (the Python side's arrays). */
+void *ground_new(const char *model_text, const int *frames, int k, const double *law, double *forces_out,
+                 double *positions_out)
 {
     try {
         pin::Model m;
         m.loadFromString(std::string(model_text));
-        return new Ground(m, frames, k, law);
+        return new Ground(m, frames, k, law, forces_out, positions_out);
     } catch (...) {
         return nullptr;
     }
@@ -254,25 +266,25 @@ void ground_reset(void *g, const double *q, const double *v)
     G.end_step(Eigen::Map<const Vec>(q, n), Eigen::Map<const Vec>(v, n));
 }
 
-int ground_step(void *g, double *q, double *v, const double *tau, double h, int nsub)
-{
-    return static_cast<Ground *>(g)->step(q, v, tau, h, nsub) ? 1 : 0;
-}
-
-/* (fx, fy, fn) per tip at the end of the last step; anchors as (has, x, y) per tip. */
-void ground_forces(void *g, double *out)
+/* The plant's q and v (integrated in place by ground_step) and tau (held over a step). */
+void ground_bind(void *g, double *q, double *v, const double *tau)
 {
     Ground &G = *static_cast<Ground *>(g);
-    std::copy(G.forces.begin(), G.forces.end(), out);
+    G.q_io = q;
+    G.v_io = v;
+    G.tau_io = tau;
 }
 
-/* World positions (x, y, z) per tip at the end of the last step. */
-void ground_positions(void *g, double *out)
+/* 1: stepped; 0: v is not finite; -1: nothing bound to step. */
+int ground_step(void *g, double h, int nsub)
 {
     Ground &G = *static_cast<Ground *>(g);
-    std::copy(G.positions.begin(), G.positions.end(), out);
+    if (!G.q_io)
+        return -1;
+    return G.step(h, nsub) ? 1 : 0;
 }
 
+/* Anchors as (has, x, y) per tip. */
 void ground_anchors(void *g, double *out)
 {
     Ground &G = *static_cast<Ground *>(g);

@@ -16,6 +16,7 @@ default, ``step = "auto"``, is this one where it can be built and the Python one
 from __future__ import annotations
 
 import ctypes
+import functools
 import os
 import shutil
 import subprocess
@@ -97,40 +98,42 @@ def library() -> ctypes.CDLL:
     if _library is None:
         lib = ctypes.CDLL(str(build()))
         lib.ground_new.restype = ctypes.c_void_p
-        lib.ground_new.argtypes = [ctypes.c_char_p, _I, ctypes.c_int, _D]
+        lib.ground_new.argtypes = [ctypes.c_char_p, _I, ctypes.c_int, _D, _D, _D]
         lib.ground_free.argtypes = [ctypes.c_void_p]
         lib.ground_reset.argtypes = [ctypes.c_void_p, _D, _D]
+        lib.ground_bind.argtypes = [ctypes.c_void_p, _D, _D, _D]
         lib.ground_step.restype = ctypes.c_int
-        lib.ground_step.argtypes = [ctypes.c_void_p, _D, _D, _D, ctypes.c_double, ctypes.c_int]
-        lib.ground_forces.argtypes = [ctypes.c_void_p, _D]
+        lib.ground_step.argtypes = [ctypes.c_void_p, ctypes.c_double, ctypes.c_int]
         lib.ground_anchors.argtypes = [ctypes.c_void_p, _D]
-        lib.ground_positions.argtypes = [ctypes.c_void_p, _D]
         _library = lib
     return _library
 
 
 class NativeCompliantStep:
     """One compliant ground in C++: ``bind`` the plant's q, v and tau buffers (Pinocchio order,
-    float64, contiguous); ``step`` then integrates them in place."""
+    float64, contiguous); ``step`` then integrates them in place. The tips' forces and positions
+    at the end of the last step are kept in this object's arrays by the compiled side."""
 
     def __init__(self, model: pin.Model, frames: list[int], law: tuple[float, ...]):
         self._lib = library()
         self._args = (model, list(frames), tuple(law))
         k = len(frames)
         self.k = k
+        self._forces, self._positions = np.zeros((k, 3)), np.full((k, 3), np.nan)
         self._handle = self._lib.ground_new(model.saveToString().encode(), (ctypes.c_int * k)(*frames), k,
-                                            (ctypes.c_double * 6)(*law))
+                                            (ctypes.c_double * 6)(*law), self._forces.ctypes.data_as(_D),
+                                            self._positions.ctypes.data_as(_D))
         if not self._handle:
             raise UserError("the native contact step could not load the robot model")
-        self._out = np.zeros(3 * k)
-        self._out_ptr = self._out.ctypes.data_as(_D)        # made once: data_as costs as much as the call
+        self._anchors = np.zeros(3 * k)
+        self._step = functools.partial(self._lib.ground_step, self._handle)
 
     def bind(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> None:
         for a in (q, v, tau):
             if a.dtype != np.float64 or not a.flags.c_contiguous:
                 raise ValueError("the native step needs contiguous float64 buffers")
-        self._keep = (q, v, tau)                       # the pointers below point into these
-        self._q, self._v, self._tau = (a.ctypes.data_as(_D) for a in (q, v, tau))
+        self._keep = (q, v, tau)                       # the compiled side points into these
+        self._lib.ground_bind(self._handle, *(a.ctypes.data_as(_D) for a in (q, v, tau)))
 
     def reset(self, q: np.ndarray, v: np.ndarray) -> None:
         """Forget every event and classify the state (q, v) (CompliantContact.reset)."""
@@ -139,26 +142,26 @@ class NativeCompliantStep:
 
     def step(self, h: float, nsub: int) -> bool:
         """``nsub`` RK4 sub-steps of ``h`` with the bound tau held; False if v is not finite."""
-        return bool(self._lib.ground_step(self._handle, self._q, self._v, self._tau, h, nsub))
+        done = self._step(h, nsub)
+        if done < 0:
+            raise RuntimeError("the native step was not bound to a plant's buffers")
+        return done == 1
 
     def forces(self) -> list[float]:
         """(fx, fy, fn) per tip at the end of the last step, flat."""
-        self._lib.ground_forces(self._handle, self._out_ptr)
-        return self._out.tolist()
+        return self._forces.ravel().tolist()
 
     def force_array(self) -> np.ndarray:
         """The same as a (k, 3) array (a new one)."""
-        self._lib.ground_forces(self._handle, self._out_ptr)
-        return self._out.reshape(self.k, 3).copy()
+        return self._forces.copy()
 
     def position_array(self) -> np.ndarray:
         """(k, 3) world positions of the tips at the end of the last step (a new array)."""
-        self._lib.ground_positions(self._handle, self._out_ptr)
-        return self._out.reshape(self.k, 3).copy()
+        return self._positions.copy()
 
     def anchors(self) -> list[tuple[float, float] | None]:
-        self._lib.ground_anchors(self._handle, self._out_ptr)
-        a = self._out.reshape(self.k, 3)
+        self._lib.ground_anchors(self._handle, self._anchors.ctypes.data_as(_D))
+        a = self._anchors.reshape(self.k, 3)
         return [(float(x), float(y)) if has else None for has, x, y in a]
 
     def __reduce__(self):
