@@ -12,6 +12,7 @@ from biped_adrc.core.errors import ConfigError
 from biped_adrc.model.contact import CompliantContact, RigidContact, make_contact
 from biped_adrc.model.contact.compliant import rk4_stable_step
 from biped_adrc.model.contact.compliant_native import NativeToolchainMissing
+from biped_adrc.model.fall import FallWatch
 from biped_adrc.model.plant import Plant, paper_initial_state
 from biped_adrc.model.robot import Robot
 
@@ -295,6 +296,21 @@ def test_the_native_step_is_the_python_step(biped, native, substeps):
         before = py.in_contact
     assert worst < 1e-10
     assert events >= 4                        # the run did touch down and lift off
+
+
+def test_the_native_step_places_the_fall_watch_points_as_pinocchio_does(biped, native):
+    """The heights a fall check reads from the compiled step's last placements are FallWatch's
+    own (Pinocchio's frame kinematics), bit for bit, standing, kicked and sinking."""
+    q0, _ = paper_initial_state(biped)
+    plant = Plant(biped, make_contact({"step": "native"}, biped), biped.joint_index, watch_fall=False)
+    plant.reset(q0, np.array([0.3, 0.3, 0.0, 2.0, -1.5, 1.0, -2.0]))
+    watch = FallWatch(biped, 0.0, torso_min_height=0.5)
+    plant.contact.native_step.watch_points(watch.point_joints, watch.point_offsets)
+    for _ in range(300):
+        plant.step(_hold(plant, q0), PERIOD, PERIOD)
+        z = np.array(plant.contact.native_step.heights())
+        assert z.tobytes() == np.array(watch.points_z(plant._rows[0])).tobytes()
+    assert len(z) == len(watch.frames) + len(watch.joints) + 1
 
 
 def test_the_native_step_runs_a_reduced_model_and_keeps_the_friction_cone(native):

@@ -74,23 +74,45 @@ class FallWatch:
         self.torso_frame = com_frame.get(torso)
         self.data = model.createData()
 
-    def check(self, q_pin, t: float) -> None:
-        """Raise PlantFell when a rule of the module's docstring trips at ``q_pin``."""
+        def placed(f):
+            return model.frames[f].parentJoint, model.frames[f].placement.translation
+
+        # The watched points in the order the rules read them -- each link's centre of mass, each
+        # joint, the torso's centre of mass -- as (joint, offset in the joint's frame): what a
+        # compiled step that has the joints' placements needs to give their heights (points_z).
+        points = [placed(f) for f in self.frames] + [(j, np.zeros(3)) for j in self.joints]
+        if self.torso_frame is not None:
+            points.append(placed(self.torso_frame))
+        self.point_joints = np.array([j for j, _ in points], dtype=np.intc)
+        self.point_offsets = np.array([offset for _, offset in points], dtype=float).reshape(-1, 3)
+
+    def points_z(self, q_pin) -> list[float]:
+        """World heights of the watched points (see point_joints) at ``q_pin``."""
         pin.framesForwardKinematics(self.model, self.data, q_pin)
         oMf, oMi = self.data.oMf, self.data.oMi
-        for k, f in enumerate(self.frames):
-            z = oMf[f].translation[2]
-            if z < self.ground:
+        z = [oMf[f].translation[2] for f in self.frames] + [oMi[j].translation[2] for j in self.joints]
+        if self.torso_frame is not None:
+            z.append(oMf[self.torso_frame].translation[2])
+        return z
+
+    def check(self, q_pin, t: float) -> None:
+        """Raise PlantFell when a rule of the module's docstring trips at ``q_pin``."""
+        self.judge(self.points_z(q_pin), t)
+
+    def judge(self, z: list[float], t: float) -> None:
+        """Raise PlantFell when a rule trips for the watched points' heights ``z`` (points_z's)."""
+        links = len(self.frames)
+        for k in range(links):
+            if z[k] < self.ground:
                 raise PlantFell(f"the simulated robot fell by t = {t:.3f} s: the centre of mass of "
-                                f"'{self.links[k]}' is {self.ground - z:.3f} m below the ground")
-        for j in self.joints:
-            z = oMi[j].translation[2]
-            if z < self.ground:
+                                f"'{self.links[k]}' is {self.ground - z[k]:.3f} m below the ground")
+        for k, j in enumerate(self.joints, links):
+            if z[k] < self.ground:
                 raise PlantFell(f"the simulated robot fell by t = {t:.3f} s: joint '{self.model.names[j]}' "
-                                f"is {self.ground - z:.3f} m below the ground, which only the feet may touch")
+                                f"is {self.ground - z[k]:.3f} m below the ground, which only the feet may touch")
         limit = self.torso_min_height
         if limit is not None and self.torso_frame is not None:
-            height = oMf[self.torso_frame].translation[2] - self.ground
+            height = z[-1] - self.ground
             if height < limit:
                 raise PlantFell(f"the simulated robot fell by t = {t:.3f} s: the centre of mass of the torso "
                                 f"'{self.torso_link}' is {height:.3f} m above the ground, below "

@@ -70,6 +70,8 @@ class Plant:
         self._native = contact.native_step            # the whole step compiled, or None
         if self._native is not None:
             self._native.bind(self._rows[0], self._rows[1], self._tau)
+            if self._fall is not None:
+                self._native.watch_points(self._fall.point_joints, self._fall.point_offsets)
 
     # --- state ------------------------------------------------------------------------
     def reset(self, q0: np.ndarray, v0: np.ndarray, t0: float = 0.0) -> None:
@@ -179,7 +181,10 @@ class Plant:
     def _watch_fall(self) -> None:
         self._next_fall_check = self.t + FALL_CHECK_S - 1e-9      # k*T in floating point
         try:
-            self._fall.check(self._rows[0], self.t)
+            if self._native is not None:     # the placements the compiled step ended with
+                self._fall.judge(self._native.heights(), self.t)
+            else:
+                self._fall.check(self._rows[0], self.t)
         except PlantFell as exc:
             self._end(exc)
 

@@ -284,6 +284,17 @@ int ground_step(void *g, double h, int nsub)
     return G.step(h, nsub) ? 1 : 0;
 }
 
+/* World heights of points fixed to joints at the end of the last step (FallWatch.points_z): point i
+ * is offsets[3i..3i+2] in the frame of joint joints[i], placed as Pinocchio places a frame there. */
+void ground_heights(void *g, const int *joints, const double *offsets, int count, double *out)
+{
+    Ground &G = *static_cast<Ground *>(g);
+    for (int i = 0; i < count; i++) {
+        const pin::SE3 point(pin::SE3::Matrix3::Identity(), Eigen::Map<const Eigen::Vector3d>(offsets + 3 * i));
+        out[i] = (G.data.oMi[joints[i]] * point).translation()[2];
+    }
+}
+
 /* Anchors as (has, x, y) per tip. */
 void ground_anchors(void *g, double *out)
 {

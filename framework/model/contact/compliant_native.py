@@ -105,6 +105,7 @@ def library() -> ctypes.CDLL:
         lib.ground_step.restype = ctypes.c_int
         lib.ground_step.argtypes = [ctypes.c_void_p, ctypes.c_double, ctypes.c_int]
         lib.ground_anchors.argtypes = [ctypes.c_void_p, _D]
+        lib.ground_heights.argtypes = [ctypes.c_void_p, _I, _D, ctypes.c_int, _D]
         _library = lib
     return _library
 
@@ -158,6 +159,21 @@ class NativeCompliantStep:
     def position_array(self) -> np.ndarray:
         """(k, 3) world positions of the tips at the end of the last step (a new array)."""
         return self._positions.copy()
+
+    def watch_points(self, joints: np.ndarray, offsets: np.ndarray) -> None:
+        """Points whose world heights ``heights`` gives: ``offsets`` (count, 3) in the frames of
+        ``joints`` (count,) (fall.FallWatch's watched points)."""
+        self._points = (np.ascontiguousarray(joints, dtype=np.intc), np.ascontiguousarray(offsets, dtype=float),
+                        np.empty(len(joints)))
+        joints, offsets, out = self._points
+        self._heights = functools.partial(self._lib.ground_heights, self._handle, joints.ctypes.data_as(_I),
+                                          offsets.ctypes.data_as(_D), len(joints), out.ctypes.data_as(_D))
+
+    def heights(self) -> list[float]:
+        """The watched points' world heights at the end of the last step, from the joint
+        placements that step ended with: no kinematics call (FallWatch.points_z's figures)."""
+        self._heights()
+        return self._points[2].tolist()
 
     def anchors(self) -> list[tuple[float, float] | None]:
         self._lib.ground_anchors(self._handle, self._anchors.ctypes.data_as(_D))
