@@ -14,10 +14,9 @@ import platform
 import numpy as np
 import pinocchio as pin
 
-from biped_adrc.bench import pacing, physics, sweeps, ticks, tuners
+from biped_adrc.bench import pacing, sweeps, tuners
+from biped_adrc.bench import speed as speed_figures
 from biped_adrc.core.errors import ConfigError
-from biped_adrc.model.contact.compliant_native import NativeToolchainMissing
-from biped_adrc.model.mjcf import NoTwin
 from biped_adrc.run.runner import physics_note, run_scenario, take_realtime_priority
 
 from .common import (Progress, add_realtime_arg, add_scenario_args, check_outputs, format_table, hil_scenario,
@@ -187,64 +186,33 @@ def sweep_costs(args, say) -> dict:
     return rows
 
 
-def _percentiles(samples_ns: np.ndarray) -> tuple[float, float]:
-    return float(np.median(samples_ns) / 1e3), float(np.percentile(samples_ns, 99) / 1e3)
-
-
 def speed(args, say) -> dict:
-    """Tick cost, paper scenario real-time factor, physics step (framework/bench/)."""
-    scenario = load_scenario(args)
-    repeat = args.repeat
-    walls, exp, log = ticks.scenario_walls(scenario, repeat)
-    wall = float(np.median(walls))
-    sim_time = float(log["t"][-1] - log["t"][0])
-    tick_med, tick_p99 = _percentiles(ticks.tick_samples(exp, log, repeat))
-    bare_med, _ = _percentiles(ticks.bare_samples(exp, log, repeat))
-    physics_dt = getattr(exp.transport, "physics_dt", exp.context.period)
+    """Tick cost, paper scenario real-time factor, physics step (framework/bench/speed.py)."""
+    result, notes, exp = speed_figures.measure(load_scenario(args), args.repeat, mujoco=not args.no_mujoco)
+    for note in notes:
+        say(f"({note})")
     robot = exp.plant_robot
-    result = {
-        "tick_median_us": tick_med, "tick_p99_us": tick_p99, "bare_calls_us": bare_med,
-        "tick_overhead_ratio": tick_med / bare_med,
-        "paper_scenario_wall_s": wall, "real_time_factor": sim_time / wall,
-        "control_period": exp.context.period, "physics_dt": physics_dt,
-        "plugins": exp.names, "robot": list(robot.names),
-        "machine": f"{platform.machine()} {platform.processor() or ''}".strip(),
-        "python": platform.python_version(), "pinocchio": pin.__version__,
-    }
-    result["physics_step_us"] = physics.time_plant_step(robot, physics_dt, 2000, repeat)
-    try:
-        result["physics_native_step_us"] = physics.time_plant_step(robot, physics_dt, 2000, repeat, native=True)
-    except NativeToolchainMissing as exc:
-        result["physics_native_step_us"] = None
-        say(f"(no native physics step: {exc})")
-    result["mujoco_step_us"] = None
-    if not args.no_mujoco:
-        try:
-            result["mujoco_step_us"] = physics.time_mujoco_step(physics_dt, 2000, repeat, robot)
-            result["physics_vs_mujoco_ratio"] = result["physics_step_us"] / result["mujoco_step_us"]
-            # The whole run -- observer, controller, log, physics -- against MuJoCo stepping the
-            # same robot over the same simulated time, physics alone.
-            result["mujoco_scenario_physics_s"] = result["mujoco_step_us"] * 1e-6 * sim_time / physics_dt
-            result["scenario_vs_mujoco_physics_ratio"] = wall / result["mujoco_scenario_physics_s"]
-            if result["physics_native_step_us"] is not None:
-                result["physics_native_vs_mujoco_ratio"] = result["physics_native_step_us"] / result["mujoco_step_us"]
-        except ImportError:
-            say("(no MuJoCo figure: install the 'bench' extra, pip install 'biped-adrc[bench]')")
-        except NoTwin as exc:
-            say(f"(no MuJoCo figure for this robot: {exc})")
+    result.update(plugins=exp.names, robot=list(robot.names),
+                  machine=f"{platform.machine()} {platform.processor() or ''}".strip(),
+                  python=platform.python_version(), pinocchio=pin.__version__)
+    r = result
+    sim_time, physics_dt, mujoco = r["simulated_s"], r["physics_dt"], r["mujoco_step_us"]
     say(f"control tick ({exp.names['observer']}+{exp.names['controller']}, n={exp.context.n}): "
-        f"median {tick_med:.1f} us, p99 {tick_p99:.1f} us")
-    say(f"bare Pinocchio+numpy calls of a tick:  {bare_med:.1f} us  -> overhead ratio {tick_med / bare_med:.2f}")
-    say(f"scenario ({sim_time:.1f} s simulated): wall {wall * 1e3:.1f} ms, real-time factor {sim_time / wall:.0f}x")
-    mujoco = result.get("mujoco_step_us")
-    say(f"physics step (RK4, dt={physics_dt * 1e3:g} ms): {result['physics_step_us']:.1f} us"
-        + (f"; MuJoCo mj_step (RK4, same model): {mujoco:.1f} us, ratio "
-           f"{result['physics_vs_mujoco_ratio']:.2f}" if mujoco else ""))
-    if result["physics_native_step_us"] is not None:
-        say(f"physics step, native ([contact] step = \"native\"): {result['physics_native_step_us']:.1f} us"
-            + (f", ratio to MuJoCo {result['physics_native_vs_mujoco_ratio']:.2f}" if mujoco else ""))
+        f"median {r['tick_median_us']:.1f} us, p99 {r['tick_p99_us']:.1f} us")
+    say(f"bare Pinocchio+numpy calls of a tick:  {r['bare_calls_us']:.1f} us  -> overhead ratio "
+        f"{r['tick_overhead_ratio']:.2f}")
+    say(f"scenario ({sim_time:.1f} s simulated): wall {r['paper_scenario_wall_s'] * 1e3:.1f} ms, real-time factor "
+        f"{r['real_time_factor']:.0f}x")
+    say(f"physics step (RK4, dt={physics_dt * 1e3:g} ms): {r['physics_step_us']:.1f} us"
+        + (f"; MuJoCo mj_step: {mujoco:.1f} us, ratio {r['physics_vs_mujoco_ratio']:.2f}" if mujoco else ""))
+    if r["physics_native_step_us"] is not None:
+        say(f"physics step, native ([contact] step = \"native\"): {r['physics_native_step_us']:.1f} us"
+            + (f", ratio to MuJoCo {r['physics_native_vs_mujoco_ratio']:.2f}" if mujoco else ""))
     if mujoco:
         say(f"scenario end to end ({physics_note(exp) or 'its physics'}) against MuJoCo's physics alone for the same "
-            f"{sim_time:.1f} s ({result['mujoco_scenario_physics_s'] * 1e3:.1f} ms): ratio "
-            f"{result['scenario_vs_mujoco_physics_ratio']:.2f}")
+            f"{sim_time:.1f} s ({r['mujoco_scenario_physics_s'] * 1e3:.1f} ms): ratio "
+            f"{r['scenario_vs_mujoco_physics_ratio']:.2f}")
+        fig = r["mujoco_figure"]
+        say(f"MuJoCo figure: MuJoCo {fig['mujoco']} {fig['call']}, {fig['integrator']} at "
+            f"{fig['timestep_s'] * 1e3:g} ms, {fig['model']}; {fig['start']}; {fig['timed']}, {fig['statistic']}")
     return result

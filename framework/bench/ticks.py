@@ -31,16 +31,12 @@ from biped_adrc.model.input_gain import inverse
 from biped_adrc.run.scenario import build
 
 
-def scenario_walls(scenario, repeat: int):
-    """Wall times (s) of ``repeat`` whole runs of ``scenario`` (built anew each), and the
-    last run's experiment and log."""
-    walls = []
-    for _ in range(repeat):
-        exp = build(scenario)
-        s = time.perf_counter()
-        log = loop.run(exp)
-        walls.append(time.perf_counter() - s)
-    return walls, exp, log
+def scenario_run(scenario):
+    """One whole run of ``scenario``, built anew: (wall time in s, the experiment, its log)."""
+    exp = build(scenario)
+    s = time.perf_counter()
+    log = loop.run(exp)
+    return time.perf_counter() - s, exp, log
 
 
 def tick_samples(exp, log, repeat: int) -> np.ndarray:
