@@ -41,6 +41,19 @@ def test_coupled_riccati_is_the_decoupled_one_restacked():
     assert np.allclose(cou, blocks[perm][:, perm], rtol=1e-6, atol=1e-6 * np.abs(cou).max())
 
 
+def test_coordinates_with_the_same_gains_share_one_certificate_of_the_same_figures():
+    """The decoupled search solved once for coordinates with the same error system gives each
+    the certificate it gets alone; other gains get their own."""
+    H, L, K = (g[:3].copy() for g in GAINS)
+    K[2] = [100.0, 20.0]
+    names = ["x0", "y0", "alpha"]
+    together = certify(H, L, K, RiccatiParams(), names)["systems"]
+    for i, cert in enumerate(together):
+        alone = certify(H[i:i + 1], L[i:i + 1], K[i:i + 1], RiccatiParams(), [names[i]])["systems"][0]
+        assert cert == alone
+    assert together[0]["P"] == together[1]["P"] != together[2]["P"]
+
+
 def test_non_hurwitz_error_system_is_a_design_error_with_eigenvalues():
     H, L, K = (g.copy() for g in GAINS)
     K[3] = [-4.0, 1.0]                         # sigma'' = 4 sigma - sigma': unstable

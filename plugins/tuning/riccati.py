@@ -190,17 +190,21 @@ def certify(H, L, K, params: RiccatiParams, names=None, progress=None) -> dict:
     start = time.perf_counter()
     systems = error_systems(H, L, K, params.form, names)
     certs = []
+    solved: dict[tuple[bytes, ...], dict] = {}        # coordinates with the same gains share one solve
     for s in systems:
         if params.q_weighting == "bandwidth":
             W = bandwidth_weight(s, params.observer_bandwidth, params.controller_bandwidth)
             Q0 = params.q_scale * W @ W
         else:
             Q0 = params.q_scale * np.eye(s.N)
-        args = (s, params.f0, params.f1, params.x_star_max, Q0)
-        if params.lambda_scale > 0:
-            certs.append(riccati_certificate(*args, params.lambda_scale, params.split))
-        else:
-            certs.append(best_lambda_certificate(*args, params.split))
+        key = (s.Pi.tobytes(), s.D.tobytes(), s.E.tobytes(), Q0.tobytes())
+        if key not in solved:
+            args = (s, params.f0, params.f1, params.x_star_max, Q0)
+            if params.lambda_scale > 0:
+                solved[key] = riccati_certificate(*args, params.lambda_scale, params.split)
+            else:
+                solved[key] = best_lambda_certificate(*args, params.split)
+        certs.append({**solved[key], "name": s.name})
         if progress is not None:
             progress(len(certs) / len(systems))
     total = float(np.sqrt(sum(c["tracking_bound"] ** 2 for c in certs)))
