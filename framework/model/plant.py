@@ -147,7 +147,7 @@ class Plant:
         else:
             tau[self._act_pin] = u              # generalised_force(u)
         if self._native is not None:
-            if not self._native.step(h, nsub):
+            if not self._native.step():
                 self._end(self._diverged(duration))
             self.t += duration
             if self._fall is not None and self.t >= self._next_fall_check:
@@ -201,12 +201,15 @@ class Plant:
                              f"for the ground (a smaller one or a softer ground helps there)")
 
     def _schedule(self, duration: float, dt: float):
-        """(number of sub-steps, their size, RK4 coefficients) of a step; the last one is kept."""
+        """(number of sub-steps, their size, RK4 coefficients) of a step; the last one is kept
+        (and handed to the compiled step)."""
         key = (duration, dt)
         if self._last_schedule[0] != key:
             nsub = max(1, int(round(duration / dt)))
             h = duration / nsub
             self._last_schedule = (key, (nsub, h, self._butcher(h)))
+            if self._native is not None:
+                self._native.schedule(h, nsub)
         return self._last_schedule[1]
 
     def _butcher(self, h: float) -> tuple[np.ndarray, ...]:

@@ -4,8 +4,9 @@
  * the same touchdown / lift-off / slip events frozen per step, the same stage arithmetic.
  * Each function below names its Python counterpart; keep the two equal (tests/test_contact.py).
  * Called through ctypes (compliant_native.py); the model arrives by Pinocchio's serialisation.
- * The plant's q, v and tau and the Python side's force and position arrays are bound once, so a
- * step is one call with two arguments and its results are read with no call at all.
+ * The plant's q, v and tau, the Python side's force and position arrays and the step's schedule
+ * are set once, so a step is one call with no argument but the ground and its results are read
+ * with no call at all.
  */
 #include <pinocchio/multibody.hpp>
 #include <pinocchio/algorithm/aba.hpp>
@@ -34,6 +35,8 @@ struct Ground {
     double *forces, *positions;                  /* (fx, fy, fn) and (x, y, z) per tip: the caller's arrays */
     double *q_io = nullptr, *v_io = nullptr;     /* the plant's state, integrated in place (ground_bind) */
     const double *tau_io = nullptr;
+    double h_step = 0.0;                         /* the sub-step size and count of a step (ground_schedule) */
+    int substeps = -1;
     double dt = std::numeric_limits<double>::infinity();
     bool has_tc0 = false;
     Vec tc0, tc, g, tau_held, tau_c, q2, v2, a1, a2, a3, a4;
@@ -275,13 +278,21 @@ void ground_bind(void *g, double *q, double *v, const double *tau)
     G.tau_io = tau;
 }
 
-/* 1: stepped; 0: v is not finite; -1: nothing bound to step. */
-int ground_step(void *g, double h, int nsub)
+/* Each step from now on: nsub RK4 sub-steps of h. */
+void ground_schedule(void *g, double h, int nsub)
 {
     Ground &G = *static_cast<Ground *>(g);
-    if (!G.q_io)
+    G.h_step = h;
+    G.substeps = nsub;
+}
+
+/* 1: stepped; 0: v is not finite; -1: nothing bound to step, or no schedule. */
+int ground_step(void *g)
+{
+    Ground &G = *static_cast<Ground *>(g);
+    if (!G.q_io || G.substeps < 0)
         return -1;
-    return G.step(h, nsub) ? 1 : 0;
+    return G.step(G.h_step, G.substeps) ? 1 : 0;
 }
 
 /* World heights of points fixed to joints at the end of the last step (FallWatch.points_z): point i

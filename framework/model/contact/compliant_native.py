@@ -102,8 +102,9 @@ def library() -> ctypes.CDLL:
         lib.ground_free.argtypes = [ctypes.c_void_p]
         lib.ground_reset.argtypes = [ctypes.c_void_p, _D, _D]
         lib.ground_bind.argtypes = [ctypes.c_void_p, _D, _D, _D]
+        lib.ground_schedule.argtypes = [ctypes.c_void_p, ctypes.c_double, ctypes.c_int]
         lib.ground_step.restype = ctypes.c_int
-        lib.ground_step.argtypes = [ctypes.c_void_p, ctypes.c_double, ctypes.c_int]
+        lib.ground_step.argtypes = [ctypes.c_void_p]
         lib.ground_anchors.argtypes = [ctypes.c_void_p, _D]
         lib.ground_heights.argtypes = [ctypes.c_void_p, _I, _D, ctypes.c_int, _D]
         _library = lib
@@ -112,8 +113,9 @@ def library() -> ctypes.CDLL:
 
 class NativeCompliantStep:
     """One compliant ground in C++: ``bind`` the plant's q, v and tau buffers (Pinocchio order,
-    float64, contiguous); ``step`` then integrates them in place. The tips' forces and positions
-    at the end of the last step are kept in this object's arrays by the compiled side."""
+    float64, contiguous) and ``schedule`` the sub-steps; ``step`` then integrates them in place.
+    The tips' forces and positions at the end of the last step are kept in this object's arrays
+    by the compiled side."""
 
     def __init__(self, model: pin.Model, frames: list[int], law: tuple[float, ...]):
         self._lib = library()
@@ -141,11 +143,15 @@ class NativeCompliantStep:
         q, v = (np.ascontiguousarray(a, dtype=float) for a in (q, v))
         self._lib.ground_reset(self._handle, q.ctypes.data_as(_D), v.ctypes.data_as(_D))
 
-    def step(self, h: float, nsub: int) -> bool:
-        """``nsub`` RK4 sub-steps of ``h`` with the bound tau held; False if v is not finite."""
-        done = self._step(h, nsub)
+    def schedule(self, h: float, nsub: int) -> None:
+        """Each step from now on is ``nsub`` RK4 sub-steps of ``h``."""
+        self._lib.ground_schedule(self._handle, h, nsub)
+
+    def step(self) -> bool:
+        """One step as scheduled with the bound tau held; False if v is not finite."""
+        done = self._step()
         if done < 0:
-            raise RuntimeError("the native step was not bound to a plant's buffers")
+            raise RuntimeError("the native step was not bound to a plant's buffers or given a schedule")
         return done == 1
 
     def forces(self) -> list[float]:
