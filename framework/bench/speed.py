@@ -3,10 +3,11 @@ interleaved -- one repeat of every figure in turn, then the next round -- so tha
 that slows down or speeds up during the run moves a figure and its peer alike; each figure is
 the median of its repeats:
 
-- the paper scenario end to end, the plant's physics step (Python and compiled) and MuJoCo's
-  mj_step of the same robot (physics.py; how the MuJoCo figure is taken: ``mujoco_figure``);
-  the scenario against MuJoCo's physics alone is its wall time over MuJoCo's step times the
-  scenario's number of physics steps;
+- the paper scenario end to end, MuJoCo's mj_step of the same robot and the plant's physics
+  step (compiled and Python), in that order in a round (physics.py; how the MuJoCo figure is
+  taken: ``mujoco_figure``); the scenario against MuJoCo's physics alone is its wall time
+  over MuJoCo's step times the scenario's number of physics steps, and each ratio to MuJoCo
+  the median of the rounds' own ratios;
 - the control tick against its bare calls (ticks.py), replayed on the last run's log.
 """
 
@@ -27,12 +28,9 @@ def _percentiles(samples_ns: np.ndarray) -> tuple[float, float]:
 
 
 def _step_timers(robot, dt: float, mujoco: bool, notes: list[str]) -> dict:
-    """name -> timer of the physics steps measured here (a missing one leaves a note)."""
-    timers = {"physics_step_us": physics.plant_step_timer(robot, dt, STEPS)}
-    try:
-        timers["physics_native_step_us"] = physics.plant_step_timer(robot, dt, STEPS, native=True)
-    except NativeToolchainMissing as exc:
-        notes.append(f"no native physics step: {exc}")
+    """name -> timer of the physics steps measured here, MuJoCo's first: in a round it comes
+    right after the scenario's run (a missing one leaves a note)."""
+    timers = {}
     if mujoco:
         try:
             timers["mujoco_step_us"] = physics.mujoco_step_timer(dt, STEPS, robot)
@@ -40,7 +38,17 @@ def _step_timers(robot, dt: float, mujoco: bool, notes: list[str]) -> dict:
             notes.append("no MuJoCo figure: install the 'bench' extra, pip install 'biped-adrc[bench]'")
         except NoTwin as exc:
             notes.append(f"no MuJoCo figure for this robot: {exc}")
+    try:
+        timers["physics_native_step_us"] = physics.plant_step_timer(robot, dt, STEPS, native=True)
+    except NativeToolchainMissing as exc:
+        notes.append(f"no native physics step: {exc}")
+    timers["physics_step_us"] = physics.plant_step_timer(robot, dt, STEPS)
     return timers
+
+
+def _paired(numerators, denominators, scale: float = 1.0) -> float:
+    """The median over the rounds of each round's ratio: a figure over the peer taken beside it."""
+    return float(np.median(np.asarray(numerators) / (scale * np.asarray(denominators))))
 
 
 def measure(scenario, repeat: int, mujoco: bool = True) -> tuple[dict, list[str], object]:
@@ -70,16 +78,18 @@ def measure(scenario, repeat: int, mujoco: bool = True) -> tuple[dict, list[str]
            "real_time_factor": sim_time / wall, "simulated_s": sim_time, "control_period": exp.context.period,
            "physics_dt": physics_dt, "repeats": repeat, "physics_native_step_us": None, "mujoco_step_us": None,
            **{name: float(np.median(v)) for name, v in steps.items()}}
-    mj = out["mujoco_step_us"]
-    if mj is not None:
+    if out["mujoco_step_us"] is not None:
+        mj = steps["mujoco_step_us"]
         out["mujoco_figure"] = {**physics.mujoco_figure(physics_dt, STEPS),
-                                "statistic": f"median of {repeat} repeats, interleaved with the plant's steps and "
-                                             "the scenario's runs"}
-        out["physics_vs_mujoco_ratio"] = out["physics_step_us"] / mj
+                                "statistic": f"median of {repeat} repeats, each right after a run of the scenario "
+                                             "and before the plant's steps; a ratio to it is the median of the "
+                                             "repeats' own ratios"}
+        out["physics_vs_mujoco_ratio"] = _paired(steps["physics_step_us"], mj)
         # The whole run -- observer, controller, log, physics -- against MuJoCo stepping the
         # same robot over the same simulated time, physics alone.
-        out["mujoco_scenario_physics_s"] = mj * 1e-6 * sim_time / physics_dt
-        out["scenario_vs_mujoco_physics_ratio"] = wall / out["mujoco_scenario_physics_s"]
+        physics_steps = sim_time / physics_dt
+        out["mujoco_scenario_physics_s"] = out["mujoco_step_us"] * 1e-6 * physics_steps
+        out["scenario_vs_mujoco_physics_ratio"] = _paired(walls, mj, 1e-6 * physics_steps)
         if out["physics_native_step_us"] is not None:
-            out["physics_native_vs_mujoco_ratio"] = out["physics_native_step_us"] / mj
+            out["physics_native_vs_mujoco_ratio"] = _paired(steps["physics_native_step_us"], mj)
     return out, notes, exp
