@@ -70,6 +70,8 @@ class Plant:
         self._native = contact.native_step            # the whole step compiled, or None
         if self._native is not None:
             self._native.bind(self._rows[0], self._rows[1], self._tau)
+            if self._fall is not None:
+                self._native.watch_points(self._fall.point_joints, self._fall.point_offsets)
 
     # --- state ------------------------------------------------------------------------
     def reset(self, q0: np.ndarray, v0: np.ndarray, t0: float = 0.0) -> None:
@@ -145,7 +147,7 @@ class Plant:
         else:
             tau[self._act_pin] = u              # generalised_force(u)
         if self._native is not None:
-            if not self._native.step(h, nsub):
+            if not self._native.step():
                 self._end(self._diverged(duration))
             self.t += duration
             if self._fall is not None and self.t >= self._next_fall_check:
@@ -179,7 +181,10 @@ class Plant:
     def _watch_fall(self) -> None:
         self._next_fall_check = self.t + FALL_CHECK_S - 1e-9      # k*T in floating point
         try:
-            self._fall.check(self._rows[0], self.t)
+            if self._native is not None:     # the placements the compiled step ended with
+                self._fall.judge(self._native.heights(), self.t)
+            else:
+                self._fall.check(self._rows[0], self.t)
         except PlantFell as exc:
             self._end(exc)
 
@@ -196,12 +201,15 @@ class Plant:
                              f"for the ground (a smaller one or a softer ground helps there)")
 
     def _schedule(self, duration: float, dt: float):
-        """(number of sub-steps, their size, RK4 coefficients) of a step; the last one is kept."""
+        """(number of sub-steps, their size, RK4 coefficients) of a step; the last one is kept
+        (and handed to the compiled step)."""
         key = (duration, dt)
         if self._last_schedule[0] != key:
             nsub = max(1, int(round(duration / dt)))
             h = duration / nsub
             self._last_schedule = (key, (nsub, h, self._butcher(h)))
+            if self._native is not None:
+                self._native.schedule(h, nsub)
         return self._last_schedule[1]
 
     def _butcher(self, h: float) -> tuple[np.ndarray, ...]:
