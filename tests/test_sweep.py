@@ -9,6 +9,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -226,6 +227,16 @@ def test_the_summary_tells_falls_as_a_fraction_of_the_samples():
     assert g["fell"] == 0.5 and g["completed"] == 0.25 and g["tracking_bound"]["n"] == 1
 
 # --- executors ---------------------------------------------------------------------------
+def test_a_local_sweep_leaves_no_thread_so_the_next_one_forks_too(tmp_path):
+    """The local pool forks only a single-threaded process; a pool's manager thread left
+    running once made every later sweep of the process start fresh interpreters."""
+    spec = spec_mod.parse({"runs": ["gpi+adrc"], "samples": 2, "scenario": {"duration": 0.1}}, "s.toml")
+    before = threading.active_count()
+    for i in range(2):
+        run_sweep(spec, tmp_path / f"study{i}", "local", 2)
+        assert threading.active_count() == before
+
+
 def test_local_dask_and_ray_give_the_same_rows(tmp_path):
     needs("dask.distributed")
     needs("ray")

@@ -67,8 +67,8 @@ class LocalExecutor(Executor):
         return self
 
     def __exit__(self, *exc):
-        for pool in self._pools:            # the workers have been told to end (map): wait for them
-            pool.shutdown(wait=True)
+        for pool in self._pools:
+            pool.shutdown(wait=True, cancel_futures=True)
 
     def map(self, spec, indices):
         if not indices:
@@ -80,8 +80,11 @@ class LocalExecutor(Executor):
             for future in cf.as_completed(futures):
                 yield from future.result()
         finally:
-            # The workers end while the caller writes its table; leaving the executor waits for them.
-            pool.shutdown(wait=False, cancel_futures=True)
+            # Not pool.shutdown(wait=False): it forgets the pool's manager thread, a later
+            # shutdown(wait=True) then does not wait for it, and while it lives the next pool
+            # of this process cannot fork (_start_method). Leaving the executor ends the workers.
+            for future in futures:
+                future.cancel()
 
 
 def _start_method():
