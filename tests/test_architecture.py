@@ -127,8 +127,10 @@ def test_an_old_import_path_is_the_module_at_its_new_place_until_its_removal(old
     assert got is new
 
 
+@pytest.mark.filterwarnings("ignore:biped_adrc.:DeprecationWarning")
 def test_the_imports_the_docs_name_work():
-    """The old paths docs and user code name, a submodule of a moved package included."""
+    """The old paths docs and user code name, a submodule of a moved package included (their
+    warnings are checked by test_an_old_import_path_is_the_module_at_its_new_place_until_its_removal)."""
     from biped_adrc.contact.compliant import CompliantContact
     from biped_adrc.logs import open_log
     from biped_adrc.model.contact.compliant import CompliantContact as moved
