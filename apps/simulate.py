@@ -73,8 +73,10 @@ def main(args) -> int:
         if exp.actuation_mode == "joints":
             print(format_table({label: result}, metrics.WALK_COLUMNS))
         print_events(log.events)
+    # A paced run (--meshcat) also says how it kept time: the pacer's rate, jitter and missed deadlines.
+    paced = {k: v for k, v in run.result.items() if k not in result} if "achieved_rate_hz" in run.result else {}
     write_json(args.json, {"scenario": scenario.source, "actuation": exp.actuation_mode, "run": result,
-                           "events": log.events, "plugins": exp.names})
+                           "events": log.events, "plugins": exp.names, **({"pacing": paced} if paced else {})})
     if session is not None:
         with session:
             serve(session, args.quiet)

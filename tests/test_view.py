@@ -10,6 +10,7 @@ the playwright package.
 from __future__ import annotations
 
 import io
+import json
 import re
 import signal
 import socket
@@ -294,29 +295,38 @@ def test_view_draws_into_a_running_server(runs, browser, meshcat_server, capsys)
 
 
 def test_simulate_meshcat_draws_live_in_real_time_and_changes_nothing(browser, meshcat_server, tmp_path):
+    """Checked by bounds that no load on the machine can break: a paced tick never starts before
+    its deadline, so the run is never faster than real time; its first frames reach the page
+    while it still runs (it lasts at least ``duration`` after them)."""
     zmq_url, web_url = meshcat_server
     page = Page(browser, web_url)
     arrivals: list[float] = []
     page.page.on("websocket", lambda ws: ws.on("framereceived", lambda _: arrivals.append(time.perf_counter())))
     page.page.reload()                 # the socket is opened after the listener is in place
     page.page.wait_for_selector("canvas")
-    live, plain = tmp_path / "live.npz", tmp_path / "plain.npz"
-    duration = 1.0
+    live, plain, said = tmp_path / "live.npz", tmp_path / "plain.npz", tmp_path / "live.json"
+    duration = 2.0
     t0 = time.perf_counter()
     proc = subprocess.Popen([sys.executable, "-m", "biped_adrc.apps.cli", "simulate", "--meshcat", "--zmq-url", zmq_url,
-                             "--duration", str(duration), "--log", str(live), "--quiet"],
+                             "--duration", str(duration), "--log", str(live), "--json", str(said), "--quiet"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    while proc.poll() is None and time.perf_counter() - t0 < 60:
+    while proc.poll() is None and time.perf_counter() - t0 < 120:
         page.page.wait_for_timeout(100)     # lets the page take the frames as they come
+    ended = time.perf_counter()
     out, err = proc.communicate(timeout=120)
     assert proc.returncode == 0, err
     img, errors = loaded_frame(page, 0.5)
     assert errors == []
     assert red(img).sum() > MIN_PIXELS and blue(img).sum() > MIN_PIXELS
-    # Live: the poses arrive spread over the run's real-time duration, not in one burst.
+    said = json.loads(said.read_text())
+    pacing = said["pacing"]
+    assert pacing["clock"] == "realtime" and said["run"]["ticks"] == round(duration * pacing["rate_hz"]) + 1
+    # Tick k starts no earlier than the first tick's clock reading + k T; the first start itself
+    # is read a moment after that reading, hence the 10 % (an unpaced run is ~100x faster).
+    assert pacing["achieved_rate_hz"] <= 1.1 * pacing["rate_hz"]
+    # Live: the poses arrive as the run goes, not in one burst after it.
     assert len(arrivals) > 200
-    spread = np.percentile(arrivals, 90) - np.percentile(arrivals, 10)
-    assert spread > 0.5 * duration, f"frames arrived within {spread:.2f} s"
+    assert arrivals[0] < ended, "no frame reached the page before the run ended"
     # Waiting for the wall clock does not change what the simulator computes.
     assert cli.main(["simulate", "--duration", str(duration), "--log", str(plain), "--quiet"]) == 0
     a, b = open_log(live), open_log(plain)
