@@ -24,10 +24,10 @@
 # parsing via tomllib/tomli): observers, controllers, references, gains, tuning certificates
 # (cvxpy), config/params reference and errors, metrics, perturbation, plant (pinocchio, and the
 # MuJoCo twin: hence the bench extra), disturbance, the serial protocol codec, the loop, the
-# paper preset and the built-in scenarios (175 tests). Measured on the 2-core machine: 30-35 s of
-# tests per version (up to ~60 s on a busy machine), 40-55 s for a first install (a later run
-# skips it): 3.10, 3.12 and 3.13 together add ~1.7 min, ~4.2 min with no venvs yet, to the main
-# suite's ~7-9 min.
+# paper preset and the built-in scenarios (195 tests). Measured on the 2-core machine, one
+# version at a time: 110-200 s of tests per version (its first run builds the compiled contact
+# step against that version's Pinocchio wheel, most of it), 60-75 s for a first install (a later
+# run skips it); the versions now run side by side, as many as the machine has cores.
 # Left out (run on the main python3 only): test_contact (native g++ step), test_firmware
 # (simavr), test_view/test_report (Chromium, figures), test_sweep (Dask/Ray), test_can,
 # test_serial_transport, test_backend_swap, test_realtime, test_logs (emulators, ptys, timing,
@@ -73,20 +73,19 @@ find_python() {   # find_python X.Y -> path of an interpreter, or nothing
 
 in_ci() { [ "${CI:-}" = "true" ] || [ "${CI:-}" = "1" ]; }
 
-status=0
-summary=()
-for minor in $VERSIONS; do
-    [ "$minor" = "$main_minor" ] && continue
+# One version: set up its venv, run the fast tests; prints its lines, writes its summary line to
+# $CACHE/summary-X.Y and returns non-zero when it failed.
+run_version() {
+    local minor=$1 py t0 venv log interp want have setup_ok t_install t1 rc t_tests why
     py=$(find_python "$minor")
     if [ -z "$py" ]; then
         echo "python $minor: not on this machine, skipped"
-        summary+=("python $minor: absent")
-        continue
+        echo "python $minor: absent" > "$CACHE/summary-$minor"
+        return 0
     fi
     t0=$SECONDS
     venv="$CACHE/venv-$minor"
     log="$CACHE/venv-$minor.install.log"
-    mkdir -p "$CACHE"
     interp="$(readlink -f "$py") $("$py" -c 'import sys; print(sys.version.split()[0])')"
     want="$interp
 $ROOT
@@ -116,13 +115,12 @@ sys.exit(not os.path.realpath(biped_adrc.__file__).startswith(sys.argv[1] + "/fr
     if [ "$setup_ok" = 0 ]; then
         if in_ci; then
             echo "python $minor: FAILED to install (${t_install}s; log $log)"
-            summary+=("python $minor: install FAILED, ${t_install}s")
-            status=1
-        else
-            echo "python $minor: could not install (${t_install}s; log $log); not CI, so not a failure"
-            summary+=("python $minor: install failed (not CI), ${t_install}s")
+            echo "python $minor: install FAILED, ${t_install}s" > "$CACHE/summary-$minor"
+            return 1
         fi
-        continue
+        echo "python $minor: could not install (${t_install}s; log $log); not CI, so not a failure"
+        echo "python $minor: install failed (not CI), ${t_install}s" > "$CACHE/summary-$minor"
+        return 0
     fi
     echo "python $minor: fast tests on $("$venv/bin/python" -c 'import sys; print(sys.version.split()[0])')"
     t1=$SECONDS
@@ -132,12 +130,48 @@ sys.exit(not os.path.realpath(biped_adrc.__file__).startswith(sys.argv[1] + "/fr
     rc=$?
     t_tests=$((SECONDS - t1))
     if [ "$rc" = 0 ]; then
-        summary+=("python $minor: passed, tests ${t_tests}s, install ${t_install}s")
-    else
-        [ "$rc" = 124 ] && why="timed out after ${TEST_TIMEOUT}s" || why="pytest exit $rc"
-        summary+=("python $minor: tests FAILED ($why), tests ${t_tests}s, install ${t_install}s")
-        status=1
+        echo "python $minor: passed, tests ${t_tests}s, install ${t_install}s" > "$CACHE/summary-$minor"
+        return 0
     fi
+    [ "$rc" = 124 ] && why="timed out after ${TEST_TIMEOUT}s" || why="pytest exit $rc"
+    echo "python $minor: tests FAILED ($why), tests ${t_tests}s, install ${t_install}s" > "$CACHE/summary-$minor"
+    return 1
+}
+
+# The versions run side by side, as many at once as the machine has cores (their installs wait
+# on the network and their tests are single processes); each one's lines are printed whole
+# when it ends.
+mkdir -p "$CACHE"
+JOBS=$(nproc 2>/dev/null || echo 1)
+status=0
+others=()
+for minor in $VERSIONS; do
+    [ "$minor" = "$main_minor" ] || others+=("$minor")
+done
+declare -A pid_of=()
+finish() {   # finish X.Y: wait for that version and print its lines (its summary says how it ended)
+    wait "${pid_of[$1]}" 2>/dev/null
+    cat "$CACHE/run-$1.log"
+    unset "pid_of[$1]"
+}
+for minor in "${others[@]}"; do
+    while [ ${#pid_of[@]} -ge "$JOBS" ]; do
+        wait -n 2>/dev/null || true
+        for running in "${!pid_of[@]}"; do
+            kill -0 "${pid_of[$running]}" 2>/dev/null || finish "$running"
+        done
+    done
+    rm -f "$CACHE/summary-$minor"
+    echo "python $minor: started"
+    run_version "$minor" "$@" > "$CACHE/run-$minor.log" 2>&1 &
+    pid_of[$minor]=$!
+done
+for running in "${!pid_of[@]}"; do finish "$running"; done
+summary=()
+for minor in "${others[@]}"; do
+    line=$(cat "$CACHE/summary-$minor" 2>/dev/null || echo "python $minor: FAILED, no result")
+    case "$line" in *FAILED*) status=1 ;; esac
+    summary+=("$line")
 done
 
 main_after=$(where_main)
