@@ -19,12 +19,20 @@ fi
 python3 -m pip install --quiet --disable-pip-version-check -e ".[all,test]"
 # The out-of-tree plugin example, installed on its own as a third party would (tests/test_plugin_package.py).
 python3 -m pip install --quiet --disable-pip-version-check ./docs/examples/biped-adrc-leso
-# The full suite on the main python3, then the fast part on every other supported CPython the
-# machine has (tests/other_pythons.sh; absent versions are skipped). Both must pass; the main
-# suite's exit status wins when it failed.
+# The full suite on the main python3 and, beside it at the lowest priority, the fast part on
+# every other supported CPython the machine has (tests/other_pythons.sh; absent versions are
+# skipped): the main suite leaves a core idle much of the time (emulators, subprocesses, paced
+# runs), and it passes beside two `nice -n 19` busy loops, which is what the others are to it.
+# The others' lines are printed after the main suite's. Both must pass; the main suite's exit
+# status wins when it failed.
+others_log=$(mktemp)
+nice -n 19 bash tests/other_pythons.sh >"$others_log" 2>&1 &
+others_pid=$!
 main=0
 python3 -m pytest -q "$@" || main=$?
 others=0
-bash tests/other_pythons.sh || others=$?
+wait "$others_pid" || others=$?
+cat "$others_log"
+rm -f "$others_log"
 if [ "$main" != 0 ]; then exit "$main"; fi
 exit "$others"
