@@ -77,6 +77,7 @@ in_ci() { [ "${CI:-}" = "true" ] || [ "${CI:-}" = "1" ]; }
 # $CACHE/summary-X.Y and returns non-zero when it failed.
 run_version() {
     local minor=$1 py t0 venv log interp want have setup_ok t_install t1 rc t_tests why
+    shift                                  # the rest: pytest's arguments
     py=$(find_python "$minor")
     if [ -z "$py" ]; then
         echo "python $minor: not on this machine, skipped"

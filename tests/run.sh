@@ -26,7 +26,9 @@ python3 -m pip install --quiet --disable-pip-version-check ./docs/examples/biped
 # The others' lines are printed after the main suite's. Both must pass; the main suite's exit
 # status wins when it failed.
 others_log=$(mktemp)
-nice -n 19 bash tests/other_pythons.sh >"$others_log" 2>&1 &
+# ionice's idle class too where there is one: three venvs' installs write a few GB.
+lowest="nice -n 19"; if command -v ionice >/dev/null 2>&1; then lowest="$lowest ionice -c 3"; fi
+$lowest bash tests/other_pythons.sh >"$others_log" 2>&1 &
 others_pid=$!
 main=0
 python3 -m pytest -q "$@" || main=$?
