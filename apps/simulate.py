@@ -5,7 +5,6 @@ from __future__ import annotations
 import sys
 
 from biped_adrc.analysis import metrics
-from biped_adrc.core.errors import ConfigError
 from biped_adrc.core.transport import SIMULATOR
 from biped_adrc.report import runs as report
 from biped_adrc.run import transports
