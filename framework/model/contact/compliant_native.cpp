@@ -10,7 +10,6 @@
  */
 #include <pinocchio/multibody.hpp>
 #include <pinocchio/algorithm/aba.hpp>
-#include <pinocchio/algorithm/jacobian.hpp>
 #include <pinocchio/algorithm/frames.hpp>
 #include <pinocchio/serialization.hpp>
 
@@ -22,6 +21,26 @@
 namespace pin = pinocchio;
 using Vec = Eigen::VectorXd;
 using Jac = Eigen::Matrix<double, 6, Eigen::Dynamic>;
+
+/* Pinocchio's AbaWorldConventionForwardStep2 (aba.hxx) without its last two lines, the bodies'
+ * accelerations and forces it stores as a by-product: q'' alone, in the same operations. */
+struct AbaAccelerationStep : public pin::fusion::JointUnaryVisitorBase<AbaAccelerationStep> {
+    typedef boost::fusion::vector<const pin::Model &, pin::Data &> ArgsType;
+
+    template <typename JointModel>
+    static void algo(const pin::JointModelBase<JointModel> &jmodel,
+                     pin::JointDataBase<typename JointModel::JointDataDerived> &jdata, const pin::Model &model,
+                     pin::Data &data)
+    {
+        typedef typename pin::SizeDepType<JointModel::NV>::template ColsReturn<pin::Data::Matrix6x>::Type ColBlock;
+        ColBlock J_cols = jmodel.jointCols(data.J);
+        const pin::JointIndex i = jmodel.id();
+        data.oa_gf[i] += data.oa_gf[model.parents[i]];
+        jmodel.jointVelocitySelector(data.ddq).noalias() =
+            jdata.Dinv() * jmodel.jointVelocitySelector(data.u) - jdata.UDinv().transpose() * data.oa_gf[i].toVector();
+        data.oa_gf[i].toVector().noalias() += J_cols * jmodel.jointVelocitySelector(data.ddq);
+    }
+};
 
 static const double WATCH_MARGIN = 2e-3, A_MAX = 1000.0;
 
@@ -39,7 +58,8 @@ struct Ground {
     int substeps = -1;
     double dt = std::numeric_limits<double>::infinity();
     bool has_tc0 = false;
-    Vec tc0, tc, g, tau_held, tau_c, q2, v2, a1, a2, a3, a4;
+    bool forward_at_end = false;                 /* data holds end_step's forward pass at (q_end, v_end) */
+    Vec tc0, tc, g, tau_held, q2, v2, a1, a2, a3, a4, q_end, v_end;
     Jac J;
 
     Ground(const pin::Model &m, const int *f, int k, const double *law, double *forces_out, double *positions_out)
@@ -47,7 +67,7 @@ struct Ground {
           mu(law[5]), forces(forces_out), positions(positions_out), J(6, m.nv)
     {
         int n = m.nv;
-        for (Vec *x : {&tc0, &tc, &g, &tau_held, &tau_c, &q2, &v2, &a1, &a2, &a3, &a4})
+        for (Vec *x : {&tc0, &tc, &g, &tau_held, &q2, &v2, &a1, &a2, &a3, &a4, &q_end, &v_end})
             x->setZero(n);
         w_next.reserve(k);
         watch.reserve(k);
@@ -103,33 +123,70 @@ struct Ground {
             tc = g, any = true;
     }
 
-    /* q'' by ABA under tau plus the contact forces' J^T F, if any (nullptr: none). */
-    const Vec &aba(const Eigen::Ref<const Vec> &q, const Eigen::Ref<const Vec> &v, const Vec &tau, const Vec *contact)
+    /* Pinocchio's WORLD-convention ABA (abaWorldConvention, aba.hxx) in its two halves. Its
+     * forward pass places the joints and writes their world Jacobian columns as
+     * computeJointJacobians does, and the torque enters only its backward pass: so a stage's tip
+     * forces are found between the two from the forward pass's own kinematics, the same
+     * operations and bits as a kinematics pass before a whole ABA call, at one pass less. */
+    template <typename Q, typename V>
+    void aba_forward(const Q &q, const V &v)
     {
-        if (contact) {
-            tau_c = tau + *contact;
-            return pin::aba(model, data, q, v, tau_c, pin::Convention::WORLD);
-        }
-        return pin::aba(model, data, q, v, tau, pin::Convention::WORLD);
+        typedef pin::impl::AbaWorldConventionForwardStep1<double, 0, pin::JointCollectionDefaultTpl, Q, V> Pass1;
+        data.oa_gf[0] = -model.gravity;
+        data.of[0].setZero();
+        for (pin::JointIndex i = 1; i < (pin::JointIndex)model.njoints; ++i)
+            Pass1::run(model.joints[i], data.joints[i], typename Pass1::ArgsType(model, data, q, v));
+    }
+
+    /* q'' under tau plus the contact forces' J^T F, if any (nullptr: none), after aba_forward. */
+    const Vec &aba_backward(const Vec &tau, const Vec *contact)
+    {
+        typedef pin::impl::AbaWorldConventionBackwardStep<double, 0, pin::JointCollectionDefaultTpl> Pass2;
+        typedef AbaAccelerationStep Pass3;
+        if (contact)
+            data.u = tau + *contact;
+        else
+            data.u = tau;
+        forward_at_end = false;
+        const pin::JointIndex last = (pin::JointIndex)model.njoints - 1;
+        for (pin::JointIndex i = last; i > 0; --i)
+            Pass2::run(model.joints[i], data.joints[i], typename Pass2::ArgsType(model, data));
+        for (pin::JointIndex i = 1; i <= last; ++i)
+            Pass3::run(model.joints[i], data.joints[i], typename Pass3::ArgsType(model, data));
+        return data.ddq;
+    }
+
+    /* Tip i's world position from the joint placements in data: the translation of
+     * updateFramePlacement's oMi * placement, the same expression, without the rotation. */
+    Eigen::Vector3d tip_position(int i) const
+    {
+        const pin::Frame &f = model.frames[frames[i]];
+        const pin::SE3 &oMi = data.oMi[f.parentJoint];
+        return oMi.translation() + oMi.rotation() * f.placement.translation();
+    }
+
+    /* Tip i's world velocity: the linear rows of its LOCAL_WORLD_ALIGNED Jacobian (left in J) times
+     * v. getFrameJacobian's own steps from the Jacobian columns in data: that frame's Jacobian
+     * depends on its placement through the position p alone. */
+    Eigen::Vector3d tip_velocity(int i, const Eigen::Vector3d &p, const Eigen::Ref<const Vec> &v)
+    {
+        J.setZero();
+        pin::details::translateJointJacobian(model, data, model.frames[frames[i]].parentJoint, pin::LOCAL_WORLD_ALIGNED,
+                                             pin::SE3(pin::SE3::Matrix3::Identity(), p), data.J, J);
+        return J.topRows<3>() * v;
     }
 
     /* CompliantContact.acceleration, into ``out`` */
     void acceleration(const Eigen::Ref<const Vec> &q, const Eigen::Ref<const Vec> &v, const Vec &tau, Vec &out)
     {
-        if (watch.empty()) {
-            out = aba(q, v, tau, nullptr);
-            return;
-        }
-        pin::computeJointJacobians(model, data, q);
+        aba_forward(q, v);
         bool any = false;
         for (int i : watch) {
-            const Eigen::Vector3d p = pin::updateFramePlacement(model, data, frames[i]).translation();
+            const Eigen::Vector3d p = tip_position(i);
             double pen = h - p[2];
             if (pen <= 0.0)
                 continue;
-            J.setZero();
-            pin::getFrameJacobian(model, data, frames[i], pin::LOCAL_WORLD_ALIGNED, J);
-            Eigen::Vector3d w = J.topRows<3>() * v;
+            const Eigen::Vector3d w = tip_velocity(i, p, v);
             double fn = kn * pen - cn * w[2];
             if (fn <= 0.0)
                 continue;
@@ -144,7 +201,7 @@ struct Ground {
             on_cone(fn, fx, fy);
             add_force(fx, fy, fn, any);
         }
-        out = aba(q, v, tau, any ? &tc : nullptr);
+        out = aba_backward(tau, any ? &tc : nullptr);
     }
 
     /* CompliantContact.end_step */
@@ -154,9 +211,12 @@ struct Ground {
         w_next.clear();
         double r = reach();
         bool any = false;
-        pin::computeJointJacobians(model, data, q);
+        aba_forward(q, v);
+        q_end = q;
+        v_end = v;
+        forward_at_end = true;         /* the next sub-step's first stage starts from it (step) */
         for (size_t i = 0; i < frames.size(); i++) {
-            const Eigen::Vector3d p = pin::updateFramePlacement(model, data, frames[i]).translation();
+            const Eigen::Vector3d p = tip_position(i);
             positions[3 * i] = p[0];
             positions[3 * i + 1] = p[1];
             positions[3 * i + 2] = p[2];
@@ -172,9 +232,7 @@ struct Ground {
                     w_next.push_back((int)i);
                 continue;
             }
-            J.setZero();
-            pin::getFrameJacobian(model, data, frames[i], pin::LOCAL_WORLD_ALIGNED, J);
-            Eigen::Vector3d w = J.topRows<3>() * v;
+            const Eigen::Vector3d w = tip_velocity(i, p, v);
             double fn = kn * pen - cn * w[2];
             if (fn <= 0.0) {
                 has_anchor[i] = 0;
@@ -224,7 +282,9 @@ struct Ground {
                 dt = hs;
                 update_watch();
             }
-            a1 = aba(q, v, tau, has_tc0 ? &tc0 : nullptr);   /* first_acceleration */
+            if (!(forward_at_end && q == q_end && v == v_end))   /* first_acceleration */
+                aba_forward(q, v);
+            a1 = aba_backward(tau, has_tc0 ? &tc0 : nullptr);
             q2 = q + hh * v;
             v2 = v + hh * a1;
             acceleration(q2, v2, tau, a2);
