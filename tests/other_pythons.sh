@@ -43,8 +43,9 @@ EXTRAS="tune,view,can,serial,logs,sweep,bench,test"
 SUPPORTED="3.10 3.11 3.12 3.13"
 VERSIONS=${BIPED_ADRC_OTHER_PYTHONS-$SUPPORTED}
 CACHE="${XDG_CACHE_HOME:-$HOME/.cache}/biped-adrc"
-TEST_TIMEOUT=600      # seconds per version's pytest run (it takes 30-60)
-INSTALL_TIMEOUT=600   # seconds per version's venv + pip install (about 60 the first time)
+# No time limit on a version's tests, as on the main suite's: their time is the machine's load
+# (110-430 s beside the main suite; beside it and two busy loops at their own nice level, over 600).
+INSTALL_TIMEOUT=600   # seconds per version's venv + pip install (about 60 the first time; the network)
 
 fast_files=()
 for f in $FAST; do fast_files+=("tests/test_$f.py"); done
@@ -126,7 +127,7 @@ sys.exit(not os.path.realpath(biped_adrc.__file__).startswith(sys.argv[1] + "/fr
     echo "python $minor: fast tests on $("$venv/bin/python" -c 'import sys; print(sys.version.split()[0])')"
     t1=$SECONDS
     # The venv's bin first on PATH: the tests' `cli` fixture runs the `biped-adrc` console script.
-    PATH="$venv/bin:$PATH" VIRTUAL_ENV="$venv" timeout "$TEST_TIMEOUT" \
+    PATH="$venv/bin:$PATH" VIRTUAL_ENV="$venv" \
         "$venv/bin/python" -m pytest -q -p no:cacheprovider "${fast_files[@]}" "$@"
     rc=$?
     t_tests=$((SECONDS - t1))
@@ -134,8 +135,7 @@ sys.exit(not os.path.realpath(biped_adrc.__file__).startswith(sys.argv[1] + "/fr
         echo "python $minor: passed, tests ${t_tests}s, install ${t_install}s" > "$CACHE/summary-$minor"
         return 0
     fi
-    [ "$rc" = 124 ] && why="timed out after ${TEST_TIMEOUT}s" || why="pytest exit $rc"
-    echo "python $minor: tests FAILED ($why), tests ${t_tests}s, install ${t_install}s" > "$CACHE/summary-$minor"
+    echo "python $minor: tests FAILED (pytest exit $rc), tests ${t_tests}s, install ${t_install}s" > "$CACHE/summary-$minor"
     return 1
 }
 
