@@ -86,6 +86,12 @@ deprecation first; a minor version only adds):
   (the integrator chain (A, b, c)), ``bandwidth_poles(w, count)``, ``observer_gains(poles)``
   ([h1, h2, l0..lp] of eq. 12 by Ackermann on the dual pair), ``controller_gains(poles)``
   ([k_p, k_d]) and ``check_hurwitz(M, what)`` (a DesignError naming ``what`` when not).
+- Linear forms (1.4), optional: ``Observer.linear_form() -> LinearObserverForm | None`` (an
+  update that is one product on a buffer the observer owns) and ``Controller.linear_form() ->
+  StackedLawForm | None`` (eq. 13 as one product on stacked vectors). Where both are given, g is
+  M^-1 on every coordinate and the saturation is the element-wise one, the tick runs as one
+  compiled call with the same numbers; a form must describe exactly what ``update`` /
+  ``compute`` would do, and None (the default) keeps the Python methods.
 - ``ENTRY_POINT_GROUPS``: kind -> entry-point group (``biped_adrc.observers``,
   ``biped_adrc.controllers``, ``biped_adrc.references``, ``biped_adrc.transports``,
   ``biped_adrc.tuners``); a plugin is found by its entry-point name in its kind's group.
@@ -111,6 +117,7 @@ from .core.context import Context
 from .core.controller import Controller
 from .core.errors import ConfigError, DesignError, ModelError, UserError
 from .core.gains import bandwidth_poles, chain, check_hurwitz, controller_gains, observer_gains
+from .core.linear_forms import LinearObserverForm, StackedLawForm
 from .core.observer import Observer
 from .core.outcomes import PlantDiverged, PlantFell, RunEnded
 from .core.params import build as build_params
@@ -124,7 +131,7 @@ from .core.tuner import Design, Tuner
 from .core.types import Estimate, Measurement, ReferenceSample
 
 #: The version of this contract (semantic versioning): a plugin may require ``API_VERSION[0] == 1``.
-API_VERSION = (1, 3)
+API_VERSION = (1, 4)
 
 __all__ = [
     "API_VERSION",
@@ -137,6 +144,8 @@ __all__ = [
     "RunEnded", "LinkLost", "PlantDiverged", "PlantFell",
     # the values that flow around the loop
     "Measurement", "Estimate", "ReferenceSample", "Design",
+    # what an observer and a law may declare so that the tick runs compiled (1.4)
+    "LinearObserverForm", "StackedLawForm",
     # what every plugin is built with
     "Context",
     # parameter dataclasses

@@ -344,10 +344,11 @@ def test_the_paper_scenario_on_the_native_step_gives_the_same_run(native):
 
 
 def test_the_native_step_without_a_compiler_names_what_to_install(monkeypatch, tmp_path):
+    from biped_adrc.model import native_build
     from biped_adrc.model.contact import compliant_native
 
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))        # nothing built yet
-    monkeypatch.setattr(compliant_native.shutil, "which", lambda name: None)
+    monkeypatch.setattr(native_build.shutil, "which", lambda name: None)
     with pytest.raises(NativeToolchainMissing, match="no C\\+\\+ compiler found; install g\\+\\+"):
         compliant_native.build()
 
@@ -369,13 +370,14 @@ def test_a_plant_on_the_native_step_crosses_to_an_emulators_process(biped, nativ
 
 
 def test_auto_is_the_native_step_where_it_builds_and_says_so_else_python(monkeypatch, tmp_path, biped, native):
+    from biped_adrc.model import native_build
     from biped_adrc.model.contact import compliant_native
 
     assert make_contact({}, biped).native_step is not None            # the default: 'auto'
     assert make_contact({}, biped).step_note == "contact step 'native' (compiled)"
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))               # nothing built yet ...
     monkeypatch.setattr(compliant_native, "_library", None)
-    monkeypatch.setattr(compliant_native.shutil, "which", lambda name: None)   # ... and no compiler
+    monkeypatch.setattr(native_build.shutil, "which", lambda name: None)   # ... and no compiler
     fallback = make_contact({"step": "auto"}, biped)
     assert fallback.native_step is None
     assert fallback.step_note.startswith("contact step 'python': the compiled one cannot be built here (no C++ "

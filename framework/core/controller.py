@@ -8,6 +8,7 @@ import numpy as np
 
 from .context import Context
 from .gains import gains_not_settable
+from .linear_forms import StackedLawForm
 from .types import Estimate, ReferenceSample
 
 
@@ -35,6 +36,11 @@ class Controller(ABC):
     @abstractmethod
     def compute(self, t: float, estimate: Estimate, ref: ReferenceSample, g_inv: np.ndarray) -> np.ndarray:
         """Return u (m-vector)."""
+
+    def linear_form(self) -> StackedLawForm | None:
+        """This law's ``compute`` as a linear form the tick can run compiled (API 1.4,
+        core/linear_forms.py); None (the default): run ``compute``."""
+        return None
 
     def saturated(self, u_applied: np.ndarray) -> None:
         """Told the command that was really applied (for anti-windup); default: ignore."""

@@ -9,6 +9,7 @@ import numpy as np
 from .channels import JOINT_POSITIONS
 from .context import Context
 from .gains import gains_not_settable
+from .linear_forms import LinearObserverForm
 from .types import Estimate
 
 
@@ -36,6 +37,11 @@ class Observer(ABC):
     @abstractmethod
     def reset(self, t0: float, y0: np.ndarray) -> Estimate:
         """Start from the first measurement (velocity and disturbance estimates zero)."""
+
+    def linear_form(self) -> LinearObserverForm | None:
+        """This observer's ``update`` as a linear form the tick can run compiled (API 1.4,
+        core/linear_forms.py); None (the default): run ``update``."""
+        return None
 
     def sense(self, t: float, sensors: dict | None) -> None:
         """Given, before each ``reset``/``update``, the measurement's channels beyond the joint

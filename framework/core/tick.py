@@ -26,6 +26,7 @@ from typing import Callable
 import numpy as np
 
 from .channels import needs_more
+from .controller import Controller
 from .logs.runlog import FLAG_NAN_MEASUREMENT
 from .outcomes import LinkLost
 from .types import Estimate, Measurement
@@ -59,6 +60,7 @@ class Tick:
                  keep: bool = False):
         self.context = context
         self.est = self.ref = self.u_cmd = None
+        self.kernel = None
         self.u = np.zeros(context.m)
         self.run = self._compile(observer, controller, schedule, saturation, read, write, record,
                                  event or (lambda t, kind, detail: None), keep)
@@ -81,9 +83,8 @@ class Tick:
         est, t_prev = None, 0.0
         tick = self
 
-        def run(k: int, deadline: float | None = None) -> Measurement:
+        def step(k: int, meas: Measurement) -> Measurement:
             nonlocal gu, est, t_prev
-            meas = read(deadline)
             t, y = meas.t, meas.q
             flags = 0
             # The sum is finite when every entry is (a rare overflow only costs the full check).
@@ -116,7 +117,53 @@ class Tick:
                 tick.est, tick.ref, tick.u_cmd, tick.u = est, ref, u_cmd, u
             return meas
 
-        return run
+        def run(k: int, deadline: float | None = None) -> Measurement:
+            return step(k, read(deadline))
+
+        kernel = self._kernel(observer, controller, saturation, at_tick is not None and not lead and not needs_more(observer))
+        tick.kernel = kernel                   # kept alive with the tick (None: the Python tick)
+        if kernel is None:
+            return run
+        # The compiled tick (model/tick_kernel.py): the same numbers as ``step``, which still runs
+        # the first tick (the observer's reset) and any tick with a coordinate missing.
+        gu_slot = kernel.observer_form.buffer[kernel.observer_form.gu]
+        k_y, k_ref, k_x, k_ucmd, k_u, k_gu, k_run = kernel.y, kernel.ref, kernel.x, kernel.u_cmd, kernel.u, kernel.gu, kernel.run
+        n = self.context.n
+
+        def run_compiled(k: int, deadline: float | None = None) -> Measurement:
+            nonlocal gu, est, t_prev
+            meas = read(deadline)
+            t, y = meas.t, meas.q
+            ref = at_tick(k)
+            k_y[...] = y
+            k_ref[...] = ref.stacked
+            if est is None or k_run():
+                step(k, meas)
+                gu_slot[...] = gu              # the input the next compiled update is fed
+                return meas
+            t_prev = t
+            x = k_x.copy()
+            est = Estimate(x[:n], x[n:2 * n], x[2 * n:3 * n], x[:3 * n])
+            est.y = y
+            u_cmd, u, gu = k_ucmd.copy(), k_u.copy(), k_gu.copy()
+            if write is not None:
+                write(u)
+            if record is not None:
+                record(t, meas.q, est, ref, u_cmd, u, meas, 0)
+            if keep:
+                tick.est, tick.ref, tick.u_cmd, tick.u = est, ref, u_cmd, u
+            return meas
+
+        return run_compiled
+
+    def _kernel(self, observer, controller, saturation, plain: bool):
+        """The compiled tick for this pair (the input gain's ``compiled_tick``), or None: where
+        the tick is ``plain`` (a reference by the tick, no command lead, no further sensors), the
+        law keeps no anti-windup and both declare their linear forms (API 1.4)."""
+        compiled = getattr(self.context.input_gain, "compiled_tick", None)
+        if compiled is None or not plain or type(controller).saturated is not Controller.saturated:
+            return None
+        return compiled(observer.linear_form(), controller.linear_form(), saturation)
 
 
 def _sensing(read: Callable, sense: Callable) -> Callable:

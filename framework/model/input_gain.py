@@ -10,7 +10,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from .limits import Saturation
 from .robot import Robot
+from .tick_kernel import KernelUnavailable, TickKernel
 
 try:
     # The LAPACK (gesv) kernel behind np.linalg.inv, without its wrapper's type checks and
@@ -53,3 +55,14 @@ class InputGain:
         Minv = self.robot.mass_matrix_inverse(q)
         g = Minv[:, self.actuated]
         return g, inverse(g[self.actuated])
+
+    def compiled_tick(self, observer_form, law_form, saturation) -> TickKernel | None:
+        """The tick compiled for an observer's and a law's linear forms (model/tick_kernel.py),
+        or None where it does not apply (a form missing, g not M^-1 on every coordinate, another
+        saturation) or cannot run here: the tick then runs in Python, with the same numbers."""
+        if observer_form is None or law_form is None or not self._full or type(saturation) is not Saturation:
+            return None
+        try:
+            return TickKernel(self.robot, observer_form, law_form, saturation.limit)
+        except KernelUnavailable:
+            return None

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from biped_adrc.api import ConfigError, Controller, bandwidth_poles, check_hurwitz, controller_gains
+from biped_adrc.api import ConfigError, Controller, StackedLawForm, bandwidth_poles, check_hurwitz, controller_gains
 
 # Section 8 prints K = 6 x [15 15 15 25 25 25 25]. Read as the proportional gain of each
 # coordinate with a critically damped derivative gain (k_d = 2 sqrt(k_p)): closed-loop poles
@@ -123,6 +123,11 @@ class ADRCController(Controller):
         if not np.allclose(K, K[0]):
             raise ConfigError("the controller gains differ between coordinates; the adrc plugin takes one [k_p, k_d]")
         return {"gains": K[0].tolist()}
+
+    def linear_form(self) -> StackedLawForm | None:
+        """eq. (13) as its one stacked product (the compiled tick), where it is that: the hold
+        feed-forward, rho0-hat cancelled and not limited."""
+        return StackedLawForm(self._E) if self._stacked else None
 
     def _limited(self, rho: np.ndarray) -> np.ndarray:
         """rho0-hat within +-rho_limit and moving at most rho_rate_limit T a period."""

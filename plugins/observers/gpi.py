@@ -44,8 +44,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.linalg
 
-from biped_adrc.api import (ConfigError, DesignError, Estimate, Observer, bandwidth_poles, chain, check_hurwitz,
-                            observer_gains)
+from biped_adrc.api import (ConfigError, DesignError, Estimate, LinearObserverForm, Observer, bandwidth_poles, chain,
+                            check_hurwitz, observer_gains)
 
 from ._discrete import chain_exponential, per_coordinate, validated
 
@@ -391,6 +391,14 @@ class GPIObserver(Observer):
         if self.lead_ticks:                  # at rest, with nothing acting: the same then as now
             est.ahead = self._estimate(w[self._x_part].copy())
         return est
+
+    def linear_form(self) -> LinearObserverForm | None:
+        """The update as one product on w (the compiled tick), where it is one: no start ramp,
+        touchdown hold or delay."""
+        if len(self._ramp) or self._hold_ticks or self._lag or self.lead_ticks:
+            return None
+        return LinearObserverForm(self._M, self._w, self._y_part, self._yp_part if self._uses_previous else None,
+                                  self._gu_part, self._x_part.stop)
 
     def update(self, t: float, y: np.ndarray, gu: np.ndarray) -> Estimate:
         self._w_y[...] = y

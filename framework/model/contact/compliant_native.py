@@ -6,10 +6,7 @@ and stage arithmetic, so that a physics step costs one call instead of ~40 Pytho
 Pinocchio (tests/test_contact.py checks that the two agree step by step). The model crosses
 over by Pinocchio's own serialisation, so both sides integrate the same model.
 
-Built on first use with the C++ compiler against the headers and libraries of the installed
-``pin`` wheel (and Eigen's headers: the ``cmeel-eigen`` wheel, or Debian's libeigen3-dev),
-into ``$XDG_CACHE_HOME/biped-adrc/native/`` (``~/.cache/...``, build_cache.py), one folder per
-version of the source and of Pinocchio. The Python implementation stays the reference; the
+Built on first use (native_build.py), once per version of the source and of Pinocchio. The Python implementation stays the reference; the
 default, ``step = "auto"``, is this one where it can be built and the Python one elsewhere.
 """
 
@@ -17,23 +14,15 @@ from __future__ import annotations
 
 import ctypes
 import functools
-import os
-import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
-from ...core.build_cache import build_dir, build_lock
 from ...core.errors import UserError
+from ..native_build import BuildFailed, ToolchainMissing, compile_library
 
 SOURCE = Path(__file__).with_name("compliant_native.cpp")
-# The compile definitions Pinocchio's CMake package exports to its users (pinocchioTargets.cmake).
-DEFINES = ["BOOST_MPL_LIMIT_LIST_SIZE=30", "BOOST_MPL_LIMIT_VECTOR_SIZE=30", "BOOST_MPL_CFG_NO_PREPROCESSED_HEADERS",
-           "BOOST_FUSION_INVOKE_MAX_ARITY=12", "PINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION"]
-PACKAGES = "g++ (Debian/Ubuntu), and Eigen's headers: pip install cmeel-eigen (or Debian libeigen3-dev)"
 
 _D = ctypes.POINTER(ctypes.c_double)
 _I = ctypes.POINTER(ctypes.c_int)
@@ -52,45 +41,14 @@ class NativeToolchainMissing(NativeBuildFailed):
     """No C++ compiler, or no Eigen or Pinocchio headers, for the native step."""
 
 
-def _prefix() -> Path:
-    """The install prefix of the pin wheel: .../cmeel.prefix (include/, lib/)."""
-    return Path(pin.__file__).resolve().parents[4]
-
-
-def _eigen_include(prefix: Path) -> Path:
-    for candidate in (prefix / "include" / "eigen3", Path("/usr/include/eigen3")):
-        if (candidate / "Eigen" / "Core").is_file():
-            return candidate
-    raise NativeToolchainMissing(f"Eigen's headers not found; install {PACKAGES}")
-
-
 def build(out: Path | None = None) -> Path:
     """The shared library, compiled if missing or stale (~1 min, once per version)."""
-    compiler = shutil.which("g++") or shutil.which("c++")
-    if compiler is None:
-        raise NativeToolchainMissing(f"no C++ compiler found; install {PACKAGES}")
-    prefix = _prefix()
-    if not (prefix / "include" / "pinocchio" / "multibody.hpp").is_file():
-        raise NativeToolchainMissing(f"Pinocchio's headers not found under {prefix}")
-    eigen = _eigen_include(prefix)
-    out = out or build_dir("native", "compliant", (SOURCE.read_bytes(), pin.__version__.encode(), str(prefix).encode()))
-    lib = out / "compliant_native.so"
-    if lib.is_file():
-        return lib
-    with build_lock(out):
-        if lib.is_file():
-            return lib
-        print("building the native contact step (once, about a minute) ...", file=sys.stderr, flush=True)
-        tmp = out / f"compliant_native.{os.getpid()}.so"
-        cmd = [compiler, "-O3", "-DNDEBUG", "-std=c++17", "-shared", "-fPIC", *(f"-D{d}" for d in DEFINES),
-               f"-I{prefix / 'include'}", f"-I{eigen}", str(SOURCE), "-o", str(tmp), f"-L{prefix / 'lib'}",
-               "-lpinocchio_default", "-lboost_serialization", f"-Wl,-rpath,{prefix / 'lib'}"]
-        proc = subprocess.run(cmd, capture_output=True, text=True)
-        if proc.returncode != 0:
-            tail = " | ".join(proc.stderr.strip().splitlines()[-3:])
-            raise NativeBuildFailed(f"building {SOURCE.name} failed: {tail}")
-        tmp.rename(lib)
-    return lib
+    try:
+        return compile_library(SOURCE, "compliant", "the native contact step", out)
+    except ToolchainMissing as exc:
+        raise NativeToolchainMissing(str(exc)) from None
+    except BuildFailed as exc:
+        raise NativeBuildFailed(str(exc)) from None
 
 
 def library() -> ctypes.CDLL:
