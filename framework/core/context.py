@@ -30,7 +30,9 @@ class NominalModel(Protocol):
 
 
 class InputGainModel(Protocol):
-    """g(q) of eq. (5) on the driven coordinates (model.input_gain.InputGain is one)."""
+    """g(q) of eq. (5) on the driven coordinates (model.input_gain.InputGain is one). It may
+    also offer ``compiled_tick(observer_form, law_form, saturation)``: the tick as one compiled
+    call for those linear forms, or None (core/tick.py asks for it where the tick allows)."""
 
     kind: str                      # "mass_matrix" (g = M^-1 S) or "constant" (g = b0 S)
     b0: float
