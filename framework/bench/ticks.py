@@ -1,6 +1,7 @@
 """The control tick timed: the loop's own Tick (framework/core/tick.py) replayed on the
-measurements of a real run, against the bare Pinocchio + numpy calls it cannot avoid, and
-the paper scenario end to end.
+measurements of a real run -- the compiled tick where the pair declares its linear forms
+(model/tick_kernel.py), as in the loop -- against the bare Pinocchio + numpy calls a Python
+tick cannot avoid, and the paper scenario end to end.
 
 ``bare_samples`` is a floor, not a model of the tick: each compiled operation the tick's
 arithmetic needs, called once, with the same kernels the tick uses and no Python between
