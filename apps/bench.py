@@ -197,7 +197,8 @@ def speed(args, say) -> dict:
                   python=platform.python_version(), pinocchio=pin.__version__)
     r = result
     sim_time, physics_dt, mujoco = r["simulated_s"], r["physics_dt"], r["mujoco_step_us"]
-    say(f"control tick ({exp.names['observer']}+{exp.names['controller']}, n={exp.context.n}): "
+    how = "compiled" if r["tick_compiled"] else "Python"
+    say(f"control tick ({exp.names['observer']}+{exp.names['controller']}, n={exp.context.n}, {how}): "
         f"median {r['tick_median_us']:.1f} us, p99 {r['tick_p99_us']:.1f} us")
     say(f"bare Pinocchio+numpy calls of a tick:  {r['bare_calls_us']:.1f} us  -> overhead ratio "
         f"{r['tick_overhead_ratio']:.2f}")

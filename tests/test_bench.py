@@ -15,6 +15,7 @@ def test_bench_json_has_the_speed_figures(cli, tmp_path):
     assert d["control_period"] == 0.005 and d["tick_overhead_ratio"] == d["tick_median_us"] / d["bare_calls_us"]
     assert d["real_time_factor"] * d["paper_scenario_wall_s"] > 6.9      # 7 s simulated
     assert "overhead ratio" in res.stdout and "real-time factor" in res.stdout
+    assert d["tick_compiled"] is True and "n=7, compiled)" in res.stdout      # gpi + adrc: the compiled tick
 
 
 def test_bench_sweep_reports_overhead_and_efficiencies(cli, tmp_path):

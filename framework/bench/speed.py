@@ -68,14 +68,15 @@ def measure(scenario, repeat: int, mujoco: bool = True) -> tuple[dict, list[str]
             steps[name].append(timer())
     tick_ns, bare_ns = [], []
     for _ in range(repeat):
-        tick_ns.append(ticks.tick_samples(exp, log, 1))
+        samples, compiled = ticks.tick_samples(exp, log, 1)
+        tick_ns.append(samples)
         bare_ns.append(ticks.bare_samples(exp, log, 1))
     tick_med, tick_p99 = _percentiles(np.concatenate(tick_ns))
     bare_med, _ = _percentiles(np.concatenate(bare_ns))
     wall = float(np.median(walls))
     sim_time = float(log["t"][-1] - log["t"][0])
     out = {"tick_median_us": tick_med, "tick_p99_us": tick_p99, "bare_calls_us": bare_med,
-           "tick_overhead_ratio": tick_med / bare_med, "paper_scenario_wall_s": wall,
+           "tick_overhead_ratio": tick_med / bare_med, "tick_compiled": compiled, "paper_scenario_wall_s": wall,
            "real_time_factor": sim_time / wall, "simulated_s": sim_time, "control_period": exp.context.period,
            "physics_dt": physics_dt, "repeats": repeat, "physics_native_step_us": None, "mujoco_step_us": None,
            **{name: float(np.median(v)) for name, v in steps.items()}}

@@ -40,9 +40,9 @@ def scenario_run(scenario):
     return time.perf_counter() - s, exp, log
 
 
-def tick_samples(exp, log, repeat: int) -> np.ndarray:
-    """Each tick's wall time (ns), the loop's Tick fed the recorded measurements (no write,
-    no record). Its reference comes from a ReferenceSchedule as in the loop; each block's
+def tick_samples(exp, log, repeat: int) -> tuple[np.ndarray, bool]:
+    """(each tick's wall time in ns, whether it ran compiled): the loop's Tick fed the recorded
+    measurements (no write, no record). Its reference comes from a ReferenceSchedule as in the loop; each block's
     evaluation is timed on its own and spread evenly over the block's ticks. The first tick
     (the observer's reset) is not timed."""
     ctx = exp.context
@@ -68,7 +68,7 @@ def tick_samples(exp, log, repeat: int) -> np.ndarray:
             run(k)
             if k:
                 samples.append(clock() - s + share)
-    return np.asarray(samples, dtype=float)
+    return np.asarray(samples, dtype=float), tick.kernel is not None
 
 
 def bare_samples(exp, log, repeat: int) -> np.ndarray:
