@@ -86,9 +86,10 @@ deprecation first; a minor version only adds):
   (the integrator chain (A, b, c)), ``bandwidth_poles(w, count)``, ``observer_gains(poles)``
   ([h1, h2, l0..lp] of eq. 12 by Ackermann on the dual pair), ``controller_gains(poles)``
   ([k_p, k_d]) and ``check_hurwitz(M, what)`` (a DesignError naming ``what`` when not).
-- Linear forms (1.4), optional: ``Observer.linear_form() -> LinearObserverForm | None`` (an
-  update that is one product on a buffer the observer owns) and ``Controller.linear_form() ->
-  StackedLawForm | None`` (eq. 13 as one product on stacked vectors). Where both are given, g is
+- Linear forms (1.4), optional: ``Observer.linear_form()`` giving a ``LinearObserverForm`` (an
+  update that is one product on a buffer the observer owns) or None, and
+  ``Controller.linear_form()`` giving a ``StackedLawForm`` (eq. 13 as one product on stacked
+  vectors) or None. Where both are given, g is
   M^-1 on every coordinate and the saturation is the element-wise one, the tick runs as one
   compiled call with the same numbers; a form must describe exactly what ``update`` /
   ``compute`` would do, and None (the default) keeps the Python methods.
