@@ -80,3 +80,30 @@ def test_a_ramped_observer_or_a_limited_law_keeps_the_python_tick(monkeypatch, k
     for over in ({"duration": 0.5, "observer.ramp_s": 0.1}, {"duration": 0.5, "controller.rho_limit": 50.0}):
         _, _, used = _runs(monkeypatch, over)
         assert not used, over
+
+
+def test_a_law_that_overrides_compute_or_a_patched_one_keeps_the_python_tick(monkeypatch, kernel_builds):
+    """A form describes the methods of the class that declares it: a subclass overriding
+    ``compute`` alone, or ``compute`` replaced on the instance, runs the Python tick."""
+    from biped_adrc.plugins.controllers.adrc import ADRCController
+
+    class Tweaked(ADRCController):
+        def compute(self, t, estimate, ref, g_inv):
+            return 0.5 * super().compute(t, estimate, ref, g_inv)
+
+    def ticks_compiled(exp):
+        return Tick(exp.context, exp.observer, exp.controller, _schedule(exp),
+                    exp.saturation, read=lambda deadline: None).kernel is not None
+
+    exp = build(Scenario.load(None, {"duration": 0.1}))
+    assert ticks_compiled(exp)
+    exp.controller.compute = lambda t, estimate, ref, g_inv: np.zeros(exp.context.m)
+    assert not ticks_compiled(exp)
+    exp = build(Scenario.load(None, {"duration": 0.1}))
+    exp.controller.__class__ = Tweaked
+    assert not ticks_compiled(exp)
+
+
+def _schedule(exp):
+    from biped_adrc.core.reference_schedule import BLOCK_TICKS, ReferenceSchedule
+    return ReferenceSchedule(exp.reference, exp.context.period, BLOCK_TICKS)

@@ -159,11 +159,23 @@ class Tick:
     def _kernel(self, observer, controller, saturation, plain: bool):
         """The compiled tick for this pair (the input gain's ``compiled_tick``), or None: where
         the tick is ``plain`` (a reference by the tick, no command lead, no further sensors), the
-        law keeps no anti-windup and both declare their linear forms (API 1.4)."""
+        law keeps no anti-windup and both declare their linear forms (API 1.4) for the methods
+        they run."""
         compiled = getattr(self.context.input_gain, "compiled_tick", None)
-        if compiled is None or not plain or type(controller).saturated is not Controller.saturated:
+        if (compiled is None or not plain or type(controller).saturated is not Controller.saturated
+                or not _form_describes(observer, "update") or not _form_describes(controller, "compute")):
             return None
         return compiled(observer.linear_form(), controller.linear_form(), saturation)
+
+
+def _form_describes(plugin, method: str) -> bool:
+    """Whether ``plugin.linear_form`` is the form of the ``method`` it runs: both from the same
+    class, and the method not replaced on the instance (a subclass that overrides ``update``
+    alone, or a patched ``compute``, runs in Python)."""
+    if method in getattr(plugin, "__dict__", {}):
+        return False
+    owner = {name: next(c for c in type(plugin).__mro__ if name in vars(c)) for name in ("linear_form", method)}
+    return owner["linear_form"] is owner[method]
 
 
 def _sensing(read: Callable, sense: Callable) -> Callable:
