@@ -107,3 +107,11 @@ def test_a_law_that_overrides_compute_or_a_patched_one_keeps_the_python_tick(mon
 def _schedule(exp):
     from biped_adrc.core.reference_schedule import BLOCK_TICKS, ReferenceSchedule
     return ReferenceSchedule(exp.reference, exp.context.period, BLOCK_TICKS)
+
+
+def test_the_rk4_observer_which_reads_the_previous_sample_is_the_same_compiled(monkeypatch, kernel_builds):
+    over = {"duration": 1.0, "observer.discretisation": "rk4"}
+    assert build(Scenario.load(None, over)).observer.linear_form().y_prev is not None
+    python, compiled, used = _runs(monkeypatch, over)
+    assert used
+    _assert_same(python, compiled)
